@@ -1,0 +1,232 @@
+//! Everything that touches the filesystem: one reader per mesh format, the schedule
+//! readers and writers, and atomic file output. Plans nothing.
+//!
+//! **Invariant:** readers never panic on any input; every error names the file and,
+//! where there is one, the line or XML element.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use crate::mesh::RawMesh;
+
+mod obj;
+
+pub use obj::read_obj;
+
+/// A mesh file format wireplan reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// Wavefront OBJ.
+    Obj,
+    /// glTF 2.0, JSON or binary GLB.
+    Gltf,
+    /// 3D Manufacturing Format, core and beam lattice.
+    ThreeMf,
+    /// STL, ASCII or binary.
+    Stl,
+    /// The spatial-extrusion frame JSON of Choreo and pb-construction.
+    Frame,
+    /// A wireplan schedule (JSON).
+    Schedule,
+}
+
+impl Format {
+    /// The default up axis of a format, as design.md sets it.
+    pub fn default_up(self) -> crate::place::UpAxis {
+        match self {
+            Format::Obj | Format::Gltf => crate::place::UpAxis::PosY,
+            _ => crate::place::UpAxis::PosZ,
+        }
+    }
+    /// Lower-case name for messages and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Obj => "obj",
+            Format::Gltf => "gltf",
+            Format::ThreeMf => "3mf",
+            Format::Stl => "stl",
+            Format::Frame => "frame-json",
+            Format::Schedule => "schedule-json",
+        }
+    }
+}
+
+/// Limits that keep a hostile file from exhausting the machine.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReadLimits {
+    /// Largest input file, bytes.
+    pub max_file_bytes: u64,
+    /// Largest decompressed size of one 3MF zip entry, bytes.
+    pub max_entry_bytes: u64,
+    /// Most vertices a mesh may have.
+    pub max_vertices: usize,
+    /// Deepest XML nesting accepted.
+    pub max_xml_depth: usize,
+}
+
+impl Default for ReadLimits {
+    fn default() -> ReadLimits {
+        ReadLimits { max_file_bytes: 512 << 20, max_entry_bytes: 1 << 30, max_vertices: 5_000_000, max_xml_depth: 64 }
+    }
+}
+
+/// What went wrong reading a file.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ReadErrorKind {
+    /// The operating system refused (missing file, permissions).
+    Io(String),
+    /// The content is not valid for its format.
+    Syntax(String),
+    /// Valid but uses something wireplan does not read.
+    Unsupported(String),
+    /// Over one of the [`ReadLimits`].
+    TooLarge(String),
+    /// The format could not be told from the name or the content.
+    UnknownFormat,
+}
+
+/// An error reading `path`, with the location inside it when there is one.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct ReadError {
+    /// The file.
+    pub path: PathBuf,
+    /// Where in the file: `line 12`, `element <beam>`, `zip entry 3D/3dmodel.model`.
+    pub location: Option<String>,
+    /// What.
+    pub kind: ReadErrorKind,
+}
+
+impl ReadError {
+    /// An error about the whole file.
+    pub fn new(path: &Path, kind: ReadErrorKind) -> ReadError {
+        ReadError { path: path.to_path_buf(), location: None, kind }
+    }
+    /// An error at a place in the file.
+    pub fn at(path: &Path, location: impl Into<String>, kind: ReadErrorKind) -> ReadError {
+        ReadError { path: path.to_path_buf(), location: Some(location.into()), kind }
+    }
+}
+
+impl fmt::Display for ReadError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.path.display())?;
+        if let Some(l) = &self.location {
+            write!(f, ", {l}")?;
+        }
+        match &self.kind {
+            ReadErrorKind::Io(m) => write!(f, ": cannot read: {m}"),
+            ReadErrorKind::Syntax(m) => write!(f, ": {m}"),
+            ReadErrorKind::Unsupported(m) => write!(f, ": unsupported: {m}"),
+            ReadErrorKind::TooLarge(m) => write!(f, ": too large: {m}"),
+            ReadErrorKind::UnknownFormat => write!(f, ": unknown format (expected .obj, .gltf, .glb, .3mf, .stl or a frame .json)"),
+        }
+    }
+}
+
+/// Tells the format from the extension, then from the first bytes.
+pub fn detect_format(path: &Path, bytes: &[u8]) -> Option<Format> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("obj") => return Some(Format::Obj),
+        Some("gltf") | Some("glb") => return Some(Format::Gltf),
+        Some("3mf") => return Some(Format::ThreeMf),
+        Some("stl") => return Some(Format::Stl),
+        _ => {}
+    }
+    if bytes.starts_with(b"glTF") {
+        return Some(Format::Gltf);
+    }
+    if bytes.starts_with(b"PK\x03\x04") {
+        return Some(Format::ThreeMf);
+    }
+    let head = String::from_utf8_lossy(&bytes[..bytes.len().min(4096)]);
+    if head.contains("\"wireplan-schedule\"") {
+        return Some(Format::Schedule);
+    }
+    if head.contains("\"node_list\"") || head.contains("\"element_list\"") || ext.as_deref() == Some("json") && head.contains("\"assembly_type\"") {
+        return Some(Format::Frame);
+    }
+    if head.contains("\"asset\"") {
+        return Some(Format::Gltf);
+    }
+    if head.trim_start().starts_with("solid") {
+        return Some(Format::Stl);
+    }
+    if head.lines().any(|l| l.starts_with("v ")) {
+        return Some(Format::Obj);
+    }
+    None
+}
+
+/// Reads the whole file, within the size limit.
+///
+/// # Errors
+/// I/O errors and files over `limits.max_file_bytes`.
+pub fn read_bytes(path: &Path, limits: &ReadLimits) -> Result<Vec<u8>, ReadError> {
+    let meta = std::fs::metadata(path).map_err(|e| ReadError::new(path, ReadErrorKind::Io(e.to_string())))?;
+    if meta.is_dir() {
+        return Err(ReadError::new(path, ReadErrorKind::Io("is a directory".into())));
+    }
+    if meta.len() > limits.max_file_bytes {
+        return Err(ReadError::new(
+            path,
+            ReadErrorKind::TooLarge(format!("{} bytes, over the limit of {} (raise it with --max-file-mb)", meta.len(), limits.max_file_bytes)),
+        ));
+    }
+    std::fs::read(path).map_err(|e| ReadError::new(path, ReadErrorKind::Io(e.to_string())))
+}
+
+/// Reads a mesh file of any supported format.
+///
+/// # Errors
+/// Whatever the format's reader refuses; a file whose format cannot be told.
+pub fn read_mesh(path: &Path, limits: &ReadLimits) -> Result<(RawMesh, Format), ReadError> {
+    let bytes = read_bytes(path, limits)?;
+    read_mesh_bytes(&bytes, path, limits)
+}
+
+/// Reads a mesh from bytes already in memory; `path` names it in errors and locates
+/// external glTF buffers.
+///
+/// # Errors
+/// As [`read_mesh`].
+pub fn read_mesh_bytes(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result<(RawMesh, Format), ReadError> {
+    let format = detect_format(path, bytes).ok_or_else(|| ReadError::new(path, ReadErrorKind::UnknownFormat))?;
+    let raw = match format {
+        Format::Obj => read_obj(bytes, path)?,
+        Format::Schedule => {
+            return Err(ReadError::new(path, ReadErrorKind::Unsupported("this is a schedule, not a mesh; use `wireplan check` or `wireplan gcode` on it".into())))
+        }
+        other => return Err(ReadError::new(path, ReadErrorKind::Unsupported(format!("{} reading is not built yet", other.name())))),
+    };
+    if raw.positions.len() > limits.max_vertices {
+        return Err(ReadError::new(
+            path,
+            ReadErrorKind::TooLarge(format!("{} vertices, over the limit of {} (raise it with --max-vertices)", raw.positions.len(), limits.max_vertices)),
+        ));
+    }
+    Ok((raw, format))
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file beside it, then a rename, so a
+/// failed or interrupted run never leaves a partial output.
+///
+/// # Errors
+/// I/O errors, with the temporary file removed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReadError> {
+    use std::io::Write;
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        ReadError::new(path, ReadErrorKind::Io(format!("cannot write: {e}")))
+    })
+}

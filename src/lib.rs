@@ -1,0 +1,41 @@
+//! wireplan plans wireframe prints for 5-axis (5DOF) printers, after Wu et al., "Printing
+//! Arbitrary Meshes with a 5DOF Wireframe Printer" (SIGGRAPH 2016).
+//!
+//! The pipeline, one module per stage (see ARCHITECTURE.md):
+//!
+//! ```text
+//! io::read_mesh ─▶ RawMesh ─▶ WireMesh::try_new ─▶ place ─▶ collide ─▶ plan ─▶ Schedule
+//!                                                                              │
+//!                                                          check (independent) ◀┘
+//! ```
+//!
+//! ```
+//! use wireplan::{Printer, WireMesh, RawMesh};
+//! use glam::DVec3;
+//! let raw = RawMesh {
+//!     positions: vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z],
+//!     faces: vec![vec![0, 2, 1], vec![0, 1, 3], vec![1, 2, 3], vec![2, 0, 3]],
+//!     ..RawMesh::default()
+//! };
+//! let (mesh, warnings) = WireMesh::try_new(raw)?;
+//! assert_eq!(mesh.edges().len(), 6);
+//! assert!(warnings.is_empty());
+//! assert_eq!(Printer::default().orientations().len(), 305);
+//! # Ok::<(), wireplan::Error>(())
+//! ```
+
+#![warn(missing_docs)]
+
+mod error;
+pub mod io;
+pub mod mesh;
+pub mod place;
+pub mod printer;
+pub mod schedule;
+pub mod tolerance;
+
+pub use error::Error;
+pub use mesh::{EdgeId, MeshError, RawMesh, VertexId, Warning, WireMesh};
+pub use place::{place, PlaceOptions, Placement, UpAxis};
+pub use printer::{Orientations, Printer};
+pub use schedule::{Schedule, Status, Step};

@@ -1,0 +1,489 @@
+//! The wire mesh: welded vertices, unique undirected edges, polygon faces and their
+//! adjacency, built once from what a reader produced and trusted by every later stage.
+//! Knows no file formats and no printing frame (see `place` for that).
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+use serde::Serialize;
+
+use crate::tolerance;
+
+/// Index of a vertex of a [`WireMesh`].
+pub type VertexId = usize;
+/// Index of an edge of a [`WireMesh`]; also the node id in the collision graph.
+pub type EdgeId = usize;
+
+/// What a reader produced: positions and connectivity exactly as in the file, not yet
+/// welded or checked. Indices are 0-based into `positions`.
+#[derive(Debug, Clone, Default)]
+pub struct RawMesh {
+    /// Vertex positions in the file's own frame and units.
+    pub positions: Vec<DVec3>,
+    /// Polygon faces (3 or more vertex indices, in order around the face).
+    pub faces: Vec<Vec<usize>>,
+    /// Free edges that belong to no face (OBJ `l`, glTF LINES, 3MF beams, frame elements).
+    pub lines: Vec<[usize; 2]>,
+    /// Vertices the source marks as resting on the build plate (frame JSON `is_grounded`).
+    pub grounded: Vec<usize>,
+    /// Millimetres per file unit, when the file says (3MF `unit`, frame `unit`, glTF metres).
+    pub unit_mm: Option<f64>,
+    /// Vertices of the triangles that came from triangulated polygons are not marked; the
+    /// reader says here whether its format can only carry triangles (glTF, STL, 3MF).
+    pub triangles_only: bool,
+}
+
+/// Something a stage dropped or changed in the input, reported to the user.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Warning {
+    /// A short machine-readable kind, such as `degenerate-edge`.
+    pub kind: &'static str,
+    /// What happened, for a person.
+    pub message: String,
+}
+
+/// Why a [`RawMesh`] could not become a [`WireMesh`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+#[allow(missing_docs)] // variant fields are described by the messages
+pub enum MeshError {
+    /// The mesh has no vertices, or no edges after dropping degenerate ones.
+    #[error("the mesh is empty: {0}")]
+    Empty(&'static str),
+    /// A coordinate is NaN or infinite.
+    #[error("vertex {vertex} has a non-finite coordinate")]
+    NonFinite { vertex: usize },
+    /// A face or line names a vertex that does not exist.
+    #[error("{what} {index} refers to vertex {vertex}, but there are only {count} vertices")]
+    IndexOutOfRange { what: &'static str, index: usize, vertex: usize, count: usize },
+}
+
+/// A validated wire mesh. Every edge has two distinct endpoints, no edge is listed twice,
+/// every face has at least three distinct vertices and all its edges are in `edges`.
+///
+/// **Invariant:** edges are sorted by `(min, max)` vertex index, so edge ids depend only on
+/// the welded vertices and faces, never on hash order.
+#[derive(Debug, Clone)]
+pub struct WireMesh {
+    vertices: Vec<DVec3>,
+    edges: Vec<[VertexId; 2]>,
+    faces: Vec<Vec<VertexId>>,
+    grounded: Vec<bool>,
+    vertex_edges: Vec<Vec<EdgeId>>,
+    edge_faces: Vec<Vec<usize>>,
+    face_edges: Vec<Vec<EdgeId>>,
+    edge_index: HashMap<(VertexId, VertexId), EdgeId>,
+}
+
+impl WireMesh {
+    /// Welds, validates and indexes a raw mesh.
+    ///
+    /// Positions closer than [`tolerance::WELD_RELATIVE`] × the bounding-box diagonal are
+    /// merged. Edges whose endpoints weld together and faces with fewer than three
+    /// distinct vertices or (near) zero area are dropped with a [`Warning`].
+    ///
+    /// # Errors
+    /// Non-finite coordinates, out-of-range indices, and meshes with no edge left.
+    pub fn try_new(raw: RawMesh) -> Result<(WireMesh, Vec<Warning>), MeshError> {
+        let n = raw.positions.len();
+        if n == 0 {
+            return Err(MeshError::Empty("no vertices"));
+        }
+        for (i, p) in raw.positions.iter().enumerate() {
+            if !p.is_finite() {
+                return Err(MeshError::NonFinite { vertex: i });
+            }
+        }
+        for (fi, f) in raw.faces.iter().enumerate() {
+            if let Some(&v) = f.iter().find(|&&v| v >= n) {
+                return Err(MeshError::IndexOutOfRange { what: "face", index: fi, vertex: v, count: n });
+            }
+        }
+        for (li, l) in raw.lines.iter().enumerate() {
+            if let Some(&v) = l.iter().find(|&&v| v >= n) {
+                return Err(MeshError::IndexOutOfRange { what: "line", index: li, vertex: v, count: n });
+            }
+        }
+        if let Some(&v) = raw.grounded.iter().find(|&&v| v >= n) {
+            return Err(MeshError::IndexOutOfRange { what: "grounded node", index: 0, vertex: v, count: n });
+        }
+        let mut warnings = Vec::new();
+        let (remap, vertices) = weld(&raw.positions);
+        let welded = n - vertices.len();
+        if welded > 0 {
+            warnings.push(Warning {
+                kind: "welded-vertices",
+                message: format!("{welded} duplicate vertices welded by position"),
+            });
+        }
+        let diag = bbox_diagonal(&vertices);
+        let area_eps = tolerance::DEGENERATE_AREA_RELATIVE * diag * diag;
+
+        // Faces: remap, drop repeated consecutive vertices, drop degenerate.
+        let mut faces: Vec<Vec<VertexId>> = Vec::with_capacity(raw.faces.len());
+        let mut dropped_faces = 0usize;
+        for f in &raw.faces {
+            let mut g: Vec<VertexId> = Vec::with_capacity(f.len());
+            for &v in f {
+                let w = remap[v];
+                if g.last() != Some(&w) {
+                    g.push(w);
+                }
+            }
+            while g.len() > 1 && g.first() == g.last() {
+                g.pop();
+            }
+            let mut distinct = g.clone();
+            distinct.sort_unstable();
+            distinct.dedup();
+            if distinct.len() < 3 || distinct.len() != g.len() || polygon_area(&vertices, &g) <= area_eps {
+                dropped_faces += 1;
+                continue;
+            }
+            faces.push(g);
+        }
+        if dropped_faces > 0 {
+            warnings.push(Warning {
+                kind: "degenerate-face",
+                message: format!("{dropped_faces} degenerate faces dropped (repeated vertices or zero area)"),
+            });
+        }
+
+        // Edges: from faces and lines, unique, sorted.
+        let mut keys: Vec<(VertexId, VertexId)> = Vec::new();
+        for f in &faces {
+            for i in 0..f.len() {
+                let (a, b) = (f[i], f[(i + 1) % f.len()]);
+                keys.push((a.min(b), a.max(b)));
+            }
+        }
+        let mut dropped_lines = 0usize;
+        for l in &raw.lines {
+            let (a, b) = (remap[l[0]], remap[l[1]]);
+            if a == b {
+                dropped_lines += 1;
+                continue;
+            }
+            keys.push((a.min(b), a.max(b)));
+        }
+        if dropped_lines > 0 {
+            warnings.push(Warning {
+                kind: "degenerate-edge",
+                message: format!("{dropped_lines} zero-length edges dropped"),
+            });
+        }
+        keys.sort_unstable();
+        keys.dedup();
+        if keys.is_empty() {
+            return Err(MeshError::Empty("no edges"));
+        }
+
+        // Drop vertices that no edge uses, keeping order.
+        let mut used = vec![false; vertices.len()];
+        for &(a, b) in &keys {
+            used[a] = true;
+            used[b] = true;
+        }
+        let unused = used.iter().filter(|u| !**u).count();
+        let mut compact = vec![usize::MAX; vertices.len()];
+        let mut kept = Vec::with_capacity(vertices.len() - unused);
+        for (i, p) in vertices.iter().enumerate() {
+            if used[i] {
+                compact[i] = kept.len();
+                kept.push(*p);
+            }
+        }
+        if unused > 0 {
+            warnings.push(Warning {
+                kind: "unused-vertices",
+                message: format!("{unused} vertices belong to no edge and were dropped"),
+            });
+        }
+        let edges: Vec<[VertexId; 2]> = keys.iter().map(|&(a, b)| [compact[a], compact[b]]).collect();
+        for f in &mut faces {
+            for v in f.iter_mut() {
+                *v = compact[*v];
+            }
+        }
+        let mut grounded = vec![false; kept.len()];
+        for &g in &raw.grounded {
+            let w = remap[g];
+            if compact[w] != usize::MAX {
+                grounded[compact[w]] = true;
+            }
+        }
+        Ok((WireMesh::index(kept, edges, faces, grounded), warnings))
+    }
+
+    /// Builds the adjacency of an already valid mesh (used by `try_new` and by stages
+    /// that move vertices but keep the connectivity).
+    fn index(vertices: Vec<DVec3>, edges: Vec<[VertexId; 2]>, faces: Vec<Vec<VertexId>>, grounded: Vec<bool>) -> WireMesh {
+        let mut edge_index = HashMap::with_capacity(edges.len());
+        let mut vertex_edges = vec![Vec::new(); vertices.len()];
+        for (e, &[a, b]) in edges.iter().enumerate() {
+            edge_index.insert((a, b), e);
+            vertex_edges[a].push(e);
+            vertex_edges[b].push(e);
+        }
+        let mut edge_faces = vec![Vec::new(); edges.len()];
+        let mut face_edges = Vec::with_capacity(faces.len());
+        for (fi, f) in faces.iter().enumerate() {
+            let mut fe = Vec::with_capacity(f.len());
+            for i in 0..f.len() {
+                let (a, b) = (f[i], f[(i + 1) % f.len()]);
+                let e = edge_index[&(a.min(b), a.max(b))];
+                fe.push(e);
+                edge_faces[e].push(fi);
+            }
+            face_edges.push(fe);
+        }
+        WireMesh { vertices, edges, faces, grounded, vertex_edges, edge_faces, face_edges, edge_index }
+    }
+
+    /// The same connectivity with every vertex moved by `f` (placement, scaling).
+    pub fn map_vertices(&self, f: impl Fn(DVec3) -> DVec3) -> WireMesh {
+        let mut m = self.clone();
+        for v in &mut m.vertices {
+            *v = f(*v);
+        }
+        m
+    }
+
+    /// Builds a mesh from parts that are already welded and valid (the schedule reader,
+    /// generated meshes). Runs the same checks as [`WireMesh::try_new`].
+    ///
+    /// # Errors
+    /// As [`WireMesh::try_new`].
+    pub fn from_parts(vertices: Vec<DVec3>, edges: &[[VertexId; 2]], faces: Vec<Vec<VertexId>>) -> Result<(WireMesh, Vec<Warning>), MeshError> {
+        WireMesh::try_new(RawMesh { positions: vertices, faces, lines: edges.to_vec(), ..RawMesh::default() })
+    }
+
+    /// Vertex positions.
+    pub fn vertices(&self) -> &[DVec3] {
+        &self.vertices
+    }
+    /// Edges as vertex pairs, `[min, max]`.
+    pub fn edges(&self) -> &[[VertexId; 2]] {
+        &self.edges
+    }
+    /// Polygon faces.
+    pub fn faces(&self) -> &[Vec<VertexId>] {
+        &self.faces
+    }
+    /// Whether the source marked vertex `v` as grounded (resting on the build plate).
+    pub fn is_grounded(&self, v: VertexId) -> bool {
+        self.grounded[v]
+    }
+    /// Edges incident to vertex `v`, ascending.
+    pub fn vertex_edges(&self, v: VertexId) -> &[EdgeId] {
+        &self.vertex_edges[v]
+    }
+    /// Faces that contain edge `e`.
+    pub fn edge_faces(&self, e: EdgeId) -> &[usize] {
+        &self.edge_faces[e]
+    }
+    /// Edges of face `f`, in order around it.
+    pub fn face_edges(&self, f: usize) -> &[EdgeId] {
+        &self.face_edges[f]
+    }
+    /// The edge joining `a` and `b`, if any.
+    pub fn edge_between(&self, a: VertexId, b: VertexId) -> Option<EdgeId> {
+        self.edge_index.get(&(a.min(b), a.max(b))).copied()
+    }
+    /// Endpoint positions of edge `e`.
+    pub fn segment(&self, e: EdgeId) -> (DVec3, DVec3) {
+        let [a, b] = self.edges[e];
+        (self.vertices[a], self.vertices[b])
+    }
+    /// The endpoint of `e` that is not `v`.
+    pub fn other_end(&self, e: EdgeId, v: VertexId) -> VertexId {
+        let [a, b] = self.edges[e];
+        if a == v { b } else { a }
+    }
+    /// Axis-aligned bounding box `(min, max)`.
+    pub fn bbox(&self) -> (DVec3, DVec3) {
+        bbox(&self.vertices)
+    }
+
+    /// Connected components (by edges) as lists of vertex ids, ordered by smallest vertex.
+    pub fn components(&self) -> Vec<Vec<VertexId>> {
+        let n = self.vertices.len();
+        let mut comp = vec![usize::MAX; n];
+        let mut out = Vec::new();
+        for s in 0..n {
+            if comp[s] != usize::MAX {
+                continue;
+            }
+            let id = out.len();
+            let mut stack = vec![s];
+            comp[s] = id;
+            let mut members = Vec::new();
+            while let Some(v) = stack.pop() {
+                members.push(v);
+                for &e in &self.vertex_edges[v] {
+                    let w = self.other_end(e, v);
+                    if comp[w] == usize::MAX {
+                        comp[w] = id;
+                        stack.push(w);
+                    }
+                }
+            }
+            members.sort_unstable();
+            out.push(members);
+        }
+        out
+    }
+
+    /// Edges that belong to exactly one face.
+    pub fn boundary_edges(&self) -> Vec<EdgeId> {
+        (0..self.edges.len()).filter(|&e| self.edge_faces[e].len() == 1).collect()
+    }
+    /// Edges that belong to more than two faces.
+    pub fn non_manifold_edges(&self) -> Vec<EdgeId> {
+        (0..self.edges.len()).filter(|&e| self.edge_faces[e].len() > 2).collect()
+    }
+    /// Edges that belong to no face.
+    pub fn free_edges(&self) -> Vec<EdgeId> {
+        (0..self.edges.len()).filter(|&e| self.edge_faces[e].is_empty()).collect()
+    }
+    /// Count of faces by number of sides: `(triangles, quads, larger)`.
+    pub fn face_arity(&self) -> (usize, usize, usize) {
+        let mut c = (0, 0, 0);
+        for f in &self.faces {
+            match f.len() {
+                3 => c.0 += 1,
+                4 => c.1 += 1,
+                _ => c.2 += 1,
+            }
+        }
+        c
+    }
+}
+
+/// Axis-aligned bounding box of points `(min, max)`; `(0, 0)` for none.
+pub fn bbox(points: &[DVec3]) -> (DVec3, DVec3) {
+    if points.is_empty() {
+        return (DVec3::ZERO, DVec3::ZERO);
+    }
+    points.iter().fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
+}
+
+fn bbox_diagonal(points: &[DVec3]) -> f64 {
+    let (lo, hi) = bbox(points);
+    (hi - lo).length()
+}
+
+/// Area of a planar-ish polygon (norm of the vector area).
+fn polygon_area(v: &[DVec3], f: &[VertexId]) -> f64 {
+    let mut s = DVec3::ZERO;
+    let o = v[f[0]];
+    for i in 1..f.len() - 1 {
+        s += (v[f[i]] - o).cross(v[f[i + 1]] - o);
+    }
+    0.5 * s.length()
+}
+
+/// Welds positions closer than the relative tolerance. Returns the old→new index map and
+/// the new positions (the first position of each cluster, in first-seen order).
+fn weld(points: &[DVec3]) -> (Vec<usize>, Vec<DVec3>) {
+    let diag = bbox_diagonal(points);
+    let eps = (tolerance::WELD_RELATIVE * diag).max(f64::MIN_POSITIVE);
+    let cell = eps * 4.0;
+    let key = |p: DVec3| -> (i64, i64, i64) {
+        ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64)
+    };
+    let mut grid: HashMap<(i64, i64, i64), Vec<usize>> = HashMap::new();
+    let mut remap = Vec::with_capacity(points.len());
+    let mut out: Vec<DVec3> = Vec::new();
+    for p in points {
+        let k = key(*p);
+        let mut found = None;
+        'search: for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(list) = grid.get(&(k.0 + dx, k.1 + dy, k.2 + dz)) {
+                        for &j in list {
+                            if out[j].distance(*p) <= eps {
+                                found = Some(j);
+                                break 'search;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        match found {
+            Some(j) => remap.push(j),
+            None => {
+                let j = out.len();
+                out.push(*p);
+                grid.entry(k).or_default().push(j);
+                remap.push(j);
+            }
+        }
+    }
+    (remap, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad_pair() -> RawMesh {
+        RawMesh {
+            positions: vec![
+                DVec3::new(0.0, 0.0, 0.0),
+                DVec3::new(1.0, 0.0, 0.0),
+                DVec3::new(1.0, 1.0, 0.0),
+                DVec3::new(0.0, 1.0, 0.0),
+                DVec3::new(2.0, 0.0, 0.0),
+                DVec3::new(2.0, 1.0, 0.0),
+                DVec3::new(1.0, 0.0, 0.0), // duplicate of 1
+            ],
+            faces: vec![vec![0, 1, 2, 3], vec![6, 4, 5, 2]],
+            ..RawMesh::default()
+        }
+    }
+
+    #[test]
+    fn welds_and_keeps_quads() {
+        let (m, w) = WireMesh::try_new(quad_pair()).unwrap();
+        assert_eq!(m.vertices().len(), 6);
+        assert_eq!(m.edges().len(), 7);
+        assert_eq!(m.face_arity(), (0, 2, 0));
+        assert_eq!(m.boundary_edges().len(), 6);
+        assert!(w.iter().any(|w| w.kind == "welded-vertices"));
+        let shared = m.edge_between(1, 2).unwrap();
+        assert_eq!(m.edge_faces(shared).len(), 2);
+    }
+
+    #[test]
+    fn drops_degenerate_and_rejects_bad() {
+        let mut r = quad_pair();
+        r.faces.push(vec![0, 0, 1]);
+        r.lines.push([3, 3]);
+        let (m, w) = WireMesh::try_new(r).unwrap();
+        assert_eq!(m.faces().len(), 2);
+        assert!(w.iter().any(|w| w.kind == "degenerate-face"));
+        assert!(w.iter().any(|w| w.kind == "degenerate-edge"));
+
+        let mut r = quad_pair();
+        r.faces.push(vec![0, 1, 99]);
+        assert!(matches!(WireMesh::try_new(r), Err(MeshError::IndexOutOfRange { vertex: 99, .. })));
+        let mut r = quad_pair();
+        r.positions[2].x = f64::NAN;
+        assert!(matches!(WireMesh::try_new(r), Err(MeshError::NonFinite { vertex: 2 })));
+        assert!(matches!(WireMesh::try_new(RawMesh::default()), Err(MeshError::Empty(_))));
+    }
+
+    #[test]
+    fn components_are_found() {
+        let mut r = quad_pair();
+        r.positions.push(DVec3::new(5.0, 5.0, 5.0));
+        r.positions.push(DVec3::new(6.0, 5.0, 5.0));
+        r.lines.push([7, 8]);
+        let (m, _) = WireMesh::try_new(r).unwrap();
+        assert_eq!(m.components().len(), 2);
+        assert_eq!(m.free_edges().len(), 1);
+    }
+}

@@ -1,0 +1,205 @@
+//! Placement of a mesh into the printing frame: up axis to +z, optional scale to a
+//! height, resting on z = 0 and centred on the platform's rotation axis. Knows nothing
+//! of collisions or files.
+
+use std::fmt;
+use std::str::FromStr;
+
+use glam::{DMat3, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::mesh::{VertexId, WireMesh};
+
+/// Which axis of the input points up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum UpAxis {
+    /// +X up.
+    #[serde(rename = "+x")]
+    PosX,
+    /// −X up.
+    #[serde(rename = "-x")]
+    NegX,
+    /// +Y up (OBJ and glTF default).
+    #[serde(rename = "+y")]
+    PosY,
+    /// −Y up.
+    #[serde(rename = "-y")]
+    NegY,
+    /// +Z up (3MF, STL and frame JSON default).
+    #[serde(rename = "+z")]
+    PosZ,
+    /// −Z up.
+    #[serde(rename = "-z")]
+    NegZ,
+}
+
+impl UpAxis {
+    /// The rotation taking this axis to +z, proper (det = 1), chosen so that +Y up maps
+    /// the file's −Z (glTF's "front") to −Y.
+    pub fn rotation(self) -> DMat3 {
+        match self {
+            UpAxis::PosZ => DMat3::IDENTITY,
+            UpAxis::NegZ => DMat3::from_cols(DVec3::X, -DVec3::Y, -DVec3::Z),
+            // (x, y, z) -> (x, -z, y)
+            UpAxis::PosY => DMat3::from_cols(DVec3::X, DVec3::Z, -DVec3::Y),
+            // (x, y, z) -> (x, z, -y)
+            UpAxis::NegY => DMat3::from_cols(DVec3::X, -DVec3::Z, DVec3::Y),
+            // (x, y, z) -> (-z, y, x)
+            UpAxis::PosX => DMat3::from_cols(DVec3::Z, DVec3::Y, -DVec3::X),
+            // (x, y, z) -> (z, y, -x)
+            UpAxis::NegX => DMat3::from_cols(-DVec3::Z, DVec3::Y, DVec3::X),
+        }
+    }
+}
+
+impl FromStr for UpAxis {
+    type Err = String;
+    fn from_str(s: &str) -> Result<UpAxis, String> {
+        Ok(match s {
+            "+x" | "x" => UpAxis::PosX,
+            "-x" => UpAxis::NegX,
+            "+y" | "y" => UpAxis::PosY,
+            "-y" => UpAxis::NegY,
+            "+z" | "z" => UpAxis::PosZ,
+            "-z" => UpAxis::NegZ,
+            _ => return Err(format!("unknown up axis `{s}` (use +x, -x, +y, -y, +z or -z)")),
+        })
+    }
+}
+
+impl fmt::Display for UpAxis {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            UpAxis::PosX => "+x",
+            UpAxis::NegX => "-x",
+            UpAxis::PosY => "+y",
+            UpAxis::NegY => "-y",
+            UpAxis::PosZ => "+z",
+            UpAxis::NegZ => "-z",
+        })
+    }
+}
+
+/// How to place a mesh.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlaceOptions {
+    /// Which input axis is up.
+    pub up: UpAxis,
+    /// An extra rotation applied after `up` (the automatic orientation's choice).
+    pub extra_rotation: DMat3,
+    /// Millimetres per input unit when no height is asked for.
+    pub unit_mm: f64,
+    /// Scale uniformly so the model is this tall (mm).
+    pub height_mm: Option<f64>,
+}
+
+/// What placement did, written into outputs so they can be traced back to the input.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Placement {
+    /// Up axis used.
+    pub up: UpAxis,
+    /// Full rotation applied (row-major 3×3), after which the scale and translation.
+    pub rotation: [[f64; 3]; 3],
+    /// Uniform scale, mm per input unit.
+    pub scale: f64,
+    /// Translation after rotation and scale, mm.
+    pub translation: [f64; 3],
+    /// Size of the placed model, mm.
+    pub size_mm: [f64; 3],
+}
+
+/// Why a mesh could not be placed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+#[allow(missing_docs)] // variant fields are described by the messages
+pub enum PlaceError {
+    /// A requested height needs a model with some height.
+    #[error("the model is flat along the up axis ({up}), so it cannot be scaled to a height")]
+    Flat { up: UpAxis },
+    /// The requested height is not a positive number.
+    #[error("height {0} mm is not a positive number")]
+    BadHeight(f64),
+}
+
+/// Places `mesh` into the printing frame.
+///
+/// # Errors
+/// A height for a flat model, or a non-positive height.
+pub fn place(mesh: &WireMesh, opts: &PlaceOptions) -> Result<(WireMesh, Placement), PlaceError> {
+    let rot = opts.extra_rotation * opts.up.rotation();
+    let rotated: Vec<DVec3> = mesh.vertices().iter().map(|p| rot * *p).collect();
+    let (lo, hi) = crate::mesh::bbox(&rotated);
+    let scale = match opts.height_mm {
+        Some(h) => {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(PlaceError::BadHeight(h));
+            }
+            let z = hi.z - lo.z;
+            if z <= 0.0 {
+                return Err(PlaceError::Flat { up: opts.up });
+            }
+            h / z
+        }
+        None => opts.unit_mm,
+    };
+    let centre = DVec3::new(0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y), lo.z) * scale;
+    let t = -centre;
+    let placed = mesh.map_vertices(|p| {
+        let mut q = rot * p * scale + t;
+        if q.z.abs() < 1e-12 {
+            q.z = 0.0;
+        }
+        q
+    });
+    let size = (hi - lo) * scale;
+    let r = rot.transpose().to_cols_array_2d(); // rows of rot
+    Ok((placed, Placement { up: opts.up, rotation: r, scale, translation: t.to_array(), size_mm: size.to_array() }))
+}
+
+/// Vertices that rest on the platform: within `tolerance_mm` of z = 0, or grounded by
+/// the source.
+pub fn platform_vertices(mesh: &WireMesh, tolerance_mm: f64) -> Vec<bool> {
+    (0..mesh.vertices().len()).map(|v: VertexId| mesh.vertices()[v].z <= tolerance_mm || mesh.is_grounded(v)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::RawMesh;
+
+    #[test]
+    fn up_rotations_take_axis_to_z_and_are_proper() {
+        for (up, v) in [
+            (UpAxis::PosX, DVec3::X),
+            (UpAxis::NegX, -DVec3::X),
+            (UpAxis::PosY, DVec3::Y),
+            (UpAxis::NegY, -DVec3::Y),
+            (UpAxis::PosZ, DVec3::Z),
+            (UpAxis::NegZ, -DVec3::Z),
+        ] {
+            let r = up.rotation();
+            assert!((r * v - DVec3::Z).length() < 1e-12, "{up}");
+            assert!((r.determinant() - 1.0).abs() < 1e-12, "{up}");
+            assert_eq!(up.to_string().parse::<UpAxis>().unwrap(), up);
+        }
+    }
+
+    #[test]
+    fn placement_rests_centres_and_scales() {
+        let raw = RawMesh {
+            positions: vec![DVec3::new(1.0, 2.0, 3.0), DVec3::new(3.0, 6.0, 4.0), DVec3::new(2.0, 2.0, 5.0)],
+            faces: vec![vec![0, 1, 2]],
+            ..RawMesh::default()
+        };
+        let (m, _) = WireMesh::try_new(raw).unwrap();
+        let opts = PlaceOptions { up: UpAxis::PosY, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: Some(80.0) };
+        let (p, info) = place(&m, &opts).unwrap();
+        let (lo, hi) = p.bbox();
+        assert!(lo.z.abs() < 1e-12);
+        assert!((hi.z - 80.0).abs() < 1e-9);
+        assert!((lo.x + hi.x).abs() < 1e-9 && (lo.y + hi.y).abs() < 1e-9);
+        assert!((info.scale - 20.0).abs() < 1e-12);
+        let plat = platform_vertices(&p, 0.1);
+        assert_eq!(plat.iter().filter(|b| **b).count(), 2);
+    }
+}

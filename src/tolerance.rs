@@ -1,0 +1,34 @@
+//! Every numeric tolerance of wireplan in one place. Holds constants only; no logic.
+//!
+//! Lengths are millimetres in the printing frame, angles radians unless the name says
+//! degrees. The planner side (`geom`, `collide`) is *conservative*: touching counts as a
+//! collision. The checking side (`check`) *forgives* grazing contact by
+//! [`CHECK_GRAZE_MM`] / [`CHECK_GRAZE_DEG`], so that an exact planner always passes its own
+//! check and a wrong one does not.
+
+/// Relative tolerance for welding vertices: two positions closer than this times the
+/// bounding-box diagonal become one vertex.
+pub const WELD_RELATIVE: f64 = 1e-7;
+
+/// Faces whose area is below this times the squared bounding-box diagonal are degenerate.
+pub const DEGENERATE_AREA_RELATIVE: f64 = 1e-12;
+
+/// Geometric slack (mm) used by the collision kernels when deciding whether a candidate
+/// point lies in a closed set. Positive slack makes the planner more conservative.
+pub const KERNEL_SLACK_MM: f64 = 1e-7;
+
+/// Slack below the platform plane (mm) that still counts as "on" the platform for the
+/// nozzle-versus-platform test.
+pub const PLATFORM_SLACK_MM: f64 = 1e-6;
+
+/// Grazing contact forgiven by `check`, in millimetres (nozzle shrunk, clearance grown).
+pub const CHECK_GRAZE_MM: f64 = 0.01;
+
+/// Grazing contact forgiven by `check`, in degrees (cone half-angle shrunk).
+pub const CHECK_GRAZE_DEG: f64 = 0.01;
+
+/// A step's orientation must be a unit vector within this.
+pub const UNIT_VECTOR: f64 = 1e-6;
+
+/// Slack (degrees) allowed on the tilt limit when checking a schedule.
+pub const TILT_SLACK_DEG: f64 = 1e-6;
