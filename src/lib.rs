@@ -27,6 +27,7 @@
 #![warn(missing_docs)]
 
 mod error;
+pub mod geom;
 pub mod io;
 pub mod mesh;
 pub mod place;

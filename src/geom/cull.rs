@@ -1,0 +1,192 @@
+//! Culling bounds that decide whole ranges of orientations at once: how far (in angle)
+//! from ω the nozzle can reach at a given distance, the cone of directions of a
+//! parallelogram, and an index of D that lists the orientations inside a cap. Every
+//! bound here is an outer bound: it may keep an orientation that turns out free, never
+//! drop one that collides.
+
+use glam::DVec3;
+
+use super::NozzleShape;
+
+/// Largest angle between ω and any nozzle point outside the clearance ball at distance at
+/// least `rho` from the tip; `None` when no nozzle point is that far.
+///
+/// Cone points lie within the half-angle α and no farther than L / cos α; head points
+/// `(r, z)` with r ≤ R, z ≥ L are at angle atan(r / z), largest for r = R and the
+/// smallest z allowed by |y| ≥ ρ.
+pub fn angular_reach(shape: &NozzleShape, rho: f64) -> Option<f64> {
+    let rho = rho.max(shape.clearance);
+    let l = shape.cone_len;
+    let top = l + shape.head_height;
+    let r = shape.head_radius;
+    let mut best: Option<f64> = None;
+    if rho <= l / shape.cos_a {
+        best = Some(shape.half_angle);
+    }
+    if rho * rho <= top * top + r * r {
+        let z = l.max((rho * rho - r * r).max(0.0).sqrt()).min(top);
+        let a = (r / z).atan();
+        best = Some(best.map_or(a, |b: f64| b.max(a)));
+    }
+    best
+}
+
+/// A circular cone of directions from the origin containing a set of points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DirectionCone {
+    /// Unit axis.
+    pub axis: DVec3,
+    /// Half-angle, radians (π: every direction).
+    pub half_angle: f64,
+}
+
+impl DirectionCone {
+    /// A cone containing the convex hull of `corners` (seen from the origin), valid when
+    /// the hull stays away from the origin; otherwise the whole sphere.
+    pub fn of_points(corners: &[DVec3]) -> DirectionCone {
+        let all = DirectionCone { axis: DVec3::Z, half_angle: std::f64::consts::PI };
+        let mut sum = DVec3::ZERO;
+        for c in corners {
+            let l = c.length();
+            if l < 1e-9 {
+                return all;
+            }
+            sum += *c / l;
+        }
+        let sl = sum.length();
+        if sl < 1e-9 {
+            return all;
+        }
+        let axis = sum / sl;
+        let mut min_cos: f64 = 1.0;
+        for c in corners {
+            min_cos = min_cos.min(axis.dot(*c) / c.length());
+        }
+        // A circular cone of half-angle below 90° is convex, so it holds the hull of the
+        // corners when it holds the corners.
+        if min_cos <= 1e-6 {
+            return all;
+        }
+        DirectionCone { axis, half_angle: min_cos.clamp(-1.0, 1.0).acos() }
+    }
+}
+
+/// Orientation ids sorted by angle from the centres of a cube map's cells, so the
+/// orientations inside any cap are a prefix of one list.
+#[derive(Debug, Clone)]
+pub struct DirIndex {
+    grid: usize,
+    /// Per cell: (angle from the cell centre, orientation id), ascending.
+    lists: Vec<Vec<(f32, u16)>>,
+    /// Per cell: angular radius of the cell (centre to farthest corner), radians.
+    radius: Vec<f64>,
+}
+
+impl DirIndex {
+    /// Indexes `dirs` on a cube map of `grid × grid` cells per face.
+    pub fn new(dirs: &[DVec3], grid: usize) -> DirIndex {
+        let grid = grid.max(1);
+        let mut lists = Vec::with_capacity(6 * grid * grid);
+        let mut radius = Vec::with_capacity(6 * grid * grid);
+        for face in 0..6 {
+            for i in 0..grid {
+                for j in 0..grid {
+                    let centre = cell_point(face, (i as f64 + 0.5) / grid as f64, (j as f64 + 0.5) / grid as f64);
+                    let mut r: f64 = 0.0;
+                    for (di, dj) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+                        let corner = cell_point(face, (i as f64 + di) / grid as f64, (j as f64 + dj) / grid as f64);
+                        r = r.max(centre.dot(corner).clamp(-1.0, 1.0).acos());
+                    }
+                    let mut list: Vec<(f32, u16)> =
+                        dirs.iter().enumerate().map(|(k, d)| (centre.dot(*d).clamp(-1.0, 1.0).acos() as f32, k as u16)).collect();
+                    list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                    lists.push(list);
+                    radius.push(r + 1e-6);
+                }
+            }
+        }
+        DirIndex { grid, lists, radius }
+    }
+
+    /// Orientation ids within `angle` radians of `axis` (a superset: ids up to the cell's
+    /// radius farther may be included), in no particular order.
+    pub fn within(&self, axis: DVec3, angle: f64) -> impl Iterator<Item = usize> + '_ {
+        let cell = self.cell_of(axis);
+        let limit = (angle + self.radius[cell] + 1e-6) as f32;
+        self.lists[cell].iter().take_while(move |(a, _)| *a <= limit).map(|(_, k)| *k as usize)
+    }
+
+    fn cell_of(&self, d: DVec3) -> usize {
+        let a = d.abs();
+        let (face, u, v) = if a.x >= a.y && a.x >= a.z {
+            if d.x > 0.0 { (0, -d.z / a.x, d.y / a.x) } else { (1, d.z / a.x, d.y / a.x) }
+        } else if a.y >= a.z {
+            if d.y > 0.0 { (2, d.x / a.y, -d.z / a.y) } else { (3, d.x / a.y, d.z / a.y) }
+        } else if d.z > 0.0 {
+            (4, d.x / a.z, d.y / a.z)
+        } else {
+            (5, -d.x / a.z, d.y / a.z)
+        };
+        let g = self.grid as f64;
+        let i = (((u + 1.0) * 0.5 * g) as usize).min(self.grid - 1);
+        let j = (((v + 1.0) * 0.5 * g) as usize).min(self.grid - 1);
+        (face * self.grid + i) * self.grid + j
+    }
+}
+
+/// Unit direction of the cube-map point at face coordinates `(s, t)` in [0, 1]².
+fn cell_point(face: usize, s: f64, t: f64) -> DVec3 {
+    let u = 2.0 * s - 1.0;
+    let v = 2.0 * t - 1.0;
+    let p = match face {
+        0 => DVec3::new(1.0, v, -u),
+        1 => DVec3::new(-1.0, v, u),
+        2 => DVec3::new(u, 1.0, -v),
+        3 => DVec3::new(u, -1.0, v),
+        4 => DVec3::new(u, v, 1.0),
+        _ => DVec3::new(-u, v, -1.0),
+    };
+    p.normalize()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::printer::Printer;
+
+    #[test]
+    fn index_returns_every_direction_inside_a_cap() {
+        let d = Printer::default().orientations();
+        let idx = DirIndex::new(d.dirs(), 16);
+        let mut seed = 5u64;
+        for _ in 0..500 {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            let a = (seed >> 20) as f64 / (1u64 << 44) as f64 * std::f64::consts::TAU;
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            let z = (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+            let r = (1.0 - z * z).sqrt();
+            let axis = DVec3::new(r * a.cos(), r * a.sin(), z);
+            let angle = (seed >> 40) as f64 / (1u64 << 24) as f64 * 1.5;
+            let got: std::collections::BTreeSet<usize> = idx.within(axis, angle).collect();
+            for (k, w) in d.dirs().iter().enumerate() {
+                if w.dot(axis).clamp(-1.0, 1.0).acos() <= angle {
+                    assert!(got.contains(&k), "missing {k}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn angular_reach_bounds_the_nozzle() {
+        let sh = NozzleShape::new(&Printer::default().nozzle);
+        assert_eq!(angular_reach(&sh, 0.0), Some(45f64.to_radians().max(sh.half_angle)));
+        // Far away only the head's upper part reaches: atan(15 / sqrt(ρ² − 15²)).
+        let a = angular_reach(&sh, 60.0).unwrap();
+        assert!((a - (15.0f64 / (3375.0f64).sqrt()).atan()).abs() < 1e-12);
+        assert_eq!(angular_reach(&sh, 1000.0), None);
+        let c = DirectionCone::of_points(&[DVec3::new(10.0, 0.0, 0.0), DVec3::new(10.0, 1.0, 0.0)]);
+        assert!(c.half_angle < 0.1);
+        let c = DirectionCone::of_points(&[DVec3::new(1.0, 0.0, 0.0), DVec3::new(-1.0, 0.0, 0.0)]);
+        assert_eq!(c.half_angle, std::f64::consts::PI);
+    }
+}
