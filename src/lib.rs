@@ -26,6 +26,7 @@
 
 #![warn(missing_docs)]
 
+pub mod collide;
 mod error;
 pub mod geom;
 pub mod io;

@@ -54,6 +54,16 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// Build the collision graph and print its statistics.
+    Collide {
+        #[command(flatten)]
+        input: InputArgs,
+        #[command(flatten)]
+        method: MethodArgs,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print a printer profile (TOML).
     Printer {
         /// Print the built-in default profile.
@@ -89,6 +99,63 @@ struct InputArgs {
     /// Refuse meshes with more vertices than this.
     #[arg(long, value_name = "N", default_value_t = 5_000_000)]
     max_vertices: usize,
+}
+
+#[derive(Args, Clone)]
+struct MethodArgs {
+    /// Collision detection: `exact` (default) or `sampled` (the paper's method, tip
+    /// sampled along each edge; for comparison).
+    #[arg(long, value_name = "METHOD", default_value = "exact", value_parser = ["exact", "sampled"])]
+    method: String,
+    /// Tip samples per edge for `--method sampled`.
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    samples: usize,
+}
+
+impl MethodArgs {
+    fn method(&self) -> wireplan::collide::Method {
+        match self.method.as_str() {
+            "sampled" => wireplan::collide::Method::Sampled { samples: self.samples.max(2) },
+            _ => wireplan::collide::Method::Exact,
+        }
+    }
+}
+
+/// A progress bar on stderr that shows itself only on a terminal, without `--quiet`,
+/// and only once the work has taken more than a second.
+struct Progress {
+    bar: indicatif::ProgressBar,
+    start: std::time::Instant,
+    enabled: bool,
+    shown: std::sync::atomic::AtomicBool,
+}
+
+impl Progress {
+    fn new(label: &'static str, quiet: bool) -> Progress {
+        use std::io::IsTerminal;
+        let bar = indicatif::ProgressBar::hidden();
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} ({eta} left)")
+                .expect("static template")
+                .progress_chars("=> "),
+        );
+        bar.set_prefix(label);
+        Progress { bar, start: std::time::Instant::now(), enabled: !quiet && std::io::stderr().is_terminal(), shown: false.into() }
+    }
+    fn update(&self, done: usize, total: usize) {
+        if !self.enabled {
+            return;
+        }
+        if !self.shown.load(std::sync::atomic::Ordering::Relaxed) && self.start.elapsed().as_secs_f64() > 1.0 {
+            self.shown.store(true, std::sync::atomic::Ordering::Relaxed);
+            self.bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+        self.bar.set_length(total as u64);
+        self.bar.set_position(done as u64);
+    }
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
 }
 
 /// A mesh read, validated and placed, with where it came from.
@@ -182,6 +249,36 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let _ = output;
             anyhow::bail!("{}: read and placed ({} edges); the planner is not built yet", l.name, l.mesh.edges().len())
         }
+        Command::Collide { input, method, json } => {
+            let l = load(&input)?;
+            let dirs = l.printer.orientations();
+            let progress = Progress::new("collision graph", input.quiet);
+            let update = |d: usize, t: usize| progress.update(d, t);
+            let opts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: None };
+            let g = wireplan::collide::collide(&l.mesh, &l.printer, &dirs, &opts)?;
+            progress.finish();
+            let st = g.stats();
+            if json {
+                let mut v = serde_json::to_value(st)?;
+                v["file"] = json!(l.name);
+                v["peak_memory_bytes"] = json!(peak_memory_bytes());
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            } else {
+                println!("{}: collision graph ({})", l.name, st.method);
+                println!("  nodes                     {}", st.nodes);
+                println!("  orientations              {}", st.orientations);
+                println!("  pairs considered          {}", st.pairs_considered);
+                println!("  orientation tests         {}", st.orientation_tests);
+                println!("  arcs                      {}", st.arcs);
+                println!("  mean orientations / arc   {:.1}", st.mean_orientations_per_arc);
+                println!("  closed in empty graph     {}", st.closed_in_empty_graph);
+                println!("  time                      {:.1} ms", st.millis);
+                if let Some(p) = peak_memory_bytes() {
+                    println!("  peak memory               {:.1} MiB", p as f64 / (1 << 20) as f64);
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Printer { default: _, check } => {
             let p = match check {
                 Some(path) => {
@@ -194,6 +291,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// Peak resident memory of this process (Linux `VmHWM`), bytes.
+fn peak_memory_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }
 
 fn main() -> ExitCode {

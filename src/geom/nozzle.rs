@@ -65,6 +65,19 @@ impl NozzleShape {
         let cone_rim = self.cone_len / self.cos_a;
         (top * top + self.head_radius * self.head_radius).sqrt().max(cone_rim)
     }
+    /// Whether world vector `y` (from the tip) is in the closed nozzle along unit `w`,
+    /// beyond the clearance, given `yy = |y|²`. One dot product: the culling's inner test.
+    #[inline]
+    pub fn contains_along(&self, w: DVec3, y: DVec3, yy: f64) -> bool {
+        let a = w.dot(y);
+        let r2 = (yy - a * a).max(0.0);
+        let l = self.cone_len;
+        if a >= l && a <= l + self.head_height {
+            return r2 <= self.head_radius * self.head_radius;
+        }
+        a >= 0.0 && a <= l && yy >= self.clearance * self.clearance && r2 <= self.tan_a * self.tan_a * a * a
+    }
+
     /// Whether local point `y` (nozzle frame) is in the closed nozzle, beyond the clearance.
     #[inline]
     pub fn contains_local(&self, y: DVec3) -> bool {
@@ -177,13 +190,12 @@ fn head_hits(shape: &NozzleShape, poly: &Poly, zmin: f64, zmax: f64) -> bool {
     let s = KERNEL_SLACK_MM;
     let l = shape.cone_len;
     let top = l + shape.head_height;
-    let p = if zmin >= l && zmax <= top { *poly } else { poly.clip_z(l - s, top + s) };
-    if p.n == 0 {
-        return false;
-    }
     let r = shape.head_radius + s;
-    let pts: Vec2s = Vec2s::from_poly(&p);
-    pts.distance_to_origin_at_most(r)
+    if zmin >= l && zmax <= top {
+        return Vec2s::from_poly(poly).distance_to_origin_at_most(r);
+    }
+    let p = poly.clip_z(l - s, top + s);
+    p.n > 0 && Vec2s::from_poly(&p).distance_to_origin_at_most(r)
 }
 
 /// Up to 8 points in the xy-plane.
@@ -247,7 +259,13 @@ impl Vec2s {
 fn cone_hits(shape: &NozzleShape, poly: &Poly, zmin: f64, zmax: f64) -> bool {
     let s = KERNEL_SLACK_MM;
     let l = shape.cone_len;
-    let p = if zmin >= 0.0 && zmax <= l { *poly } else { poly.clip_z(-s, l + s) };
+    let clipped;
+    let p = if zmin >= 0.0 && zmax <= l {
+        poly
+    } else {
+        clipped = poly.clip_z(-s, l + s);
+        &clipped
+    };
     if p.n == 0 {
         return false;
     }
@@ -333,7 +351,7 @@ fn cone_hits(shape: &NozzleShape, poly: &Poly, zmin: f64, zmax: f64) -> bool {
         if !y.is_finite() || y.z < -s || y.z > l + s || (y.z / shape.cos_a).powi(2) < c2 {
             continue;
         }
-        if in_convex_polygon(&p, n, y) {
+        if in_convex_polygon(p, n, y) {
             return true;
         }
     }

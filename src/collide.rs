@@ -1,0 +1,518 @@
+//! Builds the collision graph of section 4.1: a node per mesh edge, an arc (a, b) with
+//! R_c(a, b) = the orientations in which printing a after b collides, and per node the
+//! self sets S_c^1, S_c^2 and the platform set. Knows no file formats, orders nothing.
+//!
+//! Orientation sets are bitsets over D stored in flat `u64` words (one allocation for
+//! all arcs: a graph can hold millions of arcs, and a `FixedBitSet` per arc would double
+//! the memory). The broad phase is a BVH (`obvhs`) over edge bounding boxes grown by the
+//! nozzle's reach; orientation culling keeps, per pair, only the orientations within the
+//! nozzle's angular reach of the pair's cone of directions ([`crate::geom::DirIndex`]).
+//! Pairs run in parallel over nodes with `rayon`; results are collected in node order, so
+//! the graph is the same on any number of threads.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
+
+use glam::{DVec3, Vec3A};
+use obvhs::aabb::Aabb;
+use obvhs::ploc::{PlocBuilder, PlocSearchDistance, SortPrecision};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::geom::{self, DirFrame, DirIndex, DirectionCone, NozzleShape};
+use crate::mesh::{EdgeId, WireMesh};
+use crate::printer::{Orientations, Printer};
+
+/// How collisions are detected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Exact in the tip position and the point on the other edge (the default).
+    Exact,
+    /// The paper's method: the tip sampled at `samples` points along each edge.
+    Sampled {
+        /// Tip positions per edge (at least 2: the endpoints).
+        samples: usize,
+    },
+}
+
+/// Options for [`collide`].
+#[derive(Clone, Copy, Default)]
+pub struct CollideOptions<'a> {
+    /// `None` means [`Method::Exact`].
+    pub method: Option<Method>,
+    /// Called now and then with (nodes done, nodes in all), from any thread.
+    pub progress: Option<&'a (dyn Fn(usize, usize) + Sync)>,
+    /// Set to stop early with [`CollideError::Interrupted`].
+    pub cancel: Option<&'a AtomicBool>,
+}
+
+/// Why the graph was not built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CollideError {
+    /// The cancel flag was raised.
+    #[error("interrupted while building the collision graph")]
+    Interrupted,
+}
+
+/// Figures about a build, as `wireplan collide --json` prints them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CollideStats {
+    /// `exact` or `sampled-N`.
+    pub method: String,
+    /// Nodes (mesh edges).
+    pub nodes: usize,
+    /// Orientations in D.
+    pub orientations: usize,
+    /// Ordered pairs (a, b) that survived the broad phase.
+    pub pairs_considered: u64,
+    /// Pair-orientation kernel evaluations after culling.
+    pub orientation_tests: u64,
+    /// Arcs (pairs with a non-empty R_c).
+    pub arcs: usize,
+    /// Mean |R_c| over arcs.
+    pub mean_orientations_per_arc: f64,
+    /// Nodes with no open orientation even in the empty graph (self and platform sets
+    /// cover D from both ends): they can never be printed.
+    pub closed_in_empty_graph: usize,
+    /// Wall time, milliseconds (not written into schedules unless asked).
+    pub millis: f64,
+    /// Bytes held by the graph's arrays.
+    pub graph_bytes: usize,
+}
+
+/// The collision graph. Node ids are [`EdgeId`]s; arc ids index the arc arrays.
+#[derive(Debug, Clone)]
+pub struct CollisionGraph {
+    dirs: usize,
+    words: usize,
+    out_start: Vec<u32>,
+    arc_source: Vec<u32>,
+    arc_target: Vec<u32>,
+    arc_bits: Vec<u64>,
+    in_start: Vec<u32>,
+    in_arcs: Vec<u32>,
+    self_bits: Vec<u64>,
+    platform_bits: Vec<u64>,
+    stats: CollideStats,
+}
+
+/// An arc id.
+pub type ArcId = usize;
+
+impl CollisionGraph {
+    /// Number of nodes.
+    pub fn nodes(&self) -> usize {
+        self.out_start.len() - 1
+    }
+    /// Number of orientations in D.
+    pub fn dirs(&self) -> usize {
+        self.dirs
+    }
+    /// `u64` words per orientation set.
+    pub fn words(&self) -> usize {
+        self.words
+    }
+    /// Number of arcs.
+    pub fn arcs(&self) -> usize {
+        self.arc_target.len()
+    }
+    /// Outgoing arcs of `a` as (arc, b): printing a after b collides in R_c(arc). Sorted by b.
+    pub fn out_arcs(&self, a: EdgeId) -> impl Iterator<Item = (ArcId, EdgeId)> + '_ {
+        let (s, e) = (self.out_start[a] as usize, self.out_start[a + 1] as usize);
+        (s..e).map(move |k| (k, self.arc_target[k] as usize))
+    }
+    /// Incoming arcs of `b` as (arc, a). Sorted by a.
+    pub fn in_arcs(&self, b: EdgeId) -> impl Iterator<Item = (ArcId, EdgeId)> + '_ {
+        let (s, e) = (self.in_start[b] as usize, self.in_start[b + 1] as usize);
+        self.in_arcs[s..e].iter().map(move |&k| (k as usize, self.arc_source[k as usize] as usize))
+    }
+    /// Source and target of an arc.
+    pub fn arc_ends(&self, arc: ArcId) -> (EdgeId, EdgeId) {
+        (self.arc_source[arc] as usize, self.arc_target[arc] as usize)
+    }
+    /// R_c of an arc as bitset words.
+    pub fn arc_set(&self, arc: ArcId) -> &[u64] {
+        &self.arc_bits[arc * self.words..(arc + 1) * self.words]
+    }
+    /// The arc from a to b, if any.
+    pub fn find_arc(&self, a: EdgeId, b: EdgeId) -> Option<ArcId> {
+        let (s, e) = (self.out_start[a] as usize, self.out_start[a + 1] as usize);
+        self.arc_target[s..e].binary_search(&(b as u32)).ok().map(|k| s + k)
+    }
+    /// S_c^i of node `e` (`end` 0: drawn from `edges[e][0]`, 1: from `edges[e][1]`).
+    pub fn self_set(&self, e: EdgeId, end: usize) -> &[u64] {
+        let at = (2 * e + end) * self.words;
+        &self.self_bits[at..at + self.words]
+    }
+    /// Orientations in which printing `e` takes the nozzle below the platform.
+    pub fn platform_set(&self, e: EdgeId) -> &[u64] {
+        &self.platform_bits[e * self.words..(e + 1) * self.words]
+    }
+    /// Figures about the build.
+    pub fn stats(&self) -> &CollideStats {
+        &self.stats
+    }
+}
+
+/// Number of set bits.
+pub fn count_bits(words: &[u64]) -> usize {
+    words.iter().map(|w| w.count_ones() as usize).sum()
+}
+
+/// Builds the collision graph of `mesh` (already placed) for `printer`'s nozzle over `dirs`.
+///
+/// # Errors
+/// [`CollideError::Interrupted`] when the cancel flag is raised.
+pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &CollideOptions<'_>) -> Result<CollisionGraph, CollideError> {
+    let start = Instant::now();
+    let method = opts.method.unwrap_or(Method::Exact);
+    let shape = NozzleShape::new(&printer.nozzle);
+    let nd = dirs.len();
+    let words = nd.div_ceil(64);
+    let frames: Vec<DirFrame> = dirs.dirs().iter().map(|w| DirFrame::new(*w)).collect();
+    let index = DirIndex::new(dirs.dirs(), 16);
+    let n = mesh.edges().len();
+    let reach = shape.reach();
+
+    // Broad phase: BVH over edge boxes.
+    let boxes: Vec<Aabb> = (0..n)
+        .map(|e| {
+            let (p, q) = mesh.segment(e);
+            let lo = p.min(q).as_vec3();
+            let hi = p.max(q).as_vec3();
+            Aabb::new(Vec3A::from(lo), Vec3A::from(hi))
+        })
+        .collect();
+    let indices: Vec<u32> = (0..n as u32).collect();
+    let bvh = PlocBuilder::new().build(PlocSearchDistance::Minimum, &boxes, indices, SortPrecision::U64, 1);
+
+    let done = AtomicUsize::new(0);
+    let step = (n / 100).max(1);
+    let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+
+    struct NodeOut {
+        arcs: Vec<(u32, Vec<u64>)>,
+        self_bits: Vec<u64>,
+        platform: Vec<u64>,
+        pairs: u64,
+        tests: u64,
+    }
+
+    let per_node: Vec<Option<NodeOut>> = (0..n)
+        .into_par_iter()
+        .map(|a| {
+            if cancelled() {
+                return None;
+            }
+            let (a0, a1) = mesh.segment(a);
+            let mut out = NodeOut { arcs: Vec::new(), self_bits: vec![0; 2 * words], platform: vec![0; words], pairs: 0, tests: 0 };
+            // Self and platform sets.
+            let low = a0.z.min(a1.z);
+            for (k, f) in frames.iter().enumerate() {
+                if geom::self_collides_nozzle_segment(&shape, f, a0, a1) {
+                    out.self_bits[k / 64] |= 1 << (k % 64);
+                }
+                if geom::self_collides_nozzle_segment(&shape, f, a1, a0) {
+                    out.self_bits[words + k / 64] |= 1 << (k % 64);
+                }
+                if geom::collides_nozzle_platform(&shape, f.w, low) {
+                    out.platform[k / 64] |= 1 << (k % 64);
+                }
+            }
+            // Candidate partners.
+            let r = reach as f32;
+            let grow = Vec3A::splat(r);
+            let query = Aabb::new(boxes[a].min - grow, boxes[a].max + grow);
+            let mut partners: Vec<u32> = Vec::new();
+            bvh.aabb_traverse(query, |bvh, node| {
+                let node = &bvh.nodes[node as usize];
+                let first = node.first_index as usize;
+                for i in first..first + node.prim_count as usize {
+                    partners.push(bvh.primitive_indices[i]);
+                }
+                true
+            });
+            partners.sort_unstable();
+            let mut bits = vec![0u64; words];
+            for &b in &partners {
+                let b = b as usize;
+                if b == a {
+                    continue;
+                }
+                let (b0, b1) = mesh.segment(b);
+                let d = geom::distance_segment_segment(a0, a1, b0, b1);
+                if d > reach {
+                    continue;
+                }
+                out.pairs += 1;
+                bits.iter_mut().for_each(|w| *w = 0);
+                let mut any = false;
+                match method {
+                    Method::Exact => {
+                        let Some(spread) = geom::angular_reach(&shape, d) else { continue };
+                        let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
+                        let cone = DirectionCone::of_points(&corners);
+                        let limit = spread + cone.half_angle;
+                        let cos_limit = if limit >= std::f64::consts::PI { -2.0 } else { limit.cos() };
+                        // Inner test: points of P inside the nozzle decide a hit with one
+                        // dot product each; the kernel decides the rest.
+                        let probes = [corners[0], corners[1], corners[2], corners[3], (corners[0] + corners[2]) * 0.5];
+                        let probe_len = probes.map(|y| y.length_squared());
+                        // Outer test: P lies in the ball (centre, spread) and the nozzle in
+                        // the cylinder of radius r_max about its axis, axial 0 ..= top.
+                        let centre = probes[4];
+                        let spread_p = corners.iter().map(|c| c.distance(centre)).fold(0.0f64, f64::max);
+                        let r_out = shape.head_radius.max(shape.tan_a * shape.cone_len) + spread_p;
+                        let top = shape.cone_len + shape.head_height;
+                        let mut test = |k: usize| {
+                            let w = dirs.dirs()[k];
+                            if w.dot(cone.axis) < cos_limit {
+                                return;
+                            }
+                            let ax = w.dot(centre);
+                            if ax + spread_p < 0.0 || ax - spread_p > top || (probe_len[4] - ax * ax) > r_out * r_out {
+                                return;
+                            }
+                            out.tests += 1;
+                            let hit = probes.iter().zip(&probe_len).any(|(y, yy)| shape.contains_along(w, *y, *yy))
+                                || geom::collides_swept_nozzle_segment(&shape, &frames[k], a0, a1, b0, b1);
+                            if hit {
+                                bits[k / 64] |= 1 << (k % 64);
+                                any = true;
+                            }
+                        };
+                        if limit >= std::f64::consts::PI {
+                            (0..nd).for_each(&mut test);
+                        } else {
+                            index.within(cone.axis, limit).for_each(&mut test);
+                        }
+                    }
+                    Method::Sampled { samples } => {
+                        let m = samples.max(2);
+                        for (k, f) in frames.iter().enumerate() {
+                            out.tests += 1;
+                            let hit = (0..m).any(|i| {
+                                let tip = a0 + (a1 - a0) * (i as f64 / (m - 1) as f64);
+                                geom::collides_nozzle_segment(&shape, f, tip, b0, b1)
+                            });
+                            if hit {
+                                bits[k / 64] |= 1 << (k % 64);
+                                any = true;
+                            }
+                        }
+                    }
+                }
+                if any {
+                    out.arcs.push((b as u32, bits.clone()));
+                }
+            }
+            let c = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if let Some(p) = opts.progress {
+                if c % step == 0 || c == n {
+                    p(c, n);
+                }
+            }
+            Some(out)
+        })
+        .collect();
+
+    if cancelled() || per_node.iter().any(Option::is_none) {
+        return Err(CollideError::Interrupted);
+    }
+    let per_node: Vec<NodeOut> = per_node.into_iter().flatten().collect();
+
+    let total_arcs: usize = per_node.iter().map(|o| o.arcs.len()).sum();
+    let mut out_start = Vec::with_capacity(n + 1);
+    let mut arc_source = Vec::with_capacity(total_arcs);
+    let mut arc_target = Vec::with_capacity(total_arcs);
+    let mut arc_bits = Vec::with_capacity(total_arcs * words);
+    let mut self_bits = Vec::with_capacity(2 * n * words);
+    let mut platform_bits = Vec::with_capacity(n * words);
+    let (mut pairs, mut tests) = (0u64, 0u64);
+    out_start.push(0u32);
+    for (a, o) in per_node.into_iter().enumerate() {
+        for (b, bits) in o.arcs {
+            arc_source.push(a as u32);
+            arc_target.push(b);
+            arc_bits.extend_from_slice(&bits);
+        }
+        out_start.push(arc_target.len() as u32);
+        self_bits.extend_from_slice(&o.self_bits);
+        platform_bits.extend_from_slice(&o.platform);
+        pairs += o.pairs;
+        tests += o.tests;
+    }
+    // Incoming arcs, grouped by target, sources ascending (arc ids ascend with source).
+    let mut in_count = vec![0u32; n + 1];
+    for &b in &arc_target {
+        in_count[b as usize + 1] += 1;
+    }
+    for i in 0..n {
+        in_count[i + 1] += in_count[i];
+    }
+    let in_start = in_count.clone();
+    let mut fill = in_count;
+    let mut in_arcs = vec![0u32; total_arcs];
+    for (k, &b) in arc_target.iter().enumerate() {
+        in_arcs[fill[b as usize] as usize] = k as u32;
+        fill[b as usize] += 1;
+    }
+
+    let total_bits: usize = arc_bits.iter().map(|w| w.count_ones() as usize).sum();
+    let full = full_set(nd);
+    let mut closed = 0;
+    for e in 0..n {
+        let p = &platform_bits[e * words..(e + 1) * words];
+        let s1 = &self_bits[2 * e * words..(2 * e + 1) * words];
+        let s2 = &self_bits[(2 * e + 1) * words..(2 * e + 2) * words];
+        let covered = |s: &[u64]| s.iter().zip(p).zip(&full).all(|((a, b), f)| (a | b) & f == *f);
+        if covered(s1) && covered(s2) {
+            closed += 1;
+        }
+    }
+    let graph_bytes = 4 * (out_start.len() + arc_source.len() + arc_target.len() + in_start.len() + in_arcs.len())
+        + 8 * (arc_bits.len() + self_bits.len() + platform_bits.len());
+    let stats = CollideStats {
+        method: match method {
+            Method::Exact => "exact".to_string(),
+            Method::Sampled { samples } => format!("sampled-{}", samples.max(2)),
+        },
+        nodes: n,
+        orientations: nd,
+        pairs_considered: pairs,
+        orientation_tests: tests,
+        arcs: total_arcs,
+        mean_orientations_per_arc: if total_arcs > 0 { total_bits as f64 / total_arcs as f64 } else { 0.0 },
+        closed_in_empty_graph: closed,
+        millis: start.elapsed().as_secs_f64() * 1000.0,
+        graph_bytes,
+    };
+    Ok(CollisionGraph { dirs: nd, words, out_start, arc_source, arc_target, arc_bits, in_start, in_arcs, self_bits, platform_bits, stats })
+}
+
+/// The bitset with every one of `n` orientations set.
+pub fn full_set(n: usize) -> Vec<u64> {
+    let words = n.div_ceil(64);
+    let mut v = vec![u64::MAX; words];
+    if n % 64 != 0 {
+        v[words - 1] = (1u64 << (n % 64)) - 1;
+    }
+    v
+}
+
+/// Convenience for tests and tools: does printing `a` after `b` collide in orientation `w`?
+/// (Exact kernel, no graph.)
+pub fn pair_collides(mesh: &WireMesh, printer: &Printer, a: EdgeId, b: EdgeId, w: DVec3) -> bool {
+    let shape = NozzleShape::new(&printer.nozzle);
+    let (a0, a1) = mesh.segment(a);
+    let (b0, b1) = mesh.segment(b);
+    geom::collides_swept_nozzle_segment(&shape, &DirFrame::new(w), a0, a1, b0, b1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::RawMesh;
+    use crate::place::{place, PlaceOptions, UpAxis};
+
+    pub(crate) fn grid_mesh(nx: usize, ny: usize, size: f64, bump: f64) -> WireMesh {
+        let mut positions = Vec::new();
+        for j in 0..=ny {
+            for i in 0..=nx {
+                let x = i as f64 * size;
+                let y = j as f64 * size;
+                let z = bump * ((i * 7 + j * 3) % 5) as f64;
+                positions.push(DVec3::new(x, y, z + 5.0 * (i as f64)));
+            }
+        }
+        let mut faces = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                let v = |i: usize, j: usize| j * (nx + 1) + i;
+                faces.push(vec![v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1)]);
+            }
+        }
+        let (m, _) = WireMesh::try_new(RawMesh { positions, faces, ..RawMesh::default() }).unwrap();
+        let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: glam::DMat3::IDENTITY, unit_mm: 1.0, height_mm: None };
+        place(&m, &opts).unwrap().0
+    }
+
+    #[test]
+    fn culled_exact_graph_equals_unculled_exact() {
+        // Culling must never drop a collision: compare with every pair × orientation.
+        let mesh = grid_mesh(5, 4, 6.0, 1.5);
+        let p = Printer { orientation_count: 120, ..Printer::default() };
+        let d = p.orientations();
+        let g = collide(&mesh, &p, &d, &CollideOptions::default()).unwrap();
+        let shape = NozzleShape::new(&p.nozzle);
+        let frames: Vec<DirFrame> = d.dirs().iter().map(|w| DirFrame::new(*w)).collect();
+        let n = mesh.edges().len();
+        let mut arcs = 0;
+        for a in 0..n {
+            for b in 0..n {
+                if a == b {
+                    continue;
+                }
+                let (a0, a1) = mesh.segment(a);
+                let (b0, b1) = mesh.segment(b);
+                let mut set = vec![0u64; g.words()];
+                for (k, f) in frames.iter().enumerate() {
+                    if geom::collides_swept_nozzle_segment(&shape, f, a0, a1, b0, b1) {
+                        set[k / 64] |= 1 << (k % 64);
+                    }
+                }
+                match g.find_arc(a, b) {
+                    Some(arc) => {
+                        arcs += 1;
+                        assert_eq!(g.arc_set(arc), &set[..], "arc {a}->{b}");
+                    }
+                    None => assert!(set.iter().all(|w| *w == 0), "missing arc {a}->{b}"),
+                }
+            }
+        }
+        assert_eq!(arcs, g.arcs());
+        assert!(g.arcs() > 0);
+        // In-arcs mirror out-arcs.
+        for b in 0..n {
+            for (arc, a) in g.in_arcs(b) {
+                assert_eq!(g.arc_ends(arc), (a, b));
+            }
+        }
+    }
+
+    #[test]
+    fn exact_is_a_superset_of_sampled_and_deterministic_across_threads() {
+        let mesh = grid_mesh(6, 5, 5.0, 2.0);
+        let p = Printer::default();
+        let d = p.orientations();
+        let exact = collide(&mesh, &p, &d, &CollideOptions::default()).unwrap();
+        let sampled = collide(&mesh, &p, &d, &CollideOptions { method: Some(Method::Sampled { samples: 3 }), ..Default::default() }).unwrap();
+        let mut strictly_more = 0;
+        for arc in 0..sampled.arcs() {
+            let (a, b) = sampled.arc_ends(arc);
+            let e = exact.find_arc(a, b).expect("exact misses an arc the sampled mode found");
+            for (x, s) in exact.arc_set(e).iter().zip(sampled.arc_set(arc)) {
+                assert_eq!(x & s, *s, "arc {a}->{b}: sampled bit not in exact set");
+                strictly_more += (x & !s).count_ones();
+            }
+        }
+        assert!(strictly_more > 0, "sampling should miss some collisions on this grid");
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let g1 = one.install(|| collide(&mesh, &p, &d, &CollideOptions::default()).unwrap());
+        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let g2 = two.install(|| collide(&mesh, &p, &d, &CollideOptions::default()).unwrap());
+        assert_eq!(g1.arc_bits, g2.arc_bits);
+        assert_eq!(g1.arc_target, g2.arc_target);
+        assert_eq!(g1.self_bits, exact.self_bits);
+    }
+
+    #[test]
+    fn cancel_stops_the_build() {
+        let mesh = grid_mesh(4, 4, 5.0, 1.0);
+        let flag = AtomicBool::new(true);
+        let p = Printer::default();
+        let r = collide(&mesh, &p, &p.orientations(), &CollideOptions { cancel: Some(&flag), ..Default::default() });
+        assert_eq!(r.unwrap_err(), CollideError::Interrupted);
+    }
+}
