@@ -167,7 +167,7 @@ pub fn count_bits(words: &[u64]) -> usize {
 pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &CollideOptions<'_>) -> Result<CollisionGraph, CollideError> {
     let start = Instant::now();
     let method = opts.method.unwrap_or(Method::Exact);
-    let shape = NozzleShape::new(&printer.nozzle);
+    let shape = NozzleShape::planning(&printer.nozzle);
     let nd = dirs.len();
     let words = nd.div_ceil(64);
     let frames: Vec<DirFrame> = dirs.dirs().iter().map(|w| DirFrame::new(*w)).collect();
@@ -264,7 +264,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         let centre = probes[4];
                         let spread_p = corners.iter().map(|c| c.distance(centre)).fold(0.0f64, f64::max);
                         let r_out = shape.head_radius.max(shape.tan_a * shape.cone_len) + spread_p;
-                        let top = shape.cone_len + shape.head_height;
+                        let top = shape.head_end;
                         let mut test = |k: usize| {
                             let w = dirs.dirs()[k];
                             if w.dot(cone.axis) < cos_limit {
@@ -404,7 +404,7 @@ pub fn full_set(n: usize) -> Vec<u64> {
 /// Convenience for tests and tools: does printing `a` after `b` collide in orientation `w`?
 /// (Exact kernel, no graph.)
 pub fn pair_collides(mesh: &WireMesh, printer: &Printer, a: EdgeId, b: EdgeId, w: DVec3) -> bool {
-    let shape = NozzleShape::new(&printer.nozzle);
+    let shape = NozzleShape::planning(&printer.nozzle);
     let (a0, a1) = mesh.segment(a);
     let (b0, b1) = mesh.segment(b);
     geom::collides_swept_nozzle_segment(&shape, &DirFrame::new(w), a0, a1, b0, b1)
@@ -445,7 +445,7 @@ mod tests {
         let p = Printer { orientation_count: 120, ..Printer::default() };
         let d = p.orientations();
         let g = collide(&mesh, &p, &d, &CollideOptions::default()).unwrap();
-        let shape = NozzleShape::new(&p.nozzle);
+        let shape = NozzleShape::planning(&p.nozzle);
         let frames: Vec<DirFrame> = d.dirs().iter().map(|w| DirFrame::new(*w)).collect();
         let n = mesh.edges().len();
         let mut arcs = 0;

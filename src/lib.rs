@@ -32,6 +32,7 @@ pub mod geom;
 pub mod io;
 pub mod mesh;
 pub mod place;
+pub mod plan;
 pub mod printer;
 pub mod schedule;
 pub mod tolerance;

@@ -46,13 +46,26 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Plan a print. With no FILE, plans a bundled quad bunny and writes into ./out/.
+    /// Plan a print and write the schedule JSON. With no FILE, plans a bundled quad bunny
+    /// at 80 mm and writes out/bunny_quad_im60.plan.json.
+    ///
+    /// Exit status: 0 when the plan is complete, 3 when it is infeasible or stuck (the
+    /// partial plan is still written, with every unprinted edge and the reason), 2 on
+    /// errors.
     Plan {
         #[command(flatten)]
         input: InputArgs,
+        #[command(flatten)]
+        method: MethodArgs,
         /// Where to write the schedule JSON (default: out/<name>.plan.json).
-        #[arg(short, long)]
+        #[arg(short, long, value_name = "FILE")]
         output: Option<PathBuf>,
+        /// Order by Algorithm 2 alone, without the minimum-cut smooth contours of 5.2.
+        #[arg(long)]
+        no_min_cut: bool,
+        /// Add per-stage timings to the schedule's stats (the JSON then differs run to run).
+        #[arg(long)]
+        timings: bool,
     },
     /// Build the collision graph and print its statistics.
     Collide {
@@ -244,11 +257,7 @@ fn info(input: &InputArgs, as_json: bool) -> Result<()> {
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Info { input, json } => info(&input, json).map(|_| ExitCode::SUCCESS),
-        Command::Plan { input, output } => {
-            let l = load(&input)?;
-            let _ = output;
-            anyhow::bail!("{}: read and placed ({} edges); the planner is not built yet", l.name, l.mesh.edges().len())
-        }
+        Command::Plan { input, method, output, no_min_cut, timings } => plan_cmd(&input, &method, output, no_min_cut, timings),
         Command::Collide { input, method, json } => {
             let l = load(&input)?;
             let dirs = l.printer.orientations();
@@ -291,6 +300,57 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, no_min_cut: bool, timings: bool) -> Result<ExitCode> {
+    let l = load(input)?;
+    let out = match output {
+        Some(p) => p,
+        None => {
+            let stem = Path::new(l.name.trim_start_matches("bundled:")).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
+            std::fs::create_dir_all("out").context("cannot create the output folder out/")?;
+            PathBuf::from("out").join(format!("{stem}.plan.json"))
+        }
+    };
+    if !input.quiet {
+        for w in &l.warnings {
+            eprintln!("wireplan: warning: {}: {}", l.name, w.message);
+        }
+    }
+    let dirs = l.printer.orientations();
+    let progress = Progress::new("collision graph", input.quiet);
+    let update = |d: usize, t: usize| progress.update(d, t);
+    let opts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: None };
+    let graph = wireplan::collide::collide(&l.mesh, &l.printer, &dirs, &opts)?;
+    progress.finish();
+    let popts = wireplan::plan::PlanOptions { min_cut: !no_min_cut, timings, ..Default::default() };
+    let mut sched = wireplan::plan::plan(&l.mesh, &l.printer, &dirs, &graph, &popts);
+    sched.extra.insert("source".into(), json!(l.name));
+    sched.extra.insert("placement".into(), serde_json::to_value(&l.placement)?);
+    sched.extra.insert("warnings".into(), serde_json::to_value(&l.warnings)?);
+    io::write_atomic(&out, sched.to_json().as_bytes())?;
+    if !input.quiet {
+        let st = &sched.stats;
+        eprintln!(
+            "wireplan: {}: {} — {} of {} edges in {} strips, {} peeling levels, arcs {} → {} after pruning; wrote {}",
+            l.name,
+            sched.status,
+            sched.steps.len(),
+            sched.edges.len(),
+            st.get("strips").unwrap_or(&json!(0)),
+            st.get("levels").unwrap_or(&json!(0)),
+            st.get("arcs").unwrap_or(&json!(0)),
+            st.get("arcs_after_pruning").unwrap_or(&json!(0)),
+            out.display()
+        );
+        for u in sched.unprinted.iter().take(10) {
+            eprintln!("  unprinted edge {}: {}", u.edge, u.reason);
+        }
+        if sched.unprinted.len() > 10 {
+            eprintln!("  ... and {} more unprinted edges (see the JSON)", sched.unprinted.len() - 10);
+        }
+    }
+    Ok(if sched.status == wireplan::Status::Complete { ExitCode::SUCCESS } else { ExitCode::from(3) })
 }
 
 /// Peak resident memory of this process (Linux `VmHWM`), bytes.

@@ -17,6 +17,15 @@ pub const DEGENERATE_AREA_RELATIVE: f64 = 1e-12;
 /// point lies in a closed set. Positive slack makes the planner more conservative.
 pub const KERNEL_SLACK_MM: f64 = 1e-7;
 
+/// Safety margin of the planner (mm): it plans with the nozzle grown by this much on
+/// every side and the tip clearance shrunk by it, so plans keep that distance from the
+/// true nozzle. Larger than [`CHECK_GRAZE_MM`] and than the 0.05 mm that
+/// `contract/check_plan.py` forgives, so plans pass both checkers.
+pub const PLAN_MARGIN_MM: f64 = 0.1;
+
+/// Safety margin of the planner on the cone half-angle, degrees.
+pub const PLAN_MARGIN_DEG: f64 = 0.1;
+
 /// Slack below the platform plane (mm) that still counts as "on" the platform for the
 /// nozzle-versus-platform test.
 pub const PLATFORM_SLACK_MM: f64 = 1e-6;

@@ -16,15 +16,15 @@ use super::NozzleShape;
 /// smallest z allowed by |y| ≥ ρ.
 pub fn angular_reach(shape: &NozzleShape, rho: f64) -> Option<f64> {
     let rho = rho.max(shape.clearance);
-    let l = shape.cone_len;
-    let top = l + shape.head_height;
+    let l = shape.head_start;
+    let top = shape.head_end;
     let r = shape.head_radius;
     let mut best: Option<f64> = None;
-    if rho <= l / shape.cos_a {
+    if rho <= shape.cone_len / shape.cos_a {
         best = Some(shape.half_angle);
     }
     if rho * rho <= top * top + r * r {
-        let z = l.max((rho * rho - r * r).max(0.0).sqrt()).min(top);
+        let z = l.max((rho * rho - r * r).max(0.0).sqrt()).min(top).max(1e-12);
         let a = (r / z).atan();
         best = Some(best.map_or(a, |b: f64| b.max(a)));
     }

@@ -24,7 +24,7 @@ use glam::{DVec2, DVec3};
 
 use super::DirFrame;
 use crate::printer::Nozzle;
-use crate::tolerance::{KERNEL_SLACK_MM, PLATFORM_SLACK_MM};
+use crate::tolerance::{KERNEL_SLACK_MM, PLAN_MARGIN_DEG, PLAN_MARGIN_MM, PLATFORM_SLACK_MM};
 
 /// The nozzle volume with everything the kernels need precomputed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,10 +35,12 @@ pub struct NozzleShape {
     pub cos_a: f64,
     /// Cone half-angle, radians.
     pub half_angle: f64,
-    /// Cone length L.
+    /// Cone length L: the cone is `0 ≤ z ≤ cone_len`.
     pub cone_len: f64,
-    /// Head height H.
-    pub head_height: f64,
+    /// Axial start of the head cylinder (L for the exact nozzle).
+    pub head_start: f64,
+    /// Axial end of the head cylinder (L + H for the exact nozzle).
+    pub head_end: f64,
     /// Head radius R.
     pub head_radius: f64,
     /// Tip clearance c.
@@ -46,22 +48,36 @@ pub struct NozzleShape {
 }
 
 impl NozzleShape {
-    /// From a profile's nozzle.
+    /// Exactly the nozzle of a profile.
     pub fn new(n: &Nozzle) -> NozzleShape {
-        let a = n.cone_half_angle_deg.to_radians();
+        NozzleShape::grown(n, 0.0, 0.0)
+    }
+
+    /// The nozzle the planner plans with: grown by [`PLAN_MARGIN_MM`] and
+    /// [`PLAN_MARGIN_DEG`] on every side (and the clearance shrunk), so that a plan stays
+    /// clear of the true nozzle by that margin and passes checkers that forgive grazing
+    /// contact in different ways.
+    pub fn planning(n: &Nozzle) -> NozzleShape {
+        NozzleShape::grown(n, PLAN_MARGIN_MM, PLAN_MARGIN_DEG)
+    }
+
+    fn grown(n: &Nozzle, mm: f64, deg: f64) -> NozzleShape {
+        let a = (n.cone_half_angle_deg + deg).to_radians();
         NozzleShape {
             tan_a: a.tan(),
             cos_a: a.cos(),
             half_angle: a,
-            cone_len: n.cone_length_mm,
-            head_height: n.head_height_mm,
-            head_radius: n.head_radius_mm,
-            clearance: n.tip_clearance_mm,
+            cone_len: n.cone_length_mm + mm,
+            head_start: (n.cone_length_mm - mm).max(0.0),
+            head_end: n.cone_length_mm + n.head_height_mm + mm,
+            head_radius: n.head_radius_mm + mm,
+            clearance: (n.tip_clearance_mm - mm).max(0.0),
         }
     }
+
     /// Farthest distance of any nozzle point from the tip.
     pub fn reach(&self) -> f64 {
-        let top = self.cone_len + self.head_height;
+        let top = self.head_end;
         let cone_rim = self.cone_len / self.cos_a;
         (top * top + self.head_radius * self.head_radius).sqrt().max(cone_rim)
     }
@@ -71,25 +87,24 @@ impl NozzleShape {
     pub fn contains_along(&self, w: DVec3, y: DVec3, yy: f64) -> bool {
         let a = w.dot(y);
         let r2 = (yy - a * a).max(0.0);
-        let l = self.cone_len;
-        if a >= l && a <= l + self.head_height {
-            return r2 <= self.head_radius * self.head_radius;
+        if a >= self.head_start && a <= self.head_end && r2 <= self.head_radius * self.head_radius {
+            return true;
         }
-        a >= 0.0 && a <= l && yy >= self.clearance * self.clearance && r2 <= self.tan_a * self.tan_a * a * a
+        a >= 0.0 && a <= self.cone_len && yy >= self.clearance * self.clearance && r2 <= self.tan_a * self.tan_a * a * a
     }
 
     /// Whether local point `y` (nozzle frame) is in the closed nozzle, beyond the clearance.
     #[inline]
     pub fn contains_local(&self, y: DVec3) -> bool {
         let s = KERNEL_SLACK_MM;
-        if y.z < -s || y.z > self.cone_len + self.head_height + s {
+        if y.z < -s || y.z > self.head_end + s {
             return false;
         }
         if y.length_squared() < self.clearance * self.clearance - s {
             return false;
         }
         let r2 = y.x * y.x + y.y * y.y;
-        if y.z >= self.cone_len - s {
+        if y.z >= self.head_start - s && y.z <= self.head_end + s {
             let rr = self.head_radius + s;
             if r2 <= rr * rr {
                 return true;
@@ -165,7 +180,7 @@ pub fn collides_nozzle_segment(shape: &NozzleShape, f: &DirFrame, tip: DVec3, b0
 pub fn collides_nozzle_polygon(shape: &NozzleShape, corners: &[DVec3]) -> bool {
     let s = KERNEL_SLACK_MM;
     let l = shape.cone_len;
-    let top = l + shape.head_height;
+    let top = shape.head_end;
     let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
     for c in corners {
         zmin = zmin.min(c.z);
@@ -180,7 +195,7 @@ pub fn collides_nozzle_polygon(shape: &NozzleShape, corners: &[DVec3]) -> bool {
     }
     let mut poly = Poly { v: [DVec3::ZERO; 8], n: corners.len().min(4) };
     poly.v[..poly.n].copy_from_slice(&corners[..poly.n]);
-    if zmax >= l - s && head_hits(shape, &poly, zmin, zmax) {
+    if zmax >= shape.head_start - s && head_hits(shape, &poly, zmin, zmax) {
         return true;
     }
     zmin < l + s && cone_hits(shape, &poly, zmin, zmax)
@@ -188,8 +203,8 @@ pub fn collides_nozzle_polygon(shape: &NozzleShape, corners: &[DVec3]) -> bool {
 
 fn head_hits(shape: &NozzleShape, poly: &Poly, zmin: f64, zmax: f64) -> bool {
     let s = KERNEL_SLACK_MM;
-    let l = shape.cone_len;
-    let top = l + shape.head_height;
+    let l = shape.head_start;
+    let top = shape.head_end;
     let r = shape.head_radius + s;
     if zmin >= l && zmax <= top {
         return Vec2s::from_poly(poly).distance_to_origin_at_most(r);
@@ -395,11 +410,11 @@ pub fn collides_nozzle_platform(shape: &NozzleShape, w: DVec3, tip_z: f64) -> bo
     let cos_phi = w.z.clamp(-1.0, 1.0);
     let sin_phi = (1.0 - cos_phi * cos_phi).max(0.0).sqrt();
     let l = shape.cone_len;
-    let top = l + shape.head_height;
-    let r = shape.head_radius.max(shape.tan_a * l);
-    // Candidates: bottom rim (cone rim or head bottom), head top rim, and the apex side
-    // generator when the cone dips below the tip.
-    let mut low = (l * cos_phi - r * sin_phi).min(top * cos_phi - shape.head_radius * sin_phi);
+    // Candidates: the cone rim, the head's bottom and top rims, and the cone's lowest
+    // generator when it dips below the tip.
+    let mut low = (l * cos_phi - shape.tan_a * l * sin_phi)
+        .min(shape.head_start * cos_phi - shape.head_radius * sin_phi)
+        .min(shape.head_end * cos_phi - shape.head_radius * sin_phi);
     if shape.half_angle + cos_phi.acos() > std::f64::consts::FRAC_PI_2 {
         low = low.min(l / shape.cos_a * (cos_phi.acos() + shape.half_angle).cos());
     }
@@ -416,6 +431,22 @@ mod tests {
         NozzleShape::new(&Printer::default().nozzle)
     }
 
+    #[test]
+    fn planning_shape_is_the_exact_one_grown() {
+        let exact = shape();
+        let plan = NozzleShape::planning(&Printer::default().nozzle);
+        assert!(plan.half_angle > exact.half_angle && plan.cone_len > exact.cone_len);
+        assert!(plan.head_start < exact.head_start && plan.head_end > exact.head_end);
+        assert!(plan.head_radius > exact.head_radius && plan.clearance < exact.clearance);
+        // Grazing the true head's bottom rim from just inside the cone/head junction:
+        // free for the exact nozzle, a collision for the planning one.
+        let f = DirFrame::new(DVec3::Z);
+        let b0 = DVec3::new(13.5, -5.0, 14.97);
+        let b1 = DVec3::new(13.5, 5.0, 14.97);
+        assert!(!collides_nozzle_segment(&exact, &f, DVec3::ZERO, b0, b1));
+        assert!(collides_nozzle_segment(&plan, &f, DVec3::ZERO, b0, b1));
+    }
+
     /// Brute force: sample tip and point densely; the minimum signed "depth" tells how
     /// deep (mm) the deepest sample is inside the nozzle outside the clearance ball, or
     /// how far the nearest is outside (negative).
@@ -425,7 +456,7 @@ mod tests {
         let r = (y.x * y.x + y.y * y.y).sqrt();
         let ball = y.length() - sh.clearance;
         let cone = (y.z * sh.tan_a - r).min(y.z).min(sh.cone_len - y.z) * sh.cos_a;
-        let head = (sh.head_radius - r).min(y.z - sh.cone_len).min(sh.cone_len + sh.head_height - y.z);
+        let head = (sh.head_radius - r).min(y.z - sh.head_start).min(sh.head_end - y.z);
         cone.max(head).min(ball)
     }
 
@@ -596,7 +627,7 @@ mod tests {
             // The lowest point of the sampled nozzle surface.
             let mut low = f64::INFINITY;
             for i in 0..=200 {
-                let a = sh.cone_len + sh.head_height * i as f64 / 200.0;
+                let a = sh.head_start + (sh.head_end - sh.head_start) * i as f64 / 200.0;
                 for j in 0..64 {
                     let th = std::f64::consts::TAU * j as f64 / 64.0;
                     let p = f.w * a + (f.e1 * th.cos() + f.e2 * th.sin()) * sh.head_radius;

@@ -1,0 +1,270 @@
+//! The planner: from a placed mesh and its collision graph to a [`Schedule`]. Stages,
+//! one module each: peeling (4.2), redundant-arc removal (4.3), ordering by advancing
+//! contours (5, 5.1) with minimum-cut smooth contours (5.2), strips and
+//! minimum-rotation orientations (5.3). Reads no files and builds no collision graph.
+
+mod contour;
+mod order;
+mod peel;
+mod prune;
+mod strips;
+
+use std::collections::VecDeque;
+use std::time::Instant;
+
+use serde_json::{json, Map, Value};
+
+use crate::collide::CollisionGraph;
+use crate::mesh::{EdgeId, WireMesh};
+use crate::printer::{Orientations, Printer};
+use crate::schedule::{platform_angles, Schedule, Status, Step, Unprinted};
+
+use order::Traversal;
+use strips::RawStep;
+
+/// The scalar field that guides the contours (section 5.2).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Field {
+    /// Height above the platform (the paper's choice).
+    #[default]
+    Height,
+}
+
+/// Options for [`plan`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanOptions {
+    /// Guiding field for the contours.
+    pub field: Field,
+    /// Use the minimum-cut contour refinement of 5.2 (Algorithm 2 alone when false).
+    pub min_cut: bool,
+    /// Write per-stage timings into `stats` (they make the JSON differ run to run).
+    pub timings: bool,
+}
+
+impl Default for PlanOptions {
+    fn default() -> PlanOptions {
+        PlanOptions { field: Field::Height, min_cut: true, timings: false }
+    }
+}
+
+/// Traversal state shared by the ordering and strip modules.
+pub(crate) struct State<'a> {
+    mesh: &'a WireMesh,
+    graph: &'a CollisionGraph,
+    active: Vec<bool>,
+    platform: Vec<bool>,
+    printed: Vec<bool>,
+    supported: Vec<bool>,
+    /// G' after pruning: `succ[v]` must be printed after v, `pred[v]` before.
+    succ: Vec<Vec<u32>>,
+    pred: Vec<Vec<u32>>,
+    vertex_field: Vec<f64>,
+    edge_field: Vec<f64>,
+    steps: Vec<RawStep>,
+    strips: usize,
+    iterations: usize,
+    refined_steps: usize,
+    fallbacks: usize,
+}
+
+/// Plans `mesh` (placed in the printing frame) with its collision graph `graph`, built for
+/// the same `printer` and orientation set `dirs`.
+///
+/// Never fails: an unprintable mesh gives a schedule with status `infeasible` or
+/// `stuck`, its printable part, and every unprinted edge with the reason.
+pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &CollisionGraph, opts: &PlanOptions) -> Schedule {
+    let t0 = Instant::now();
+    let n = mesh.edges().len();
+    let nv = mesh.vertices().len();
+    let platform = crate::place::platform_vertices(mesh, printer.platform_tolerance_mm);
+
+    // Traversal distance (hops) from the platform; edges out of reach are inactive.
+    let mut hops = vec![u64::MAX; nv];
+    let mut queue = VecDeque::new();
+    for v in 0..nv {
+        if platform[v] {
+            hops[v] = 0;
+            queue.push_back(v);
+        }
+    }
+    while let Some(v) = queue.pop_front() {
+        for &e in mesh.vertex_edges(v) {
+            let w = mesh.other_end(e, v);
+            if hops[w] == u64::MAX {
+                hops[w] = hops[v] + 1;
+                queue.push_back(w);
+            }
+        }
+    }
+    let active: Vec<bool> = mesh.edges().iter().map(|&[a, b]| hops[a] != u64::MAX && hops[b] != u64::MAX).collect();
+    let label: Vec<u64> = mesh.edges().iter().map(|&[a, b]| hops[a].saturating_add(hops[b])).collect();
+    let height: Vec<f64> = (0..n).map(|e| {
+        let (p, q) = mesh.segment(e);
+        0.5 * (p.z + q.z)
+    }).collect();
+
+    // Peel and prune.
+    let t_peel = Instant::now();
+    let mut peeled = peel::peel(graph, &label, &active);
+    let arcs_after_peel = peeled.kept.iter().filter(|k| **k).count();
+    let peel_ms = t_peel.elapsed().as_secs_f64() * 1e3;
+    let t_prune = Instant::now();
+    let removed = prune::prune(graph, &mut peeled, &height);
+    let prune_ms = t_prune.elapsed().as_secs_f64() * 1e3;
+
+    let in_r: Vec<bool> = {
+        let mut v = vec![false; n];
+        for &e in &peeled.remaining {
+            v[e] = true;
+        }
+        v
+    };
+    // R takes no part in the traversal: its edges cannot be printed collision-free.
+    let traversal_active: Vec<bool> = (0..n).map(|e| active[e] && !in_r[e]).collect();
+    let mut succ = vec![Vec::new(); n];
+    let mut pred = vec![Vec::new(); n];
+    for arc in 0..graph.arcs() {
+        if peeled.kept[arc] {
+            let (v, u) = graph.arc_ends(arc);
+            if traversal_active[v] && traversal_active[u] {
+                succ[v].push(u as u32);
+                pred[u].push(v as u32);
+            }
+        }
+    }
+    let vertex_field: Vec<f64> = match opts.field {
+        Field::Height => mesh.vertices().iter().map(|p| p.z).collect(),
+    };
+    let edge_field: Vec<f64> = mesh.edges().iter().map(|&[a, b]| 0.5 * (vertex_field[a] + vertex_field[b])).collect();
+
+    let t_order = Instant::now();
+    let mut state = State {
+        mesh,
+        graph,
+        active: traversal_active.clone(),
+        platform: platform.clone(),
+        printed: vec![false; n],
+        supported: platform.clone(),
+        succ,
+        pred,
+        vertex_field,
+        edge_field,
+        steps: Vec::new(),
+        strips: 0,
+        iterations: 0,
+        refined_steps: 0,
+        fallbacks: 0,
+    };
+    let outcome = if traversal_active.iter().any(|a| *a) { state.traverse(opts.min_cut) } else { Traversal::Done };
+    let order_ms = t_order.elapsed().as_secs_f64() * 1e3;
+
+    let t_orient = Instant::now();
+    let chosen = strips::choose_orientations(&state.steps, dirs.dirs());
+    let orient_ms = t_orient.elapsed().as_secs_f64() * 1e3;
+
+    // Status and unprinted edges with reasons.
+    let status = if !peeled.remaining.is_empty() {
+        Status::Infeasible
+    } else if matches!(outcome, Traversal::Stuck(_)) || active.iter().any(|a| !a) {
+        Status::Stuck
+    } else {
+        Status::Complete
+    };
+    let cut: Vec<EdgeId> = match &outcome {
+        Traversal::Stuck(c) => c.clone(),
+        Traversal::Done => Vec::new(),
+    };
+    let mut unprinted = Vec::new();
+    for e in 0..n {
+        if state.printed[e] {
+            continue;
+        }
+        let reason = if !active[e] {
+            "its component does not touch the platform".to_string()
+        } else if in_r[e] {
+            "cyclic collision set R: no orientation is free of the other edges of R".to_string()
+        } else if cut.binary_search(&e).is_ok() {
+            match state.pred[e].iter().find(|&&x| !state.printed[x as usize]) {
+                Some(x) => format!("on the blocking cut: collision constraint needs edge {x} printed first"),
+                None => "on the blocking cut: no collision-free orientation from a supported end".to_string(),
+            }
+        } else {
+            "beyond the blocking cut (unsupported until the cut is crossed)".to_string()
+        };
+        unprinted.push(Unprinted { edge: e, reason });
+    }
+
+    // Steps with orientations and platform angles.
+    let mut steps = Vec::with_capacity(state.steps.len());
+    let mut c_prev = 0.0;
+    let mut total_rotation = 0.0;
+    let mut prev_dir: Option<glam::DVec3> = None;
+    for (s, &k) in state.steps.iter().zip(&chosen) {
+        let w = dirs.dirs()[k];
+        let pa = platform_angles(w.to_array(), c_prev);
+        c_prev = pa.c_deg;
+        if let Some(p) = prev_dir {
+            total_rotation += p.dot(w).clamp(-1.0, 1.0).acos().to_degrees();
+        }
+        prev_dir = Some(w);
+        steps.push(Step { edge: s.edge, from: s.from, to: s.to, orientation: w.to_array(), strip: s.strip, platform: pa });
+    }
+
+    let mut sched = Schedule::new(
+        status,
+        printer.clone(),
+        mesh.vertices().iter().map(|v| v.to_array()).collect(),
+        mesh.edges().to_vec(),
+        mesh.faces().to_vec(),
+    );
+    sched.steps = steps;
+    sched.unprinted = unprinted;
+    let cs = graph.stats();
+    let mut stats = Map::new();
+    stats.insert("edges".into(), json!(n));
+    stats.insert("orientations".into(), json!(dirs.len()));
+    stats.insert("collision_method".into(), json!(cs.method));
+    stats.insert("arcs".into(), json!(graph.arcs()));
+    stats.insert("arcs_after_peeling".into(), json!(arcs_after_peel));
+    stats.insert("arcs_after_pruning".into(), json!(arcs_after_peel - removed));
+    stats.insert("levels".into(), json!(peeled.levels.len()));
+    stats.insert("remaining_r".into(), json!(peeled.remaining));
+    stats.insert("blocking_cut".into(), json!(cut));
+    stats.insert("strips".into(), json!(state.strips));
+    stats.insert("contour_iterations".into(), json!(state.iterations));
+    stats.insert("min_cut_steps".into(), json!(state.refined_steps));
+    stats.insert("algorithm2_fallbacks".into(), json!(state.fallbacks));
+    stats.insert("total_rotation_deg".into(), json!(round3(total_rotation)));
+    stats.insert("printed".into(), json!(sched.steps.len()));
+    stats.insert("unprinted".into(), json!(sched.unprinted.len()));
+    if opts.timings {
+        stats.insert(
+            "timings_ms".into(),
+            json!({
+                "collide": round3(cs.millis),
+                "peel": round3(peel_ms),
+                "prune": round3(prune_ms),
+                "order": round3(order_ms),
+                "orient": round3(orient_ms),
+                "plan_total": round3(t0.elapsed().as_secs_f64() * 1e3),
+            }),
+        );
+    }
+    sched.stats = stats;
+    let levels: Vec<Value> = peeled.level_of.iter().map(|l| l.map_or(Value::Null, |x| json!(x))).collect();
+    sched.extra.insert("peel_levels".into(), Value::Array(levels));
+    sched
+}
+
+fn round3(x: f64) -> f64 {
+    (x * 1000.0).round() / 1000.0
+}
+
+/// Levels of peeling, for pictures: `None` for edges in R or not active.
+pub fn peel_levels(s: &Schedule) -> Vec<Option<usize>> {
+    match s.extra.get("peel_levels") {
+        Some(Value::Array(a)) => a.iter().map(|v| v.as_u64().map(|x| x as usize)).collect(),
+        _ => vec![None; s.edges.len()],
+    }
+}
+

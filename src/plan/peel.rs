@@ -1,0 +1,182 @@
+//! Peeling (section 4.2, Algorithm 1): finds a feasible acyclic subgraph G' of the
+//! collision graph by peeling, level by level, the open nodes of maximum label (the
+//! edges to print last), adding back the arcs that point into them. Orders nothing.
+//!
+//! Bookkeeping is incremental, as the paper suggests: per node and orientation a counter
+//! of the *absent* outgoing arcs whose R_c holds that orientation; an orientation is open
+//! for a node when its counter is zero and it is outside the node's self and platform
+//! sets. Adding an arc back decrements counters; each arc is added at most once.
+
+use crate::collide::CollisionGraph;
+use crate::mesh::EdgeId;
+
+/// Per-node open-orientation bookkeeping shared by peeling and pruning.
+#[derive(Debug, Clone)]
+pub(crate) struct OpenSets {
+    pub dirs: usize,
+    /// `counts[v * dirs + k]`: absent out-arcs of v colliding in orientation k.
+    pub counts: Vec<u32>,
+    /// Open orientations per node and start end.
+    pub open: Vec<[u32; 2]>,
+    /// `closed[v][end]`: self ∪ platform set, as bools per orientation.
+    pub closed: Vec<[Vec<bool>; 2]>,
+}
+
+impl OpenSets {
+    /// Every arc absent (the empty graph G'_1), arcs to inactive nodes ignored.
+    pub fn empty_graph(g: &CollisionGraph, active: &[bool]) -> OpenSets {
+        let n = g.nodes();
+        let nd = g.dirs();
+        let mut counts = vec![0u32; n * nd];
+        let mut closed = Vec::with_capacity(n);
+        for v in 0..n {
+            if active[v] {
+                for (arc, b) in g.out_arcs(v) {
+                    if active[b] {
+                        for_each_bit(g.arc_set(arc), |k| counts[v * nd + k] += 1);
+                    }
+                }
+            }
+            let p = g.platform_set(v);
+            let mk = |end: usize| {
+                let s = g.self_set(v, end);
+                (0..nd).map(|k| bit(s, k) || bit(p, k)).collect::<Vec<bool>>()
+            };
+            closed.push([mk(0), mk(1)]);
+        }
+        let mut o = OpenSets { dirs: nd, counts, open: vec![[0, 0]; n], closed };
+        for v in 0..n {
+            o.open[v] = o.count_open(v);
+        }
+        o
+    }
+
+    fn count_open(&self, v: EdgeId) -> [u32; 2] {
+        let mut r = [0u32; 2];
+        for k in 0..self.dirs {
+            if self.counts[v * self.dirs + k] == 0 {
+                for (end, slot) in r.iter_mut().enumerate() {
+                    if !self.closed[v][end][k] {
+                        *slot += 1;
+                    }
+                }
+            }
+        }
+        r
+    }
+
+    /// Whether node v has an open orientation from either end.
+    pub fn is_open(&self, v: EdgeId) -> bool {
+        self.open[v][0] > 0 || self.open[v][1] > 0
+    }
+
+    /// Adds arc (v, ·) with orientation set `set` back into G'.
+    pub fn add_arc(&mut self, v: EdgeId, set: &[u64]) {
+        let nd = self.dirs;
+        for_each_bit(set, |k| {
+            let c = &mut self.counts[v * nd + k];
+            *c -= 1;
+            if *c == 0 {
+                for end in 0..2 {
+                    if !self.closed[v][end][k] {
+                        self.open[v][end] += 1;
+                    }
+                }
+            }
+        });
+    }
+
+    /// Open orientations of v that removing an arc with `set` would close, per end.
+    pub fn would_close(&self, v: EdgeId, set: &[u64]) -> [u32; 2] {
+        let nd = self.dirs;
+        let mut r = [0u32; 2];
+        for_each_bit(set, |k| {
+            if self.counts[v * nd + k] == 0 {
+                for (end, slot) in r.iter_mut().enumerate() {
+                    if !self.closed[v][end][k] {
+                        *slot += 1;
+                    }
+                }
+            }
+        });
+        r
+    }
+
+    /// Removes arc (v, ·) with orientation set `set` from G'.
+    pub fn remove_arc(&mut self, v: EdgeId, set: &[u64]) {
+        let lost = self.would_close(v, set);
+        let nd = self.dirs;
+        for_each_bit(set, |k| self.counts[v * nd + k] += 1);
+        self.open[v][0] -= lost[0];
+        self.open[v][1] -= lost[1];
+    }
+}
+
+/// The result of peeling.
+#[derive(Debug, Clone)]
+pub(crate) struct Peeled {
+    /// S^0, S^1, ...: S^0 is printed last.
+    pub levels: Vec<Vec<EdgeId>>,
+    /// Level of each node, `None` for nodes in R or inactive.
+    pub level_of: Vec<Option<usize>>,
+    /// R: active nodes never opened.
+    pub remaining: Vec<EdgeId>,
+    /// Per arc: whether it is in G'.
+    pub kept: Vec<bool>,
+    /// Bookkeeping after peeling, for pruning.
+    pub open: OpenSets,
+}
+
+/// Algorithm 1. `label[v]`: traversal distance from the platform (peel the largest first);
+/// `active[v]`: nodes taking part (others are ignored with their arcs).
+pub(crate) fn peel(g: &CollisionGraph, label: &[u64], active: &[bool]) -> Peeled {
+    let n = g.nodes();
+    let mut open = OpenSets::empty_graph(g, active);
+    let mut kept = vec![false; g.arcs()];
+    let mut level_of: Vec<Option<usize>> = vec![None; n];
+    let mut levels: Vec<Vec<EdgeId>> = Vec::new();
+    loop {
+        // S^i: open, unpeeled nodes of maximum label.
+        let mut best: Option<u64> = None;
+        for v in 0..n {
+            if active[v] && level_of[v].is_none() && open.is_open(v) {
+                best = Some(best.map_or(label[v], |b| b.max(label[v])));
+            }
+        }
+        let Some(best) = best else { break };
+        let level: Vec<EdgeId> = (0..n).filter(|&v| active[v] && level_of[v].is_none() && open.is_open(v) && label[v] == best).collect();
+        let i = levels.len();
+        for &u in &level {
+            level_of[u] = Some(i);
+        }
+        // Add back arcs (x, u) into the level from nodes not yet peeled.
+        for &u in &level {
+            for (arc, x) in g.in_arcs(u) {
+                if active[x] && level_of[x].is_none() && !kept[arc] {
+                    kept[arc] = true;
+                    open.add_arc(x, g.arc_set(arc));
+                }
+            }
+        }
+        levels.push(level);
+    }
+    let remaining = (0..n).filter(|&v| active[v] && level_of[v].is_none()).collect();
+    Peeled { levels, level_of, remaining, kept, open }
+}
+
+/// Calls `f` for every set bit.
+pub(crate) fn for_each_bit(words: &[u64], mut f: impl FnMut(usize)) {
+    for (i, &w) in words.iter().enumerate() {
+        let mut w = w;
+        while w != 0 {
+            let b = w.trailing_zeros() as usize;
+            f(i * 64 + b);
+            w &= w - 1;
+        }
+    }
+}
+
+/// Whether bit `k` is set.
+pub(crate) fn bit(words: &[u64], k: usize) -> bool {
+    words[k / 64] >> (k % 64) & 1 == 1
+}

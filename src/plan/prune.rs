@@ -1,0 +1,29 @@
+//! Redundant-arc removal (section 4.3): drops every arc of G' whose removal closes no
+//! node, in ascending height of the arc's end node. Orders nothing.
+
+use super::peel::Peeled;
+use crate::collide::CollisionGraph;
+
+/// Removes redundant arcs from `p.kept` in place. `height[u]`: height of node u's edge.
+/// Returns the number of arcs removed.
+pub(crate) fn prune(g: &CollisionGraph, p: &mut Peeled, height: &[f64]) -> usize {
+    let mut order: Vec<usize> = (0..g.arcs()).filter(|&a| p.kept[a]).collect();
+    order.sort_by(|&x, &y| {
+        let hx = height[g.arc_ends(x).1];
+        let hy = height[g.arc_ends(y).1];
+        hx.total_cmp(&hy).then(x.cmp(&y))
+    });
+    let mut removed = 0;
+    for arc in order {
+        let (v, _) = g.arc_ends(arc);
+        let set = g.arc_set(arc);
+        let lost = p.open.would_close(v, set);
+        let [o1, o2] = p.open.open[v];
+        if o1 > lost[0] || o2 > lost[1] {
+            p.open.remove_arc(v, set);
+            p.kept[arc] = false;
+            removed += 1;
+        }
+    }
+    removed
+}

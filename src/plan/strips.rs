@@ -1,0 +1,172 @@
+//! Strips and orientations (section 5.3): prints a set of edges as greedy longest strips
+//! honouring G' and support, computes each edge's open orientations from the actual
+//! order (the paper's G'_4), then picks per strip the orientations of minimum total
+//! rotation by a shortest path over (edge, orientation) layers. Chooses no edge sets.
+
+use super::peel::bit;
+use super::State;
+use crate::mesh::{EdgeId, VertexId};
+
+/// One printed step before orientations are chosen.
+#[derive(Debug, Clone)]
+pub(crate) struct RawStep {
+    pub edge: EdgeId,
+    pub from: VertexId,
+    pub to: VertexId,
+    pub strip: usize,
+    /// Open orientations at print time (ids into D).
+    pub open: Vec<u16>,
+}
+
+impl State<'_> {
+    /// Open orientations for printing `e` from `from` now: outside the self and platform
+    /// sets and outside R_c(e, b) for every printed b.
+    pub(crate) fn open_now(&self, e: EdgeId, from: VertexId) -> Vec<u16> {
+        let end = if self.mesh.edges()[e][0] == from { 0 } else { 1 };
+        let g = self.graph;
+        let mut blocked = vec![0u64; g.words()];
+        for (w, (s, p)) in blocked.iter_mut().zip(g.self_set(e, end).iter().zip(g.platform_set(e))) {
+            *w = s | p;
+        }
+        for (arc, b) in g.out_arcs(e) {
+            if self.printed[b] {
+                for (w, r) in blocked.iter_mut().zip(g.arc_set(arc)) {
+                    *w |= r;
+                }
+            }
+        }
+        (0..g.dirs()).filter(|&k| !bit(&blocked, k)).map(|k| k as u16).collect()
+    }
+
+    /// Whether every G' predecessor of `e` is printed.
+    pub(crate) fn ready(&self, e: EdgeId) -> bool {
+        self.pred[e].iter().all(|&x| self.printed[x as usize] || !self.active[x as usize])
+    }
+
+    /// Prints as much of `set` as can be printed now, in greedy strips. Returns how many
+    /// edges were printed.
+    pub(crate) fn print_strips(&mut self, set: &[EdgeId]) -> usize {
+        let mut todo: Vec<EdgeId> = set.iter().copied().filter(|&e| !self.printed[e]).collect();
+        todo.sort_by(|&a, &b| self.edge_field[a].total_cmp(&self.edge_field[b]).then(a.cmp(&b)));
+        let mut in_set = vec![false; self.mesh.edges().len()];
+        for &e in &todo {
+            in_set[e] = true;
+        }
+        let mut printed = 0;
+        loop {
+            // Start: the lowest-field ready edge with a supported end and an open orientation.
+            let mut start = None;
+            for &e in &todo {
+                if !in_set[e] || self.printed[e] || !self.ready(e) {
+                    continue;
+                }
+                let [a, b] = self.mesh.edges()[e];
+                let mut ends: Vec<VertexId> = [a, b].into_iter().filter(|&v| self.supported[v]).collect();
+                ends.sort_by(|&x, &y| self.vertex_field[x].total_cmp(&self.vertex_field[y]).then(x.cmp(&y)));
+                for v in ends {
+                    let open = self.open_now(e, v);
+                    if !open.is_empty() {
+                        start = Some((e, v, open));
+                        break;
+                    }
+                }
+                if start.is_some() {
+                    break;
+                }
+            }
+            let Some((mut e, mut from, mut open)) = start else { break };
+            let strip = self.strips;
+            self.strips += 1;
+            loop {
+                let to = self.mesh.other_end(e, from);
+                self.printed[e] = true;
+                in_set[e] = false;
+                self.supported[from] = true;
+                self.supported[to] = true;
+                self.steps.push(RawStep { edge: e, from, to, strip, open });
+                printed += 1;
+                // Extend from `to`: prefer an edge whose far end has more to print.
+                let mut best: Option<(usize, f64, EdgeId, Vec<u16>)> = None;
+                for &f in self.mesh.vertex_edges(to) {
+                    if !in_set[f] || self.printed[f] || !self.ready(f) {
+                        continue;
+                    }
+                    let o = self.open_now(f, to);
+                    if o.is_empty() {
+                        continue;
+                    }
+                    let far = self.mesh.other_end(f, to);
+                    let more = self.mesh.vertex_edges(far).iter().filter(|&&h| h != f && in_set[h] && !self.printed[h]).count();
+                    let key = (more.min(1), -self.edge_field[f]);
+                    let better = match &best {
+                        None => true,
+                        Some((m, fld, id, _)) => key.0 > *m || (key.0 == *m && (key.1 > -*fld || (key.1 == -*fld && f < *id))),
+                    };
+                    if better {
+                        best = Some((key.0, self.edge_field[f], f, o));
+                    }
+                }
+                match best {
+                    Some((_, _, f, o)) => {
+                        e = f;
+                        from = to;
+                        open = o;
+                    }
+                    None => break,
+                }
+            }
+        }
+        printed
+    }
+}
+
+/// Chooses an orientation per step: per strip, the path through the open sets of minimum
+/// total rotation (plus a small preference for low tilt), starting from the previous
+/// strip's last orientation.
+pub(crate) fn choose_orientations(steps: &[RawStep], dirs: &[glam::DVec3]) -> Vec<usize> {
+    let nd = dirs.len();
+    let angle = |a: usize, b: usize| dirs[a].dot(dirs[b]).clamp(-1.0, 1.0).acos();
+    let tilt = |a: usize| dirs[a].z.clamp(-1.0, 1.0).acos();
+    let tilt_weight = 1e-3;
+    let mut chosen = vec![0usize; steps.len()];
+    let mut prev: usize = 0; // +z
+    let mut i = 0;
+    while i < steps.len() {
+        let mut j = i;
+        while j < steps.len() && steps[j].strip == steps[i].strip {
+            j += 1;
+        }
+        // Layers i..j.
+        let mut cost: Vec<f64> = steps[i].open.iter().map(|&k| angle(prev, k as usize) + tilt_weight * tilt(k as usize)).collect();
+        let mut back: Vec<Vec<usize>> = vec![Vec::new()];
+        for s in i + 1..j {
+            let cur = &steps[s].open;
+            let last = &steps[s - 1].open;
+            let mut ncost = vec![f64::INFINITY; cur.len()];
+            let mut nb = vec![0usize; cur.len()];
+            for (ci, &c) in cur.iter().enumerate() {
+                for (li, &l) in last.iter().enumerate() {
+                    let v = cost[li] + angle(l as usize, c as usize);
+                    if v < ncost[ci] {
+                        ncost[ci] = v;
+                        nb[ci] = li;
+                    }
+                }
+                ncost[ci] += tilt_weight * tilt(c as usize);
+            }
+            cost = ncost;
+            back.push(nb);
+        }
+        let mut at = (0..cost.len()).fold(0, |b, x| if cost[x] < cost[b] { x } else { b });
+        for s in (i..j).rev() {
+            chosen[s] = steps[s].open[at] as usize;
+            if s > i {
+                at = back[s - i][at];
+            }
+        }
+        prev = chosen[j - 1];
+        let _ = nd;
+        i = j;
+    }
+    chosen
+}
