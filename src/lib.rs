@@ -28,6 +28,7 @@
 
 pub mod collide;
 mod error;
+pub mod generate;
 pub mod geom;
 pub mod io;
 pub mod mesh;

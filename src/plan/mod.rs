@@ -112,6 +112,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     let removed = prune::prune(graph, &mut peeled, &height);
     let prune_ms = t_prune.elapsed().as_secs_f64() * 1e3;
 
+    let core = cyclic_core(graph, &peeled.remaining);
     let in_r: Vec<bool> = {
         let mut v = vec![false; n];
         for &e in &peeled.remaining {
@@ -181,8 +182,10 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         }
         let reason = if !active[e] {
             "its component does not touch the platform".to_string()
+        } else if in_r[e] && core.binary_search(&e).is_ok() {
+            "cyclic collision set R: each edge of this cycle collides in every orientation unless printed before the next".to_string()
         } else if in_r[e] {
-            "cyclic collision set R: no orientation is free of the other edges of R".to_string()
+            "in R: closed unless an edge of the cyclic set is printed after it".to_string()
         } else if cut.binary_search(&e).is_ok() {
             match state.pred[e].iter().find(|&&x| !state.printed[x as usize]) {
                 Some(x) => format!("on the blocking cut: collision constraint needs edge {x} printed first"),
@@ -229,6 +232,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     stats.insert("arcs_after_pruning".into(), json!(arcs_after_peel - removed));
     stats.insert("levels".into(), json!(peeled.levels.len()));
     stats.insert("remaining_r".into(), json!(peeled.remaining));
+    stats.insert("cyclic_core".into(), json!(core));
     stats.insert("blocking_cut".into(), json!(cut));
     stats.insert("strips".into(), json!(state.strips));
     stats.insert("contour_iterations".into(), json!(state.iterations));
@@ -254,6 +258,28 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     let levels: Vec<Value> = peeled.level_of.iter().map(|l| l.map_or(Value::Null, |x| json!(x))).collect();
     sched.extra.insert("peel_levels".into(), Value::Array(levels));
     sched
+}
+
+/// The edges of R that lie on a cycle of collision arcs inside R (strongly connected
+/// components of more than one node): the cause of infeasibility, as in Figure 7.
+fn cyclic_core(g: &CollisionGraph, r: &[EdgeId]) -> Vec<EdgeId> {
+    use petgraph::graph::DiGraph;
+    let mut sub: DiGraph<EdgeId, ()> = DiGraph::new();
+    let mut node = std::collections::HashMap::new();
+    for &e in r {
+        node.insert(e, sub.add_node(e));
+    }
+    for &e in r {
+        for (_, b) in g.out_arcs(e) {
+            if let Some(&nb) = node.get(&b) {
+                sub.add_edge(node[&e], nb, ());
+            }
+        }
+    }
+    let mut core: Vec<EdgeId> =
+        petgraph::algo::tarjan_scc(&sub).into_iter().filter(|c| c.len() > 1).flatten().map(|n| sub[n]).collect();
+    core.sort_unstable();
+    core
 }
 
 fn round3(x: f64) -> f64 {

@@ -1,0 +1,172 @@
+//! The planner end to end: the paper's figures as generated meshes, every shared mesh at
+//! 80 mm, determinism, and a second opinion from `contract/check_plan.py`.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use glam::DMat3;
+use wireplan::collide::{collide, CollideOptions};
+use wireplan::generate;
+use wireplan::plan::{plan, PlanOptions};
+use wireplan::{place, PlaceOptions, Printer, RawMesh, Schedule, Status, UpAxis, WireMesh};
+
+fn plan_raw(raw: RawMesh, up: UpAxis, height: Option<f64>, printer: &Printer) -> Schedule {
+    let (mesh, _) = WireMesh::try_new(raw).unwrap();
+    let opts = PlaceOptions { up, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: height };
+    let (mesh, _) = place(&mesh, &opts).unwrap();
+    let dirs = printer.orientations();
+    let g = collide(&mesh, printer, &dirs, &CollideOptions::default()).unwrap();
+    plan(&mesh, printer, &dirs, &g, &PlanOptions::default())
+}
+
+/// Runs the contract's Python checker on a schedule; `None` when Python with numpy is not
+/// installed and WIREPLAN_SKIP_PYTHON=1 allows skipping.
+fn contract_check(s: &Schedule, name: &str) -> Option<(bool, String)> {
+    let py = std::env::var("WIREPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok = Command::new(&py).args(["-c", "import numpy"]).status().map(|s| s.success()).unwrap_or(false);
+    if !ok {
+        assert!(std::env::var("WIREPLAN_SKIP_PYTHON").is_ok(), "{py} with numpy is needed for the contract check (set WIREPLAN_PYTHON, or WIREPLAN_SKIP_PYTHON=1 to skip)");
+        return None;
+    }
+    let dir = std::env::temp_dir().join(format!("wireplan-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path: PathBuf = dir.join(format!("{name}.plan.json"));
+    std::fs::write(&path, s.to_json()).unwrap();
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/contract/check_plan.py");
+    let out = Command::new(&py)
+        .arg(script)
+        .arg(&path)
+        .args(["--platform-tol", &s.printer.platform_tolerance_mm.to_string(), "--allow-incomplete"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    Some((out.status.success(), text))
+}
+
+fn assert_sound(s: &Schedule, name: &str) {
+    // Every step starts on a supported vertex and prints each edge once.
+    let mut printed = vec![false; s.edges.len()];
+    let mut supported: Vec<bool> = s.vertices.iter().map(|v| v[2] <= s.printer.platform_tolerance_mm).collect();
+    for (i, st) in s.steps.iter().enumerate() {
+        assert!(!printed[st.edge], "{name}: step {i} prints edge {} twice", st.edge);
+        assert!(supported[st.from], "{name}: step {i} starts on unsupported vertex {}", st.from);
+        printed[st.edge] = true;
+        supported[st.from] = true;
+        supported[st.to] = true;
+    }
+    if let Some((ok, text)) = contract_check(s, name) {
+        assert!(ok, "{name}: contract check failed:\n{text}");
+    }
+}
+
+#[test]
+fn tetrahedron_figure_5() {
+    let p = Printer::default();
+    let s = plan_raw(generate::tetrahedron(30.0), UpAxis::PosZ, None, &p);
+    assert_eq!(s.status, Status::Complete);
+    assert_eq!(s.steps.len(), 6);
+    // The three platform edges come first, the three rising edges after.
+    for st in &s.steps[..3] {
+        let [a, b] = s.edges[st.edge];
+        assert!(s.vertices[a][2] == 0.0 && s.vertices[b][2] == 0.0);
+    }
+    // Peeling: the rising edges (label 1) are peeled before the platform edges (label 0),
+    // so there are two levels, and the arcs kept after pruning are few.
+    assert_eq!(s.stats["levels"], 2, "{:?}", s.stats);
+    let kept = s.stats["arcs_after_pruning"].as_u64().unwrap();
+    let peeled = s.stats["arcs_after_peeling"].as_u64().unwrap();
+    assert!(kept <= peeled && peeled <= s.stats["arcs"].as_u64().unwrap());
+    assert_sound(&s, "tetrahedron");
+}
+
+#[test]
+fn cube_with_blind_hole_figure_11() {
+    let p = Printer::default();
+    let raw = generate::cube_with_blind_hole(4, 1, 2, 10.0);
+    let upright = plan_raw(raw.clone(), UpAxis::PosZ, None, &p);
+    assert_ne!(upright.status, Status::Complete, "upright the hole cannot be printed with this nozzle");
+    assert!(!upright.unprinted.is_empty());
+    // The outcome names the blocking edges: the hole's edges are among the unprinted.
+    let hole_edges = upright
+        .unprinted
+        .iter()
+        .filter(|u| {
+            let [a, b] = upright.edges[u.edge];
+            let inside = |v: usize| {
+                let p = upright.vertices[v];
+                p[0].abs() <= 5.0 + 1e-9 && p[1].abs() <= 5.0 + 1e-9 && p[2] >= 20.0 - 1e-9
+            };
+            inside(a) && inside(b)
+        })
+        .count();
+    assert!(hole_edges > 0, "{:?}", upright.unprinted);
+    assert!(upright.unprinted.iter().all(|u| !u.reason.is_empty()));
+    assert_sound(&upright, "cube-hole-upright");
+    // Rotated 90° (the hole on the side) it plans.
+    let side = plan_raw(raw, UpAxis::PosX, None, &p);
+    assert_eq!(side.status, Status::Complete, "{:?}", side.unprinted.first());
+    assert_sound(&side, "cube-hole-side");
+}
+
+#[test]
+fn woven_sticks_figure_7_are_infeasible() {
+    // A vertical-only nozzle (a 3-axis WirePrint head): each stick passes 2 mm under the
+    // next, so each must be printed before the next — a cycle no order can honour.
+    let p = Printer { max_tilt_deg: 0.0, orientation_count: 1, ..Printer::default() };
+    let s = plan_raw(generate::woven_sticks(2.0), UpAxis::PosZ, None, &p);
+    assert_eq!(s.status, Status::Infeasible);
+    // R holds the sticks and the posts under them (each post is closed while its stick
+    // is unprinted); the cyclic core is exactly the three sticks.
+    let r: Vec<u64> = s.stats["cyclic_core"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    assert_eq!(r.len(), 3, "the cycle should be the three sticks: {r:?}");
+    assert_eq!(s.stats["remaining_r"].as_array().unwrap().len(), 9);
+    for &e in &r {
+        let [a, b] = s.edges[e as usize];
+        assert!(s.vertices[a][2] > 1.0 && s.vertices[b][2] > 1.0, "edge {e} of R is not a stick");
+        assert!(s.unprinted.iter().any(|u| u.edge == e as usize && u.reason.contains("cyclic")));
+    }
+    assert_sound(&s, "woven-vertical");
+}
+
+#[test]
+fn every_shared_mesh_plans_complete_at_80mm() {
+    use rayon::prelude::*;
+    let p = Printer::default();
+    let names = [
+        "bunny_quad_im60",
+        "blub_control_mesh",
+        "bunny_tri_200f",
+        "spot_control_mesh",
+        "penguin_control_mesh",
+        "fandisk_quad_im100",
+        "bunny_tri_iso",
+        "icosphere_642v",
+    ];
+    names.par_iter().for_each(|name| {
+        let path = format!("{}/tests/data/meshes/{name}.obj", env!("CARGO_MANIFEST_DIR"));
+        let (raw, _) = wireplan::io::read_mesh(std::path::Path::new(&path), &Default::default()).unwrap();
+        let s = plan_raw(raw, UpAxis::PosY, Some(80.0), &p);
+        assert_eq!(s.status, Status::Complete, "{name}: {:?}", s.unprinted.first());
+        assert_eq!(s.steps.len(), s.edges.len());
+        assert_sound(&s, name);
+    });
+}
+
+#[test]
+fn same_input_gives_byte_identical_json() {
+    let p = Printer::default();
+    let a = plan_raw(generate::quad_sphere(4, 20.0), UpAxis::PosZ, None, &p).to_json();
+    let b = plan_raw(generate::quad_sphere(4, 20.0), UpAxis::PosZ, None, &p).to_json();
+    assert_eq!(a, b);
+    let out = Command::new(env!("CARGO_BIN_EXE_wireplan")).args(["plan", "-q", "-o"]).arg(std::env::temp_dir().join("wp-det-1.json")).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_wireplan")).args(["plan", "-q", "-o"]).arg(std::env::temp_dir().join("wp-det-2.json")).output().unwrap();
+    assert!(out.status.success());
+    let x = std::fs::read(std::env::temp_dir().join("wp-det-1.json")).unwrap();
+    let y = std::fs::read(std::env::temp_dir().join("wp-det-2.json")).unwrap();
+    assert_eq!(x, y);
+    let s = Schedule::from_json(std::str::from_utf8(&x).unwrap()).unwrap();
+    assert_eq!(s.status, Status::Complete);
+    assert_eq!(s.edges.len(), 468);
+}
+
