@@ -9,9 +9,17 @@ use std::path::{Path, PathBuf};
 
 use crate::mesh::RawMesh;
 
+mod frame;
+mod gltf;
 mod obj;
+mod stl;
+mod threemf;
 
+pub use self::gltf::read_gltf;
+pub use frame::read_frame;
 pub use obj::read_obj;
+pub use stl::read_stl;
+pub use threemf::{read_3mf, DEFAULT_MODEL_PART};
 
 /// A mesh file format wireplan reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -147,6 +155,10 @@ pub fn detect_format(path: &Path, bytes: &[u8]) -> Option<Format> {
     if head.contains("\"node_list\"") || head.contains("\"element_list\"") || ext.as_deref() == Some("json") && head.contains("\"assembly_type\"") {
         return Some(Format::Frame);
     }
+    // A frame's `node_list` can come after a long header (materials, base frame).
+    if ext.as_deref() == Some("json") && bytes.windows(11).any(|w| w == b"\"node_list\"") {
+        return Some(Format::Frame);
+    }
     if head.contains("\"asset\"") {
         return Some(Format::Gltf);
     }
@@ -195,10 +207,13 @@ pub fn read_mesh_bytes(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result
     let format = detect_format(path, bytes).ok_or_else(|| ReadError::new(path, ReadErrorKind::UnknownFormat))?;
     let raw = match format {
         Format::Obj => read_obj(bytes, path)?,
+        Format::Gltf => read_gltf(bytes, path, limits)?,
+        Format::ThreeMf => read_3mf(bytes, path, limits)?,
+        Format::Stl => read_stl(bytes, path, limits)?,
+        Format::Frame => read_frame(bytes, path)?,
         Format::Schedule => {
             return Err(ReadError::new(path, ReadErrorKind::Unsupported("this is a schedule, not a mesh; use `wireplan check` or `wireplan gcode` on it".into())))
         }
-        other => return Err(ReadError::new(path, ReadErrorKind::Unsupported(format!("{} reading is not built yet", other.name())))),
     };
     if raw.positions.len() > limits.max_vertices {
         return Err(ReadError::new(
