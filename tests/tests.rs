@@ -1,4 +1,8 @@
 //! wireplan's integration tests, built as one binary. Modules:
 //! - `cli`: the command line on the bundled and shared meshes.
+//! - `readers`: every mesh reader on generated glTF/GLB, 3MF and STL exports of the quad
+//!   bunny, on the frame JSON samples, and on the bad inputs in tests/data/bad/ (library
+//!   errors and `wireplan info` exit codes); a mutation fuzz that no reader panics.
 
 mod cli;
+mod readers;

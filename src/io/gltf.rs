@@ -39,6 +39,10 @@ pub fn read_gltf(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result<RawMe
     if bytes.is_empty() {
         return Err(ReadError::new(path, ReadErrorKind::Syntax("empty file".into())));
     }
+    let is_glb_name = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    if is_glb_name && !bytes.starts_with(b"glTF") {
+        return Err(ReadError::new(path, syntax("not a GLB file (it does not start with `glTF`)")));
+    }
     let doc_bytes = if bytes.starts_with(b"glTF") { check_glb(bytes, path)? } else { bytes };
     let gltf = gltf::Gltf::from_slice_without_validation(doc_bytes)
         .map_err(|e| ReadError::new(path, ReadErrorKind::Syntax(format!("not valid glTF: {e}"))))?;

@@ -31,8 +31,9 @@ pub fn read_stl(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result<RawMes
             return read_binary(bytes, n, path, limits);
         }
     }
+    // Binary files may start with `solid` too: text that is not UTF-8 is binary.
     let looks_ascii = trim_ascii_start(bytes).starts_with(b"solid");
-    if looks_ascii {
+    if looks_ascii && (std::str::from_utf8(bytes).is_ok() || binary_count(bytes).is_none()) {
         return read_ascii(bytes, path, limits);
     }
     match binary_count(bytes) {
