@@ -384,6 +384,33 @@ fn frames_read_with_their_counts_and_grounding() {
 }
 
 #[test]
+fn formats_detected_by_extension_and_content() {
+    let (p, t) = bunny();
+    let points = unshared(&p, &t);
+    let frame = std::fs::read(data("frames/bunny_full_tri.json")).unwrap();
+    let cases: Vec<(&str, Vec<u8>, Format)> = vec![
+        ("a.glb", bunny_glb(), Format::Gltf),
+        ("a.GLTF", serde_json::to_vec(&square_gltf_doc(None)).unwrap(), Format::Gltf),
+        ("a.3mf", bunny_3mf(), Format::ThreeMf),
+        ("a.stl", stl_binary(&points), Format::Stl),
+        ("a.json", frame.clone(), Format::Frame),
+        // No extension: magic bytes and content.
+        ("noext", bunny_glb(), Format::Gltf),
+        ("noext", bunny_3mf(), Format::ThreeMf),
+        ("noext", stl_ascii(&points).into_bytes(), Format::Stl),
+        ("noext", frame, Format::Frame),
+    ];
+    for (name, bytes, want) in cases {
+        assert_eq!(io::detect_format(Path::new(name), &bytes), Some(want), "{name}");
+        // (The bare square document has no buffer data to read.)
+        if name != "a.GLTF" {
+            let (_, got) = io::read_mesh_bytes(&bytes, Path::new(name), &ReadLimits::default()).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(got, want, "{name}");
+        }
+    }
+}
+
+#[test]
 fn cli_info_reports_236_vertices_for_glb_3mf_and_stl() {
     let dir = temp_dir("cli-good");
     let (p, t) = bunny();

@@ -466,6 +466,12 @@ fn read_primitive(data: &Data<'_>, prim: &json::mesh::Primitive, loc: &str, worl
             ReadErrorKind::TooLarge(format!("more than {} vertices (raise it with --max-vertices)", data.limits.max_vertices)),
         ));
     }
+    if raw.faces.len() + raw.lines.len() + indices.len() > data.limits.max_elements() {
+        return Err(ReadError::new(
+            data.path,
+            ReadErrorKind::TooLarge(format!("more than {} faces and edges (raise --max-vertices)", data.limits.max_elements())),
+        ));
+    }
     raw.positions.extend(coords.chunks_exact(3).map(|c| world.transform_point3(DVec3::new(c[0], c[1], c[2]))));
     let mut tri = |a: usize, b: usize, c: usize| {
         if a != b && b != c && a != c {
@@ -652,6 +658,16 @@ mod tests {
         doc["nodes"][1]["children"] = json!([0]);
         let e = read_gltf(&glb(&doc, Some(&square_bin())), Path::new("c.glb"), &lim()).unwrap_err().to_string();
         assert!(e.contains("cycle"), "{e}");
+    }
+
+    #[test]
+    fn shared_nodes_cannot_multiply_without_bound() {
+        // Node k has node k+1 as its child twice: 2^40 paths to the mesh.
+        let mut doc = square_doc(None, 4);
+        let nodes: Vec<serde_json::Value> = (0..40).map(|k| json!({"children": [k + 1, k + 1]})).chain([json!({"mesh": 0})]).collect();
+        doc["nodes"] = json!(nodes);
+        let e = read_gltf(&glb(&doc, Some(&square_bin())), Path::new("x.glb"), &lim()).unwrap_err();
+        assert!(matches!(e.kind, ReadErrorKind::TooLarge(_)), "{e}");
     }
 
     #[test]

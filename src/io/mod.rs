@@ -72,6 +72,15 @@ pub struct ReadLimits {
     pub max_xml_depth: usize,
 }
 
+impl ReadLimits {
+    /// Most faces plus free edges a mesh may have: 8 per allowed vertex (a closed
+    /// triangle mesh has about 2). Stops instancing (glTF nodes, 3MF components) from
+    /// multiplying a small mesh without bound.
+    pub fn max_elements(&self) -> usize {
+        self.max_vertices.saturating_mul(8)
+    }
+}
+
 impl Default for ReadLimits {
     fn default() -> ReadLimits {
         ReadLimits { max_file_bytes: 512 << 20, max_entry_bytes: 1 << 30, max_vertices: 5_000_000, max_xml_depth: 64 }

@@ -515,6 +515,9 @@ fn instantiate(
     if base + obj.vertices.len() > limits.max_vertices {
         return Err(ReadError::at(path, at, ReadErrorKind::TooLarge(format!("more than {} vertices (raise it with --max-vertices)", limits.max_vertices))));
     }
+    if raw.faces.len() + raw.lines.len() + obj.triangles.len() + obj.beams.len() > limits.max_elements() {
+        return Err(ReadError::at(path, at, ReadErrorKind::TooLarge(format!("more than {} faces and edges (raise --max-vertices)", limits.max_elements()))));
+    }
     raw.positions.extend(obj.vertices.iter().map(|&p| m.transform_point3(p)));
     raw.faces.extend(obj.triangles.iter().map(|t| t.iter().map(|&v| base + v).collect()));
     raw.lines.extend(obj.beams.iter().map(|&[a, b]| [base + a, base + b]));
@@ -625,6 +628,19 @@ mod tests {
         let xml = model(&format!(r#"<resources>{TRI}</resources><build><item objectid="1"/></build>"#));
         let small = ReadLimits { max_entry_bytes: 100, ..ReadLimits::default() };
         let e = read_3mf(&package(&[("3D/3dmodel.model", &xml)]), Path::new("z.3mf"), &small).unwrap_err();
+        assert!(matches!(e.kind, ReadErrorKind::TooLarge(_)), "{e}");
+    }
+
+    #[test]
+    fn shared_components_cannot_multiply_without_bound() {
+        // Object k+1 holds object k twice: 2^20 copies of one tetrahedron.
+        let mut objects = TRI.to_string();
+        for k in 1..=20 {
+            objects += &format!(r#"<object id="{}"><components><component objectid="{k}"/><component objectid="{k}"/></components></object>"#, k + 1);
+        }
+        let xml = model(&format!(r#"<resources>{objects}</resources><build><item objectid="21"/></build>"#));
+        let limits = ReadLimits { max_vertices: 10_000, ..ReadLimits::default() };
+        let e = read_3mf(&package(&[("3D/3dmodel.model", &xml)]), Path::new("x.3mf"), &limits).unwrap_err();
         assert!(matches!(e.kind, ReadErrorKind::TooLarge(_)), "{e}");
     }
 
