@@ -325,7 +325,7 @@ fn threemf_bunny_with_components_and_build_transform() {
 #[test]
 fn threemf_beam_lattice_of_a_frame() {
     let path = data("frames/klein_bottle.json");
-    let frame = io::read_frame(&std::fs::read(&path).unwrap(), &path).unwrap();
+    let frame = io::read_frame(&std::fs::read(&path).unwrap(), &path, &ReadLimits::default()).unwrap();
     let model = format!(r#"{MODEL_OPEN}<resources><object id="4">{}</object></resources><build><item objectid="4"/></build></model>"#, mesh_xml(&frame.positions, &[], &frame.lines));
     let (raw, _) = io::read_mesh_bytes(&threemf(&model), Path::new("lattice.3mf"), &ReadLimits::default()).unwrap();
     assert!(raw.faces.is_empty());

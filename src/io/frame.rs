@@ -8,7 +8,7 @@ use std::path::Path;
 use glam::DVec3;
 use serde_json::Value;
 
-use super::{ReadError, ReadErrorKind};
+use super::{ReadError, ReadErrorKind, ReadLimits};
 use crate::mesh::RawMesh;
 
 /// Millimetres per unit for the unit names the frame format and 3MF use.
@@ -32,8 +32,9 @@ pub(crate) fn unit_to_mm(unit: &str) -> Option<f64> {
 ///
 /// # Errors
 /// Invalid JSON (with line and column), missing or non-numeric coordinates, duplicate
-/// node ids, elements naming a missing node, unknown units, and an empty frame.
-pub fn read_frame(bytes: &[u8], path: &Path) -> Result<RawMesh, ReadError> {
+/// node ids, elements naming a missing node, unknown units, an empty frame, and more
+/// nodes than `limits.max_vertices`.
+pub fn read_frame(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result<RawMesh, ReadError> {
     let syntax = |loc: String, msg: String| ReadError::at(path, loc, ReadErrorKind::Syntax(msg));
     let doc: Value = serde_json::from_slice(bytes)
         .map_err(|e| syntax(format!("line {} column {}", e.line(), e.column()), format!("invalid JSON: {}", strip_position(&e.to_string()))))?;
@@ -52,6 +53,12 @@ pub fn read_frame(bytes: &[u8], path: &Path) -> Result<RawMesh, ReadError> {
         .and_then(Value::as_array)
         .ok_or_else(|| ReadError::new(path, ReadErrorKind::Syntax("no `element_list` array".into())))?;
 
+    if nodes.len() > limits.max_vertices || elements.len() > limits.max_elements() {
+        return Err(ReadError::new(
+            path,
+            ReadErrorKind::TooLarge(format!("{} nodes and {} elements, over the limit of {} vertices (raise it with --max-vertices)", nodes.len(), elements.len(), limits.max_vertices)),
+        ));
+    }
     let mut ids: Vec<Option<u64>> = Vec::with_capacity(nodes.len());
     for (i, node) in nodes.iter().enumerate() {
         let loc = || format!("node_list[{i}]");
@@ -143,7 +150,7 @@ mod tests {
                {"point": {"X": 0, "Y": 0, "Z": 1.5}, "node_id": 2}"#,
             r#"{"end_node_ids": [0, 2]}, {"end_node_ids": [1, 2]}"#,
         );
-        let raw = read_frame(d.as_bytes(), Path::new("f.json")).unwrap();
+        let raw = read_frame(d.as_bytes(), Path::new("f.json"), &ReadLimits::default()).unwrap();
         assert_eq!(raw.positions.len(), 3);
         assert_eq!(raw.lines, vec![[0, 2], [1, 2]]);
         assert_eq!(raw.grounded, vec![0]);
@@ -158,23 +165,23 @@ mod tests {
                {"point": {"X": 1, "Y": 0, "Z": 0}, "node_id": 7}"#,
             r#"{"end_node_ids": [7, 10]}"#,
         );
-        let raw = read_frame(d.as_bytes(), Path::new("f.json")).unwrap();
+        let raw = read_frame(d.as_bytes(), Path::new("f.json"), &ReadLimits::default()).unwrap();
         assert_eq!(raw.lines, vec![[1, 0]]);
     }
 
     #[test]
     fn errors_name_the_element_or_node() {
         let nodes = r#"{"point": {"X": 0, "Y": 0, "Z": 0}, "node_id": 0}, {"point": {"X": 1, "Y": 0, "Z": 0}, "node_id": 1}"#;
-        let e = read_frame(doc(nodes, r#"{"end_node_ids": [0, 1]}, {"end_node_ids": [1, 5]}"#).as_bytes(), Path::new("f.json")).unwrap_err().to_string();
+        let e = read_frame(doc(nodes, r#"{"end_node_ids": [0, 1]}, {"end_node_ids": [1, 5]}"#).as_bytes(), Path::new("f.json"), &ReadLimits::default()).unwrap_err().to_string();
         assert!(e.contains("f.json, element_list[1]") && e.contains("node 5"), "{e}");
-        let e = read_frame(doc(r#"{"point": {"X": 0, "Y": "a", "Z": 0}}"#, "").as_bytes(), Path::new("f.json")).unwrap_err().to_string();
+        let e = read_frame(doc(r#"{"point": {"X": 0, "Y": "a", "Z": 0}}"#, "").as_bytes(), Path::new("f.json"), &ReadLimits::default()).unwrap_err().to_string();
         assert!(e.contains("node_list[0]") && e.contains("point.Y"), "{e}");
         let dup = r#"{"point": {"X": 0, "Y": 0, "Z": 0}, "node_id": 3}, {"point": {"X": 1, "Y": 0, "Z": 0}, "node_id": 3}"#;
-        let e = read_frame(doc(dup, r#"{"end_node_ids": [3, 3]}"#).as_bytes(), Path::new("f.json")).unwrap_err().to_string();
+        let e = read_frame(doc(dup, r#"{"end_node_ids": [3, 3]}"#).as_bytes(), Path::new("f.json"), &ReadLimits::default()).unwrap_err().to_string();
         assert!(e.contains("duplicate node_id 3"), "{e}");
-        let e = read_frame(b"{\"node_list\": [\n,]}", Path::new("f.json")).unwrap_err().to_string();
+        let e = read_frame(b"{\"node_list\": [\n,]}", Path::new("f.json"), &ReadLimits::default()).unwrap_err().to_string();
         assert!(e.contains("line 2 column"), "{e}");
-        let e = read_frame(br#"{"unit": "furlong", "node_list": [], "element_list": []}"#, Path::new("f.json")).unwrap_err().to_string();
+        let e = read_frame(br#"{"unit": "furlong", "node_list": [], "element_list": []}"#, Path::new("f.json"), &ReadLimits::default()).unwrap_err().to_string();
         assert!(e.contains("unknown unit `furlong`"), "{e}");
     }
 }

@@ -219,7 +219,7 @@ pub fn read_mesh_bytes(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result
         Format::Gltf => read_gltf(bytes, path, limits)?,
         Format::ThreeMf => read_3mf(bytes, path, limits)?,
         Format::Stl => read_stl(bytes, path, limits)?,
-        Format::Frame => read_frame(bytes, path)?,
+        Format::Frame => read_frame(bytes, path, limits)?,
         Format::Schedule => {
             return Err(ReadError::new(path, ReadErrorKind::Unsupported("this is a schedule, not a mesh; use `wireplan check` or `wireplan gcode` on it".into())))
         }
