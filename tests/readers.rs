@@ -292,6 +292,7 @@ fn gltf_with_external_buffers_beside_it() {
     std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
     let e = io::read_mesh(&path, &ReadLimits::default()).unwrap_err();
     assert!(matches!(e.kind, ReadErrorKind::Io(_)) && e.to_string().contains("missing.gltf, buffer 0 (uri \"nothere.bin\")"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[cfg(unix)]
@@ -308,6 +309,7 @@ fn gltf_buffer_symlink_leaving_the_directory_is_refused() {
     std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
     let e = io::read_mesh(&path, &ReadLimits::default()).unwrap_err();
     assert!(matches!(e.kind, ReadErrorKind::Unsupported(_)) && e.to_string().contains("link.bin"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -431,6 +433,7 @@ fn cli_info_reports_236_vertices_for_glb_3mf_and_stl() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!((v["vertices"].clone(), v["edges"].clone(), v["format"].clone()), (json!(126), json!(246), json!("frame-json")));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 // ---------------------------------------------------------------------------------
