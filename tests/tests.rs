@@ -1,6 +1,10 @@
 //! wireplan's integration tests, built as one binary. Modules:
 //! - `cli`: the command line on the bundled and shared meshes.
 //! - `plan`: the planner on the paper's figures and every shared mesh, with the contract check.
+//! - `readers`: every mesh reader on generated glTF/GLB, 3MF and STL exports of the quad
+//!   bunny, on the frame JSON samples, and on the bad inputs in tests/data/bad/ (library
+//!   errors and `wireplan info` exit codes); a mutation fuzz that no reader panics.
 
 mod cli;
 mod plan;
+mod readers;
