@@ -22,9 +22,14 @@ fn plan_raw(raw: RawMesh, up: UpAxis, height: Option<f64>, printer: &Printer) ->
 /// Runs the contract's Python checker on a schedule; `None` when Python with numpy is not
 /// installed and WIREPLAN_SKIP_PYTHON=1 allows skipping.
 fn contract_check(s: &Schedule, name: &str) -> Option<(bool, String)> {
-    let py = std::env::var("WIREPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok = Command::new(&py).args(["-c", "import numpy"]).status().map(|s| s.success()).unwrap_or(false);
-    if !ok {
+    let candidates: Vec<String> = match std::env::var("WIREPLAN_PYTHON") {
+        Ok(p) => vec![p],
+        Err(_) => vec!["python3".into(), "/usr/bin/python3".into()],
+    };
+    let has_numpy = |py: &String| Command::new(py).args(["-c", "import numpy"]).output().map(|o| o.status.success()).unwrap_or(false);
+    let found = candidates.iter().find(|p| has_numpy(p)).cloned();
+    let py = found.clone().unwrap_or_else(|| candidates[0].clone());
+    if found.is_none() {
         assert!(std::env::var("WIREPLAN_SKIP_PYTHON").is_ok(), "{py} with numpy is needed for the contract check (set WIREPLAN_PYTHON, or WIREPLAN_SKIP_PYTHON=1 to skip)");
         return None;
     }
