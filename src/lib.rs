@@ -26,6 +26,7 @@
 
 #![warn(missing_docs)]
 
+pub mod check;
 mod error;
 pub mod io;
 pub mod mesh;
@@ -34,6 +35,7 @@ pub mod printer;
 pub mod schedule;
 pub mod tolerance;
 
+pub use check::{check_schedule, CheckReport, Violation, ViolationKind};
 pub use error::Error;
 pub use mesh::{EdgeId, MeshError, RawMesh, VertexId, Warning, WireMesh};
 pub use place::{place, PlaceOptions, Placement, UpAxis};

@@ -32,3 +32,12 @@ pub const UNIT_VECTOR: f64 = 1e-6;
 
 /// Slack (degrees) allowed on the tilt limit when checking a schedule.
 pub const TILT_SLACK_DEG: f64 = 1e-6;
+
+/// Rounding allowance (mm) of `check`'s closed-form geometry: a candidate point it
+/// computed on a nozzle surface counts as inside that nozzle piece when it is outside by
+/// no more than this. Makes `check` stricter by at most this much.
+pub const CHECK_ROUNDING_MM: f64 = 1e-7;
+
+/// Rounding allowance of `check` on segment parameters (dimensionless, 0..1): a candidate
+/// this far outside its segment is clamped onto it, any farther is dropped.
+pub const CHECK_ROUNDING_PARAM: f64 = 1e-12;
