@@ -54,6 +54,15 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// Re-simulate a plan independently: every edge once, support, orientation and
+    /// exact collisions. Exit 0 when valid, 1 with violations, 2 on unreadable input.
+    Check {
+        /// The schedule JSON (wireplan-schedule version 1).
+        plan: PathBuf,
+        /// Print the report as JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print a printer profile (TOML).
     Printer {
         /// Print the built-in default profile.
@@ -174,6 +183,38 @@ fn info(input: &InputArgs, as_json: bool) -> Result<()> {
     Ok(())
 }
 
+/// `wireplan check`: read a schedule, re-simulate it, print every violation and a summary.
+fn check_cmd(path: &Path, as_json: bool) -> Result<ExitCode> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let schedule = wireplan::Schedule::from_json(&text).with_context(|| format!("{}: not a readable schedule", path.display()))?;
+    let report = wireplan::check_schedule(&schedule);
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        for v in &report.violations {
+            println!("{} [{}]", v.message, v.kind);
+        }
+        let verdict = match (report.valid, report.complete) {
+            (true, true) => "valid".to_string(),
+            (true, false) => format!("valid but incomplete (status {})", report.status),
+            (false, _) => format!("invalid, {} violation(s)", report.violations.len()),
+        };
+        println!(
+            "{}: {verdict}: {} edges, {} steps, {} missing, {} colliding steps, {} unsupported, {} bad orientations, {} strips, total rotation {:.1}°",
+            path.display(),
+            report.edges,
+            report.steps,
+            report.missing,
+            report.collisions,
+            report.unsupported,
+            report.bad_orientations,
+            report.strips,
+            report.total_rotation_deg
+        );
+    }
+    Ok(ExitCode::from(if report.valid { 0 } else { 1 }))
+}
+
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Info { input, json } => info(&input, json).map(|_| ExitCode::SUCCESS),
@@ -182,6 +223,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let _ = output;
             anyhow::bail!("{}: read and placed ({} edges); the planner is not built yet", l.name, l.mesh.edges().len())
         }
+        Command::Check { plan, json } => check_cmd(&plan, json),
         Command::Printer { default: _, check } => {
             let p = match check {
                 Some(path) => {

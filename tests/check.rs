@@ -1,0 +1,383 @@
+//! `wireplan check` on hand-made schedules: one valid ladder, and for each rule a schedule
+//! built to break it, asserting the exact violation; the command line's exit codes; and a
+//! cross-check of the verdicts with the independent tests/contract/check_plan.py.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use wireplan::schedule::{platform_angles, Unprinted};
+use wireplan::{check_schedule, CheckReport, Printer, Schedule, Status, Step, ViolationKind};
+
+const UP: [f64; 3] = [0.0, 0.0, 1.0];
+
+fn step(edge: usize, from: usize, to: usize, orientation: [f64; 3]) -> Step {
+    Step { edge, from, to, orientation, strip: 0, platform: platform_angles(orientation, 0.0) }
+}
+
+/// Tilted `deg` from +z towards the direction (x, y) in the platform plane.
+fn tilted(deg: f64, x: f64, y: f64) -> [f64; 3] {
+    let (s, c) = deg.to_radians().sin_cos();
+    let h = (x * x + y * y).sqrt();
+    [s * x / h, s * y / h, c]
+}
+
+/// A vertical ladder, 10 mm rungs and posts, printed rung, posts, rung, posts, rung, all
+/// with a vertical nozzle: edges 0 [0,1], 1 [0,2], 2 [1,3], 3 [2,3], 4 [2,4], 5 [3,5], 6 [4,5].
+fn ladder() -> Schedule {
+    let vertices = vec![[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [0.0, 0.0, 10.0], [10.0, 0.0, 10.0], [0.0, 0.0, 20.0], [10.0, 0.0, 20.0]];
+    let edges = vec![[0, 1], [0, 2], [1, 3], [2, 3], [2, 4], [3, 5], [4, 5]];
+    let mut s = Schedule::new(Status::Complete, Printer::default(), vertices, edges, vec![]);
+    s.steps = vec![step(0, 0, 1, UP), step(1, 0, 2, UP), step(2, 1, 3, UP), step(3, 2, 3, UP), step(4, 2, 4, UP), step(5, 3, 5, UP), step(6, 4, 5, UP)];
+    s
+}
+
+/// A tetrahedron on the platform: base triangle with a vertical nozzle, then the three
+/// rising edges with the nozzle tilted 40° outwards, away from the apex.
+fn tetrahedron() -> Schedule {
+    let r = 20.0 / 3f64.sqrt();
+    let base: Vec<[f64; 3]> = (0..3).map(|k| {
+        let a = std::f64::consts::TAU * k as f64 / 3.0;
+        [r * a.cos(), r * a.sin(), 0.0]
+    }).collect();
+    let mut vertices = base.clone();
+    vertices.push([0.0, 0.0, 25.0]);
+    let edges = vec![[0, 1], [1, 2], [2, 0], [0, 3], [1, 3], [2, 3]];
+    let mut s = Schedule::new(Status::Complete, Printer::default(), vertices, edges, vec![]);
+    s.steps = vec![step(0, 0, 1, UP), step(1, 1, 2, UP), step(2, 2, 0, UP)];
+    for k in 0..3 {
+        s.steps.push(step(3 + k, k, 3, tilted(40.0, base[k][0], base[k][1])));
+    }
+    s
+}
+
+fn kinds(r: &CheckReport) -> Vec<(ViolationKind, Option<usize>, Option<usize>)> {
+    r.violations.iter().map(|v| (v.kind, v.step, v.edge)).collect()
+}
+
+#[test]
+fn valid_ladder_and_tetrahedron_pass() {
+    for (name, s) in [("ladder", ladder()), ("tetrahedron", tetrahedron())] {
+        let r = check_schedule(&s);
+        assert!(r.valid && r.complete, "{name}: {:#?}", r.violations);
+        assert_eq!((r.printed, r.missing, r.collisions), (s.edges.len(), 0, 0), "{name}");
+    }
+}
+
+#[test]
+fn printed_twice() {
+    let mut s = ladder();
+    s.steps.push(step(0, 0, 1, UP));
+    assert_eq!(kinds(&check_schedule(&s)), [(ViolationKind::PrintedTwice, Some(7), Some(0))]);
+}
+
+#[test]
+fn from_to_mismatch() {
+    let mut s = ladder();
+    s.steps[6] = step(6, 4, 3, UP);
+    // The mismatched step prints nothing, so edge 6 is also missing.
+    assert_eq!(kinds(&check_schedule(&s)), [(ViolationKind::FromToMismatch, Some(6), Some(6)), (ViolationKind::MissingEdge, None, Some(6))]);
+}
+
+#[test]
+fn unsupported_start() {
+    let mut s = ladder();
+    // A rung floating 30 mm beside the ladder, attached to nothing.
+    s.vertices.extend([[40.0, 0.0, 10.0], [50.0, 0.0, 10.0]]);
+    s.edges.push([6, 7]);
+    s.steps.push(step(7, 6, 7, UP));
+    let r = check_schedule(&s);
+    assert_eq!(kinds(&r), [(ViolationKind::Unsupported, Some(7), Some(7))]);
+    assert_eq!(r.unsupported, 1);
+}
+
+#[test]
+fn non_unit_orientation() {
+    let mut s = ladder();
+    s.steps[0].orientation = [0.0, 0.0, 2.0];
+    assert_eq!(kinds(&check_schedule(&s)), [(ViolationKind::BadOrientation, Some(0), Some(0))]);
+}
+
+#[test]
+fn tilt_beyond_limit() {
+    let mut s = ladder();
+    s.printer.max_tilt_deg = 30.0;
+    // The top rung, with the nozzle leaning 45° away from the ladder's plane: no collision.
+    s.steps[6].orientation = tilted(45.0, 0.0, -1.0);
+    let r = check_schedule(&s);
+    assert_eq!(kinds(&r), [(ViolationKind::TiltExceeded, Some(6), Some(6))]);
+    assert_eq!(r.bad_orientations, 1);
+}
+
+#[test]
+fn collision_with_an_earlier_edge() {
+    let mut s = ladder();
+    // The middle rung (edge 3) before the right post (edge 2): drawing the post upwards,
+    // the nozzle's cone reaches the rung's end above it.
+    s.steps.swap(2, 3);
+    let r = check_schedule(&s);
+    assert_eq!(kinds(&r), [(ViolationKind::CollisionEdge, Some(3), Some(2))]);
+    let v = &r.violations[0];
+    assert_eq!(v.other_edge, Some(3));
+    assert!(v.message.contains("collides with edge 3 printed at step 2"), "{}", v.message);
+    let [x, _, z] = v.point.unwrap();
+    // The farthest point of the rung inside the cone: on its rim, 10·tan 29.99° from the post.
+    assert!((x - (10.0 - 10.0 * 29.99f64.to_radians().tan())).abs() < 1e-6 && (z - 10.0).abs() < 1e-9, "{:?}", v.point);
+}
+
+/// Self-collision isolated from every other rule. The drawn part [from, tip] lies on the ray
+/// from the tip back to `from`, so whenever it is inside the nozzle, `from` itself was inside
+/// at an earlier tip position: then the edge supporting `from` collides too, unless `from`
+/// is a platform vertex. A raised platform tolerance (5 mm) and a slim head (radius 5)
+/// keep the platform out of reach: a strand 3 mm up, drawn along +x with the nozzle
+/// leaning 65° back over it, so that the drawn part is 25° off the nozzle axis.
+#[test]
+fn self_collision() {
+    let mut printer = Printer::default();
+    printer.platform_tolerance_mm = 5.0;
+    printer.nozzle.head_radius_mm = 5.0;
+    let mut s = Schedule::new(Status::Complete, printer, vec![[0.0, 0.0, 3.0], [20.0, 0.0, 3.0]], vec![[0, 1]], vec![]);
+    s.steps = vec![step(0, 0, 1, tilted(65.0, -1.0, 0.0))];
+    let r = check_schedule(&s);
+    assert_eq!(kinds(&r), [(ViolationKind::CollisionSelf, Some(0), Some(0))]);
+    // Leaning forwards instead, it is fine.
+    s.steps[0].orientation = tilted(65.0, 1.0, 0.0);
+    assert!(check_schedule(&s).valid, "{:#?}", check_schedule(&s).violations);
+}
+
+#[test]
+fn platform_collision() {
+    let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0; 3], [10.0, 0.0, 0.0]], vec![[0, 1]], vec![]);
+    // On the platform, tilted 60° sideways: the head's bottom rim (a = 15, r = 15) dips
+    // 15·cos 60° − 15·sin 60° ≈ −5.5 mm below the tip.
+    s.steps = vec![step(0, 0, 1, tilted(60.0, 0.0, -1.0))];
+    let r = check_schedule(&s);
+    assert_eq!(kinds(&r), [(ViolationKind::CollisionPlatform, Some(0), Some(0))]);
+    assert!(r.violations[0].point.unwrap()[2] < -5.0);
+    // 40° is fine: 15·cos 40° − 15·sin 40° > 0.
+    s.steps[0].orientation = tilted(40.0, 0.0, -1.0);
+    assert!(check_schedule(&s).valid);
+}
+
+#[test]
+fn missing_edge_with_status_complete() {
+    let mut s = ladder();
+    s.steps.pop();
+    let r = check_schedule(&s);
+    assert_eq!(kinds(&r), [(ViolationKind::MissingEdge, None, Some(6))]);
+    assert_eq!(r.missing, 1);
+}
+
+#[test]
+fn stuck_plan_must_list_its_missing_edges() {
+    let mut s = ladder();
+    s.steps.truncate(5);
+    s.status = Status::Stuck;
+    s.unprinted = vec![Unprinted { edge: 5, reason: "behind cut".into() }];
+    assert_eq!(kinds(&check_schedule(&s)), [(ViolationKind::MissingEdge, None, Some(6))]);
+    // Listing both makes an honest, valid but incomplete plan.
+    s.unprinted.push(Unprinted { edge: 6, reason: "behind cut".into() });
+    let r = check_schedule(&s);
+    assert!(r.valid && !r.complete, "{:#?}", r.violations);
+}
+
+#[test]
+fn status_contradictions() {
+    let mut s = ladder();
+    s.status = Status::Infeasible;
+    s.unprinted = vec![Unprinted { edge: 2, reason: "cyclic collision set R".into() }];
+    let r = check_schedule(&s);
+    assert_eq!(kinds(&r), [(ViolationKind::StatusMismatch, Some(2), Some(2)), (ViolationKind::StatusMismatch, None, None)]);
+}
+
+#[test]
+fn out_of_range_and_bad_printer_never_panic() {
+    let mut s = ladder();
+    s.steps[3].edge = 99;
+    assert_eq!(kinds(&check_schedule(&s)), [(ViolationKind::InvalidSchedule, None, None)]);
+    let mut s = ladder();
+    s.printer.nozzle.cone_half_angle_deg = 120.0;
+    let r = check_schedule(&s);
+    assert_eq!(kinds(&r), [(ViolationKind::BadPrinter, None, None)]);
+}
+
+#[test]
+fn two_thousand_edges_check_quickly() {
+    // A 20 × 100 grid of posts and rungs, 4 mm apart, printed layer by layer upwards.
+    let (nx, nz, h) = (20usize, 50usize, 4.0);
+    let id = |i: usize, k: usize| k * nx + i;
+    let vertices: Vec<[f64; 3]> = (0..=nz).flat_map(|k| (0..nx).map(move |i| [i as f64 * h, 0.0, k as f64 * h])).collect();
+    let mut edges = Vec::new();
+    let mut s_steps = Vec::new();
+    for k in 0..=nz {
+        for i in 0..nx - 1 {
+            s_steps.push(step(edges.len(), id(i, k), id(i + 1, k), UP));
+            edges.push([id(i, k), id(i + 1, k)]);
+        }
+        if k < nz {
+            for i in 0..nx {
+                s_steps.push(step(edges.len(), id(i, k), id(i, k + 1), UP));
+                edges.push([id(i, k), id(i, k + 1)]);
+            }
+        }
+    }
+    assert!(edges.len() >= 1900, "{}", edges.len());
+    let mut s = Schedule::new(Status::Complete, Printer::default(), vertices, edges, vec![]);
+    s.steps = s_steps;
+    let t = std::time::Instant::now();
+    let r = check_schedule(&s);
+    let secs = t.elapsed().as_secs_f64();
+    eprintln!("{} edges: {} pairs tested exactly in {secs:.3} s", r.edges, r.pairs_tested);
+    // Posts 4 mm apart stay outside each other's cones (r = 4 > a·tan 30° for a ≤ 4) and
+    // below the head: valid, with many pairs tested exactly.
+    assert!(r.valid, "{:#?}", &r.violations[..r.violations.len().min(5)]);
+    assert!(r.pairs_tested > 10_000, "{}", r.pairs_tested);
+    assert!(secs < 10.0, "{} edges took {secs:.2} s", r.edges);
+}
+
+// The command line.
+
+fn wireplan() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_wireplan"))
+}
+
+fn write_plan(name: &str, s: &Schedule) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("check");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.json"));
+    std::fs::write(&path, s.to_json()).unwrap();
+    path
+}
+
+#[test]
+fn cli_exit_codes_and_output() {
+    let ok = write_plan("cli-ladder", &ladder());
+    let out = wireplan().arg("check").arg(&ok).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains(": valid: 7 edges, 7 steps"), "{text}");
+
+    let mut s = ladder();
+    s.steps.swap(2, 3);
+    let bad = write_plan("cli-collision", &s);
+    let out = wireplan().arg("check").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("step 3: edge 2 (v1→v3) collides with edge 3 printed at step 2") && text.contains("[collision_edge]"), "{text}");
+    assert!(text.contains("invalid, 1 violation(s)"), "{text}");
+
+    let out = wireplan().args(["check", "--json"]).arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["valid"], false);
+    assert_eq!(v["collisions"], 1);
+    assert_eq!(v["violations"][0]["kind"], "collision_edge");
+    assert_eq!(v["violations"][0]["step"], 3);
+    assert_eq!(v["violations"][0]["other_edge"], 3);
+
+    let garbage = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("check").join("garbage.json");
+    std::fs::write(&garbage, "{ not json").unwrap();
+    for path in [garbage, PathBuf::from("/nonexistent/plan.json")] {
+        let out = wireplan().arg("check").arg(&path).output().unwrap();
+        assert_eq!(out.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&path.display().to_string()), "{err}");
+    }
+}
+
+// The cross-check with the independent Python reading of the rules.
+
+/// An interpreter with numpy: `WIREPLAN_PYTHON`, else `python3`, else `/usr/bin/python3`.
+/// None when `WIREPLAN_SKIP_PYTHON=1`; a clear failure when none has numpy.
+fn python() -> Option<String> {
+    if std::env::var("WIREPLAN_SKIP_PYTHON").as_deref() == Ok("1") {
+        eprintln!("WIREPLAN_SKIP_PYTHON=1: the cross-check with check_plan.py is skipped");
+        return None;
+    }
+    let candidates: Vec<String> = match std::env::var("WIREPLAN_PYTHON") {
+        Ok(p) => vec![p],
+        Err(_) => vec!["python3".into(), "/usr/bin/python3".into()],
+    };
+    for c in &candidates {
+        if Command::new(c).args(["-c", "import numpy"]).output().is_ok_and(|o| o.status.success()) {
+            return Some(c.clone());
+        }
+    }
+    panic!(
+        "the cross-check with tests/contract/check_plan.py needs Python 3 with numpy, and none of {candidates:?} has it: \
+         install it (apt-get install python3-numpy, or pip install numpy) or point WIREPLAN_PYTHON at an interpreter that has it; \
+         WIREPLAN_SKIP_PYTHON=1 skips this test"
+    );
+}
+
+#[test]
+fn python_contract_checker_agrees() {
+    let Some(py) = python() else { return };
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/contract/check_plan.py");
+    let mut cases: Vec<(&str, Schedule)> = vec![("ladder", ladder()), ("tetrahedron", tetrahedron())];
+    let mut s = ladder();
+    s.steps.push(step(0, 0, 1, UP));
+    cases.push(("printed-twice", s));
+    let mut s = ladder();
+    s.steps[6] = step(6, 4, 3, UP);
+    cases.push(("from-to-mismatch", s));
+    let mut s = ladder();
+    s.vertices.extend([[40.0, 0.0, 10.0], [50.0, 0.0, 10.0]]);
+    s.edges.push([6, 7]);
+    s.steps.push(step(7, 6, 7, UP));
+    cases.push(("unsupported", s));
+    let mut s = ladder();
+    s.steps[0].orientation = [0.0, 0.0, 2.0];
+    cases.push(("non-unit", s));
+    let mut s = ladder();
+    s.printer.max_tilt_deg = 30.0;
+    s.steps[6].orientation = tilted(45.0, 0.0, -1.0);
+    cases.push(("tilt", s));
+    let mut s = ladder();
+    s.steps.swap(2, 3);
+    cases.push(("collision-edge", s));
+    let mut printer = Printer::default();
+    printer.platform_tolerance_mm = 5.0;
+    printer.nozzle.head_radius_mm = 5.0;
+    let mut s = Schedule::new(Status::Complete, printer, vec![[0.0, 0.0, 3.0], [20.0, 0.0, 3.0]], vec![[0, 1]], vec![]);
+    s.steps = vec![step(0, 0, 1, tilted(65.0, -1.0, 0.0))];
+    cases.push(("collision-self", s.clone()));
+    s.steps[0].orientation = tilted(65.0, 1.0, 0.0);
+    cases.push(("self-leaning-forwards", s));
+    let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0; 3], [10.0, 0.0, 0.0]], vec![[0, 1]], vec![]);
+    s.steps = vec![step(0, 0, 1, tilted(60.0, 0.0, -1.0))];
+    cases.push(("collision-platform", s.clone()));
+    s.steps[0].orientation = tilted(40.0, 0.0, -1.0);
+    cases.push(("platform-clear", s));
+    let mut s = ladder();
+    s.steps.pop();
+    cases.push(("missing-complete", s));
+    // An honest stuck plan (check_plan.py with --allow-incomplete). The stuck plan that
+    // forgets to list an edge is not compared: check_plan.py does not read `unprinted`.
+    let mut s = ladder();
+    s.steps.truncate(5);
+    s.status = Status::Stuck;
+    s.unprinted = vec![Unprinted { edge: 5, reason: "behind cut".into() }, Unprinted { edge: 6, reason: "behind cut".into() }];
+    cases.push(("stuck-honest", s));
+
+    let mut disagreements = Vec::new();
+    for (name, s) in &cases {
+        let ours = check_schedule(s);
+        let path = write_plan(&format!("py-{name}"), s);
+        let mut cmd = Command::new(&py);
+        cmd.arg(script).arg(&path).arg("--platform-tol").arg(s.printer.platform_tolerance_mm.to_string());
+        if s.status != Status::Complete {
+            cmd.arg("--allow-incomplete");
+        }
+        let out = cmd.output().unwrap();
+        let theirs = match out.status.code() {
+            Some(0) => true,
+            Some(1) => false,
+            other => panic!("{name}: check_plan.py exited {other:?}: {}", String::from_utf8_lossy(&out.stderr)),
+        };
+        if ours.valid != theirs {
+            disagreements.push(format!("{name}: wireplan check says valid = {}, check_plan.py says valid = {theirs}\n  ours: {:?}\n  theirs: {}", ours.valid, kinds(&ours), String::from_utf8_lossy(&out.stdout)));
+        }
+    }
+    assert!(cases.iter().filter(|(_, s)| check_schedule(s).valid).count() >= 4);
+    assert!(disagreements.is_empty(), "{}", disagreements.join("\n"));
+}
