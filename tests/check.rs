@@ -44,9 +44,96 @@ fn tetrahedron() -> Schedule {
     let edges = vec![[0, 1], [1, 2], [2, 0], [0, 3], [1, 3], [2, 3]];
     let mut s = Schedule::new(Status::Complete, Printer::default(), vertices, edges, vec![]);
     s.steps = vec![step(0, 0, 1, UP), step(1, 1, 2, UP), step(2, 2, 0, UP)];
-    for k in 0..3 {
-        s.steps.push(step(3 + k, k, 3, tilted(40.0, base[k][0], base[k][1])));
+    for (k, b) in base.iter().enumerate() {
+        s.steps.push(step(3 + k, k, 3, tilted(40.0, b[0], b[1])));
     }
+    s
+}
+
+// One schedule per rule, each breaking only that rule (shared with the Python cross-check).
+
+fn printed_twice_plan() -> Schedule {
+    let mut s = ladder();
+    s.steps.push(step(0, 0, 1, UP));
+    s
+}
+
+fn from_to_mismatch_plan() -> Schedule {
+    let mut s = ladder();
+    s.steps[6] = step(6, 4, 3, UP);
+    s
+}
+
+/// A rung floating 30 mm beside the ladder, attached to nothing.
+fn unsupported_plan() -> Schedule {
+    let mut s = ladder();
+    s.vertices.extend([[40.0, 0.0, 10.0], [50.0, 0.0, 10.0]]);
+    s.edges.push([6, 7]);
+    s.steps.push(step(7, 6, 7, UP));
+    s
+}
+
+fn non_unit_plan() -> Schedule {
+    let mut s = ladder();
+    s.steps[0].orientation = [0.0, 0.0, 2.0];
+    s
+}
+
+/// The top rung, with the nozzle leaning 45° away from the ladder's plane (no collision),
+/// on a printer allowing 30°.
+fn tilt_plan() -> Schedule {
+    let mut s = ladder();
+    s.printer.max_tilt_deg = 30.0;
+    s.steps[6].orientation = tilted(45.0, 0.0, -1.0);
+    s
+}
+
+/// The middle rung (edge 3) before the right post (edge 2): drawing the post upwards, the
+/// nozzle's cone reaches the rung's end above it.
+fn collision_edge_plan() -> Schedule {
+    let mut s = ladder();
+    s.steps.swap(2, 3);
+    s
+}
+
+/// Self-collision isolated from every other rule. The drawn part [from, tip] lies on the ray
+/// from the tip back to `from`, so whenever it is inside the nozzle, `from` itself was inside
+/// at an earlier tip position: then the edge supporting `from` collides too, unless `from`
+/// is a platform vertex. A raised platform tolerance (5 mm) and a slim head (radius 5)
+/// keep the platform out of reach: a strand 3 mm up, drawn along +x with the nozzle
+/// leaning 65° back over it (`back`), so that the drawn part is 25° off the nozzle axis.
+fn self_plan(back: bool) -> Schedule {
+    let printer = Printer {
+        platform_tolerance_mm: 5.0,
+        nozzle: wireplan::printer::Nozzle { head_radius_mm: 5.0, ..Printer::default().nozzle },
+        ..Printer::default()
+    };
+    let mut s = Schedule::new(Status::Complete, printer, vec![[0.0, 0.0, 3.0], [20.0, 0.0, 3.0]], vec![[0, 1]], vec![]);
+    s.steps = vec![step(0, 0, 1, tilted(65.0, if back { -1.0 } else { 1.0 }, 0.0))];
+    s
+}
+
+/// A strand on the platform, the nozzle tilted `deg` sideways. At 60° the head's bottom rim
+/// (a = 15, r = 15) dips 15·cos 60° − 15·sin 60° ≈ −5.5 mm below the tip; at 40° it stays
+/// above.
+fn platform_plan(deg: f64) -> Schedule {
+    let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0; 3], [10.0, 0.0, 0.0]], vec![[0, 1]], vec![]);
+    s.steps = vec![step(0, 0, 1, tilted(deg, 0.0, -1.0))];
+    s
+}
+
+fn missing_plan() -> Schedule {
+    let mut s = ladder();
+    s.steps.pop();
+    s
+}
+
+/// The ladder stopped before its last two edges; `listed` of them are in `unprinted`.
+fn stuck_plan(listed: usize) -> Schedule {
+    let mut s = ladder();
+    s.steps.truncate(5);
+    s.status = Status::Stuck;
+    s.unprinted = (5..5 + listed).map(|edge| Unprinted { edge, reason: "behind cut".into() }).collect();
     s
 }
 
@@ -65,56 +152,37 @@ fn valid_ladder_and_tetrahedron_pass() {
 
 #[test]
 fn printed_twice() {
-    let mut s = ladder();
-    s.steps.push(step(0, 0, 1, UP));
-    assert_eq!(kinds(&check_schedule(&s)), [(ViolationKind::PrintedTwice, Some(7), Some(0))]);
+    assert_eq!(kinds(&check_schedule(&printed_twice_plan())), [(ViolationKind::PrintedTwice, Some(7), Some(0))]);
 }
 
 #[test]
 fn from_to_mismatch() {
-    let mut s = ladder();
-    s.steps[6] = step(6, 4, 3, UP);
     // The mismatched step prints nothing, so edge 6 is also missing.
-    assert_eq!(kinds(&check_schedule(&s)), [(ViolationKind::FromToMismatch, Some(6), Some(6)), (ViolationKind::MissingEdge, None, Some(6))]);
+    assert_eq!(kinds(&check_schedule(&from_to_mismatch_plan())), [(ViolationKind::FromToMismatch, Some(6), Some(6)), (ViolationKind::MissingEdge, None, Some(6))]);
 }
 
 #[test]
 fn unsupported_start() {
-    let mut s = ladder();
-    // A rung floating 30 mm beside the ladder, attached to nothing.
-    s.vertices.extend([[40.0, 0.0, 10.0], [50.0, 0.0, 10.0]]);
-    s.edges.push([6, 7]);
-    s.steps.push(step(7, 6, 7, UP));
-    let r = check_schedule(&s);
+    let r = check_schedule(&unsupported_plan());
     assert_eq!(kinds(&r), [(ViolationKind::Unsupported, Some(7), Some(7))]);
     assert_eq!(r.unsupported, 1);
 }
 
 #[test]
 fn non_unit_orientation() {
-    let mut s = ladder();
-    s.steps[0].orientation = [0.0, 0.0, 2.0];
-    assert_eq!(kinds(&check_schedule(&s)), [(ViolationKind::BadOrientation, Some(0), Some(0))]);
+    assert_eq!(kinds(&check_schedule(&non_unit_plan())), [(ViolationKind::BadOrientation, Some(0), Some(0))]);
 }
 
 #[test]
 fn tilt_beyond_limit() {
-    let mut s = ladder();
-    s.printer.max_tilt_deg = 30.0;
-    // The top rung, with the nozzle leaning 45° away from the ladder's plane: no collision.
-    s.steps[6].orientation = tilted(45.0, 0.0, -1.0);
-    let r = check_schedule(&s);
+    let r = check_schedule(&tilt_plan());
     assert_eq!(kinds(&r), [(ViolationKind::TiltExceeded, Some(6), Some(6))]);
     assert_eq!(r.bad_orientations, 1);
 }
 
 #[test]
 fn collision_with_an_earlier_edge() {
-    let mut s = ladder();
-    // The middle rung (edge 3) before the right post (edge 2): drawing the post upwards,
-    // the nozzle's cone reaches the rung's end above it.
-    s.steps.swap(2, 3);
-    let r = check_schedule(&s);
+    let r = check_schedule(&collision_edge_plan());
     assert_eq!(kinds(&r), [(ViolationKind::CollisionEdge, Some(3), Some(2))]);
     let v = &r.violations[0];
     assert_eq!(v.other_edge, Some(3));
@@ -124,59 +192,34 @@ fn collision_with_an_earlier_edge() {
     assert!((x - (10.0 - 10.0 * 29.99f64.to_radians().tan())).abs() < 1e-6 && (z - 10.0).abs() < 1e-9, "{:?}", v.point);
 }
 
-/// Self-collision isolated from every other rule. The drawn part [from, tip] lies on the ray
-/// from the tip back to `from`, so whenever it is inside the nozzle, `from` itself was inside
-/// at an earlier tip position: then the edge supporting `from` collides too, unless `from`
-/// is a platform vertex. A raised platform tolerance (5 mm) and a slim head (radius 5)
-/// keep the platform out of reach: a strand 3 mm up, drawn along +x with the nozzle
-/// leaning 65° back over it, so that the drawn part is 25° off the nozzle axis.
 #[test]
 fn self_collision() {
-    let mut printer = Printer::default();
-    printer.platform_tolerance_mm = 5.0;
-    printer.nozzle.head_radius_mm = 5.0;
-    let mut s = Schedule::new(Status::Complete, printer, vec![[0.0, 0.0, 3.0], [20.0, 0.0, 3.0]], vec![[0, 1]], vec![]);
-    s.steps = vec![step(0, 0, 1, tilted(65.0, -1.0, 0.0))];
-    let r = check_schedule(&s);
-    assert_eq!(kinds(&r), [(ViolationKind::CollisionSelf, Some(0), Some(0))]);
+    assert_eq!(kinds(&check_schedule(&self_plan(true))), [(ViolationKind::CollisionSelf, Some(0), Some(0))]);
     // Leaning forwards instead, it is fine.
-    s.steps[0].orientation = tilted(65.0, 1.0, 0.0);
-    assert!(check_schedule(&s).valid, "{:#?}", check_schedule(&s).violations);
+    let r = check_schedule(&self_plan(false));
+    assert!(r.valid, "{:#?}", r.violations);
 }
 
 #[test]
 fn platform_collision() {
-    let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0; 3], [10.0, 0.0, 0.0]], vec![[0, 1]], vec![]);
-    // On the platform, tilted 60° sideways: the head's bottom rim (a = 15, r = 15) dips
-    // 15·cos 60° − 15·sin 60° ≈ −5.5 mm below the tip.
-    s.steps = vec![step(0, 0, 1, tilted(60.0, 0.0, -1.0))];
-    let r = check_schedule(&s);
+    let r = check_schedule(&platform_plan(60.0));
     assert_eq!(kinds(&r), [(ViolationKind::CollisionPlatform, Some(0), Some(0))]);
     assert!(r.violations[0].point.unwrap()[2] < -5.0);
-    // 40° is fine: 15·cos 40° − 15·sin 40° > 0.
-    s.steps[0].orientation = tilted(40.0, 0.0, -1.0);
-    assert!(check_schedule(&s).valid);
+    assert!(check_schedule(&platform_plan(40.0)).valid);
 }
 
 #[test]
 fn missing_edge_with_status_complete() {
-    let mut s = ladder();
-    s.steps.pop();
-    let r = check_schedule(&s);
+    let r = check_schedule(&missing_plan());
     assert_eq!(kinds(&r), [(ViolationKind::MissingEdge, None, Some(6))]);
     assert_eq!(r.missing, 1);
 }
 
 #[test]
 fn stuck_plan_must_list_its_missing_edges() {
-    let mut s = ladder();
-    s.steps.truncate(5);
-    s.status = Status::Stuck;
-    s.unprinted = vec![Unprinted { edge: 5, reason: "behind cut".into() }];
-    assert_eq!(kinds(&check_schedule(&s)), [(ViolationKind::MissingEdge, None, Some(6))]);
+    assert_eq!(kinds(&check_schedule(&stuck_plan(1))), [(ViolationKind::MissingEdge, None, Some(6))]);
     // Listing both makes an honest, valid but incomplete plan.
-    s.unprinted.push(Unprinted { edge: 6, reason: "behind cut".into() });
-    let r = check_schedule(&s);
+    let r = check_schedule(&stuck_plan(2));
     assert!(r.valid && !r.complete, "{:#?}", r.violations);
 }
 
@@ -256,9 +299,7 @@ fn cli_exit_codes_and_output() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains(": valid: 7 edges, 7 steps"), "{text}");
 
-    let mut s = ladder();
-    s.steps.swap(2, 3);
-    let bad = write_plan("cli-collision", &s);
+    let bad = write_plan("cli-collision", &collision_edge_plan());
     let out = wireplan().arg("check").arg(&bad).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     let text = String::from_utf8_lossy(&out.stdout);
@@ -313,52 +354,24 @@ fn python() -> Option<String> {
 fn python_contract_checker_agrees() {
     let Some(py) = python() else { return };
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/contract/check_plan.py");
-    let mut cases: Vec<(&str, Schedule)> = vec![("ladder", ladder()), ("tetrahedron", tetrahedron())];
-    let mut s = ladder();
-    s.steps.push(step(0, 0, 1, UP));
-    cases.push(("printed-twice", s));
-    let mut s = ladder();
-    s.steps[6] = step(6, 4, 3, UP);
-    cases.push(("from-to-mismatch", s));
-    let mut s = ladder();
-    s.vertices.extend([[40.0, 0.0, 10.0], [50.0, 0.0, 10.0]]);
-    s.edges.push([6, 7]);
-    s.steps.push(step(7, 6, 7, UP));
-    cases.push(("unsupported", s));
-    let mut s = ladder();
-    s.steps[0].orientation = [0.0, 0.0, 2.0];
-    cases.push(("non-unit", s));
-    let mut s = ladder();
-    s.printer.max_tilt_deg = 30.0;
-    s.steps[6].orientation = tilted(45.0, 0.0, -1.0);
-    cases.push(("tilt", s));
-    let mut s = ladder();
-    s.steps.swap(2, 3);
-    cases.push(("collision-edge", s));
-    let mut printer = Printer::default();
-    printer.platform_tolerance_mm = 5.0;
-    printer.nozzle.head_radius_mm = 5.0;
-    let mut s = Schedule::new(Status::Complete, printer, vec![[0.0, 0.0, 3.0], [20.0, 0.0, 3.0]], vec![[0, 1]], vec![]);
-    s.steps = vec![step(0, 0, 1, tilted(65.0, -1.0, 0.0))];
-    cases.push(("collision-self", s.clone()));
-    s.steps[0].orientation = tilted(65.0, 1.0, 0.0);
-    cases.push(("self-leaning-forwards", s));
-    let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0; 3], [10.0, 0.0, 0.0]], vec![[0, 1]], vec![]);
-    s.steps = vec![step(0, 0, 1, tilted(60.0, 0.0, -1.0))];
-    cases.push(("collision-platform", s.clone()));
-    s.steps[0].orientation = tilted(40.0, 0.0, -1.0);
-    cases.push(("platform-clear", s));
-    let mut s = ladder();
-    s.steps.pop();
-    cases.push(("missing-complete", s));
-    // An honest stuck plan (check_plan.py with --allow-incomplete). The stuck plan that
-    // forgets to list an edge is not compared: check_plan.py does not read `unprinted`.
-    let mut s = ladder();
-    s.steps.truncate(5);
-    s.status = Status::Stuck;
-    s.unprinted = vec![Unprinted { edge: 5, reason: "behind cut".into() }, Unprinted { edge: 6, reason: "behind cut".into() }];
-    cases.push(("stuck-honest", s));
-
+    // The stuck plan that forgets to list an edge is not compared: check_plan.py does not
+    // read `unprinted` (it is run with --allow-incomplete on plans that are not complete).
+    let cases: Vec<(&str, Schedule)> = vec![
+        ("ladder", ladder()),
+        ("tetrahedron", tetrahedron()),
+        ("printed-twice", printed_twice_plan()),
+        ("from-to-mismatch", from_to_mismatch_plan()),
+        ("unsupported", unsupported_plan()),
+        ("non-unit", non_unit_plan()),
+        ("tilt", tilt_plan()),
+        ("collision-edge", collision_edge_plan()),
+        ("collision-self", self_plan(true)),
+        ("self-leaning-forwards", self_plan(false)),
+        ("collision-platform", platform_plan(60.0)),
+        ("platform-clear", platform_plan(40.0)),
+        ("missing-complete", missing_plan()),
+        ("stuck-honest", stuck_plan(2)),
+    ];
     let mut disagreements = Vec::new();
     for (name, s) in &cases {
         let ours = check_schedule(s);

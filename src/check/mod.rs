@@ -231,7 +231,8 @@ pub fn check_schedule(s: &Schedule) -> CheckReport {
         let w_raw = DVec3::from(st.orientation);
         let len = w_raw.length();
         let mut bad_orientation = false;
-        if !((len - 1.0).abs() <= UNIT_VECTOR) {
+        let unit = (len - 1.0).abs() <= UNIT_VECTOR;
+        if !unit {
             bad_orientation = true;
             r.violations.push(violation(Some(i), Some(e), ViolationKind::BadOrientation, format!("{name}: orientation ({:.6}, {:.6}, {:.6}) has length {len:.6}, not 1", w_raw.x, w_raw.y, w_raw.z)));
         }
