@@ -59,6 +59,14 @@ fn assert_sound(s: &Schedule, name: &str) {
         supported[st.from] = true;
         supported[st.to] = true;
     }
+    // wireplan's own independent check: no violation at all, complete or not (an
+    // incomplete plan must list every unprinted edge).
+    let report = wireplan::check::check_schedule(s);
+    let collisions: Vec<_> = report.violations.iter().filter(|v| !matches!(v.kind, wireplan::check::ViolationKind::MissingEdge | wireplan::check::ViolationKind::StatusMismatch)).collect();
+    assert!(collisions.is_empty(), "{name}: wireplan check: {:?}", collisions.iter().take(5).collect::<Vec<_>>());
+    if s.status == Status::Complete {
+        assert!(report.valid, "{name}: wireplan check: {:?}", report.violations.iter().take(5).collect::<Vec<_>>());
+    }
     if let Some((ok, text)) = contract_check(s, name) {
         assert!(ok, "{name}: contract check failed:\n{text}");
     }
