@@ -68,6 +68,9 @@ pub struct CollideStats {
     pub pairs_considered: u64,
     /// Pair-orientation kernel evaluations after culling.
     pub orientation_tests: u64,
+    /// Of those, evaluations the culling's inner and outer tests could not decide, which
+    /// ran the full exact kernel.
+    pub kernel_calls: u64,
     /// Arcs (pairs with a non-empty R_c).
     pub arcs: usize,
     /// Mean |R_c| over arcs.
@@ -197,6 +200,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         platform: Vec<u64>,
         pairs: u64,
         tests: u64,
+        kernels: u64,
     }
 
     let per_node: Vec<Option<NodeOut>> = (0..n)
@@ -206,7 +210,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                 return None;
             }
             let (a0, a1) = mesh.segment(a);
-            let mut out = NodeOut { arcs: Vec::new(), self_bits: vec![0; 2 * words], platform: vec![0; words], pairs: 0, tests: 0 };
+            let mut out = NodeOut { arcs: Vec::new(), self_bits: vec![0; 2 * words], platform: vec![0; words], pairs: 0, tests: 0, kernels: 0 };
             // Self and platform sets.
             let low = a0.z.min(a1.z);
             for (k, f) in frames.iter().enumerate() {
@@ -250,11 +254,26 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                 let mut any = false;
                 match method {
                     Method::Exact => {
-                        let Some(spread) = geom::angular_reach(&shape, d) else { continue };
                         let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
+                        let d_max = corners.iter().map(|c| c.length()).fold(0.0f64, f64::max);
                         let cone = DirectionCone::of_points(&corners);
+                        // Per part: the angle from the pair's direction cone within which
+                        // that part of the nozzle can reach P.
+                        let cos_of = |a: Option<f64>| match a {
+                            None => 2.0,
+                            Some(a) if a + cone.half_angle >= std::f64::consts::PI => -2.0,
+                            Some(a) => (a + cone.half_angle).cos(),
+                        };
+                        let reach_cone = geom::angular_reach_cone(&shape, d);
+                        let reach_head = geom::angular_reach_head(&shape, d, d_max);
+                        let (cos_cone, cos_head) = (cos_of(reach_cone), cos_of(reach_head));
+                        let Some(spread) = (match (reach_cone, reach_head) {
+                            (Some(x), Some(y)) => Some(x.max(y)),
+                            (x, y) => x.or(y),
+                        }) else {
+                            continue;
+                        };
                         let limit = spread + cone.half_angle;
-                        let cos_limit = if limit >= std::f64::consts::PI { -2.0 } else { limit.cos() };
                         // Inner test: points of P inside the nozzle decide a hit with one
                         // dot product each; the kernel decides the rest.
                         let probes = [corners[0], corners[1], corners[2], corners[3], (corners[0] + corners[2]) * 0.5];
@@ -267,7 +286,9 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         let top = shape.head_end;
                         let mut test = |k: usize| {
                             let w = dirs.dirs()[k];
-                            if w.dot(cone.axis) < cos_limit {
+                            let c = w.dot(cone.axis);
+                            let (cone_on, head_on) = (c >= cos_cone, c >= cos_head);
+                            if !cone_on && !head_on {
                                 return;
                             }
                             let ax = w.dot(centre);
@@ -275,8 +296,10 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                                 return;
                             }
                             out.tests += 1;
-                            let hit = probes.iter().zip(&probe_len).any(|(y, yy)| shape.contains_along(w, *y, *yy))
-                                || geom::collides_swept_nozzle_segment(&shape, &frames[k], a0, a1, b0, b1);
+                            let hit = probes.iter().zip(&probe_len).any(|(y, yy)| shape.contains_along(w, *y, *yy)) || {
+                                out.kernels += 1;
+                                geom::collides_swept_nozzle_segment_parts(&shape, &frames[k], a0, a1, b0, b1, cone_on, head_on)
+                            };
                             if hit {
                                 bits[k / 64] |= 1 << (k % 64);
                                 any = true;
@@ -329,7 +352,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     let mut arc_bits = Vec::with_capacity(total_arcs * words);
     let mut self_bits = Vec::with_capacity(2 * n * words);
     let mut platform_bits = Vec::with_capacity(n * words);
-    let (mut pairs, mut tests) = (0u64, 0u64);
+    let (mut pairs, mut tests, mut kernels) = (0u64, 0u64, 0u64);
     out_start.push(0u32);
     for (a, o) in per_node.into_iter().enumerate() {
         for (b, bits) in o.arcs {
@@ -342,6 +365,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         platform_bits.extend_from_slice(&o.platform);
         pairs += o.pairs;
         tests += o.tests;
+        kernels += o.kernels;
     }
     // Incoming arcs, grouped by target, sources ascending (arc ids ascend with source).
     let mut in_count = vec![0u32; n + 1];
@@ -382,6 +406,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         orientations: nd,
         pairs_considered: pairs,
         orientation_tests: tests,
+        kernel_calls: kernels,
         arcs: total_arcs,
         mean_orientations_per_arc: if total_arcs > 0 { total_bits as f64 / total_arcs as f64 } else { 0.0 },
         closed_in_empty_graph: closed,

@@ -15,20 +15,55 @@ use super::NozzleShape;
 /// `(r, z)` with r ≤ R, z ≥ L are at angle atan(r / z), largest for r = R and the
 /// smallest z allowed by |y| ≥ ρ.
 pub fn angular_reach(shape: &NozzleShape, rho: f64) -> Option<f64> {
+    match (angular_reach_cone(shape, rho), angular_reach_head(shape, rho, f64::INFINITY)) {
+        (Some(a), Some(b)) => Some(a.max(b)),
+        (a, b) => a.or(b),
+    }
+}
+
+/// The cone's part of [`angular_reach`]: α when a cone point can be `rho` away.
+pub fn angular_reach_cone(shape: &NozzleShape, rho: f64) -> Option<f64> {
+    (rho.max(shape.clearance) <= shape.cone_len / shape.cos_a).then_some(shape.half_angle)
+}
+
+/// The head's part of [`angular_reach`] for points between `rho` and `rho_max` from the
+/// tip: `None` when no head point lies in that range of distances.
+pub fn angular_reach_head(shape: &NozzleShape, rho: f64, rho_max: f64) -> Option<f64> {
     let rho = rho.max(shape.clearance);
     let l = shape.head_start;
     let top = shape.head_end;
     let r = shape.head_radius;
-    let mut best: Option<f64> = None;
-    if rho <= shape.cone_len / shape.cos_a {
-        best = Some(shape.half_angle);
+    if rho * rho > top * top + r * r || rho_max < l {
+        return None;
     }
-    if rho * rho <= top * top + r * r {
-        let z = l.max((rho * rho - r * r).max(0.0).sqrt()).min(top).max(1e-12);
-        let a = (r / z).atan();
-        best = Some(best.map_or(a, |b: f64| b.max(a)));
+    let z = l.max((rho * rho - r * r).max(0.0).sqrt()).min(top).max(1e-12);
+    Some((r / z).atan())
+}
+
+/// Largest θ such that the point `y` at distance `rho` from the tip lies in the nozzle
+/// for *every* orientation within θ of its direction: the inner bound of the culling
+/// (`None` when no such cap exists, for instance inside the clearance ball).
+pub fn inner_cap(shape: &NozzleShape, rho: f64) -> Option<f64> {
+    if rho < shape.clearance {
+        return None;
     }
-    best
+    let l = shape.cone_len;
+    // Head: axial ρ cos θ ∈ [head_start, head_end], radial ρ sin θ ≤ R.
+    let head = if rho >= shape.head_start && rho <= shape.head_end {
+        Some((shape.head_start / rho).clamp(-1.0, 1.0).acos().min((shape.head_radius / rho).min(1.0).asin()))
+    } else {
+        None
+    };
+    // Cone: θ ≤ α, and ρ cos θ ≤ L (automatic when ρ ≤ L, else a band θ ≥ acos(L/ρ)).
+    if rho <= l {
+        return Some(head.map_or(shape.half_angle, |h| h.max(shape.half_angle)));
+    }
+    let band_low = if rho <= l / shape.cos_a { Some((l / rho).acos()) } else { None };
+    match (head, band_low) {
+        (Some(h), Some(b)) if b <= h => Some(h.max(shape.half_angle)),
+        (Some(h), _) => Some(h),
+        _ => None,
+    }
 }
 
 /// A circular cone of directions from the origin containing a set of points.
@@ -46,12 +81,20 @@ impl DirectionCone {
     pub fn of_points(corners: &[DVec3]) -> DirectionCone {
         let all = DirectionCone { axis: DVec3::Z, half_angle: std::f64::consts::PI };
         let mut sum = DVec3::ZERO;
+        // A corner at the origin (edges sharing a vertex) adds no direction: P's other
+        // points are positive combinations of the other corners. Any other way of
+        // containing the origin puts corners on opposite sides and fails below.
+        let mut kept = 0;
         for c in corners {
             let l = c.length();
             if l < 1e-9 {
-                return all;
+                continue;
             }
+            kept += 1;
             sum += *c / l;
+        }
+        if kept == 0 {
+            return all;
         }
         let sl = sum.length();
         if sl < 1e-9 {
@@ -60,7 +103,10 @@ impl DirectionCone {
         let axis = sum / sl;
         let mut min_cos: f64 = 1.0;
         for c in corners {
-            min_cos = min_cos.min(axis.dot(*c) / c.length());
+            let l = c.length();
+            if l >= 1e-9 {
+                min_cos = min_cos.min(axis.dot(*c) / l);
+            }
         }
         // A circular cone of half-angle below 90° is convex, so it holds the hull of the
         // corners when it holds the corners.
@@ -113,6 +159,14 @@ impl DirIndex {
     pub fn within(&self, axis: DVec3, angle: f64) -> impl Iterator<Item = usize> + '_ {
         let cell = self.cell_of(axis);
         let limit = (angle + self.radius[cell] + 1e-6) as f32;
+        self.lists[cell].iter().take_while(move |(a, _)| *a <= limit).map(|(_, k)| *k as usize)
+    }
+
+    /// Orientation ids surely within `angle` radians of `axis` (a subset: those within
+    /// `angle` of the axis's cell centre less the cell's radius).
+    pub fn surely_within(&self, axis: DVec3, angle: f64) -> impl Iterator<Item = usize> + '_ {
+        let cell = self.cell_of(axis);
+        let limit = (angle - self.radius[cell] - 1e-6) as f32;
         self.lists[cell].iter().take_while(move |(a, _)| *a <= limit).map(|(_, k)| *k as usize)
     }
 
@@ -172,6 +226,23 @@ mod tests {
                 if w.dot(axis).clamp(-1.0, 1.0).acos() <= angle {
                     assert!(got.contains(&k), "missing {k}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn inner_cap_is_inside_the_nozzle() {
+        let sh = NozzleShape::new(&Printer::default().nozzle);
+        let d = Printer::default().orientations();
+        let idx = DirIndex::new(d.dirs(), 16);
+        for i in 0..400 {
+            let rho = 0.5 + i as f64 * 0.45;
+            let y = DVec3::new(0.3, -0.5, 0.8).normalize() * rho;
+            let Some(th) = inner_cap(&sh, rho) else { continue };
+            for k in idx.surely_within(y.normalize(), th) {
+                let w = d.dirs()[k];
+                assert!(w.dot(y.normalize()).acos() <= th + 1e-9);
+                assert!(sh.contains_along(w, y, y.length_squared()), "rho {rho} th {th} k {k}");
             }
         }
     }

@@ -17,9 +17,9 @@ mod cull;
 mod nozzle;
 mod segment;
 
-pub use cull::{angular_reach, DirIndex, DirectionCone};
+pub use cull::{angular_reach, angular_reach_cone, angular_reach_head, inner_cap, DirIndex, DirectionCone};
 pub use nozzle::{
-    collides_nozzle_platform, collides_nozzle_polygon, collides_nozzle_segment, collides_swept_nozzle_segment,
+    collides_nozzle_platform, collides_nozzle_polygon, collides_nozzle_polygon_parts, collides_swept_nozzle_segment_parts, collides_nozzle_segment, collides_swept_nozzle_segment,
     self_collides_nozzle_segment, NozzleShape,
 };
 pub use segment::distance_segment_segment;

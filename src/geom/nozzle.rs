@@ -178,6 +178,19 @@ pub fn collides_nozzle_segment(shape: &NozzleShape, f: &DirFrame, tip: DVec3, b0
 /// Does the nozzle (tip at the origin of the nozzle frame) meet the convex polygon with
 /// the given local corners (2 corners: a segment) outside the clearance ball?
 pub fn collides_nozzle_polygon(shape: &NozzleShape, corners: &[DVec3]) -> bool {
+    collides_nozzle_polygon_parts(shape, corners, true, true)
+}
+
+/// As [`collides_swept_nozzle_segment`], testing only the cone and/or the head (the
+/// caller has proved the other part misses).
+#[inline]
+pub fn collides_swept_nozzle_segment_parts(shape: &NozzleShape, f: &DirFrame, a0: DVec3, a1: DVec3, b0: DVec3, b1: DVec3, cone: bool, head: bool) -> bool {
+    let corners = [f.local(b0 - a0), f.local(b1 - a0), f.local(b1 - a1), f.local(b0 - a1)];
+    collides_nozzle_polygon_parts(shape, &corners, cone, head)
+}
+
+/// As [`collides_nozzle_polygon`], testing only the cone and/or the head.
+pub fn collides_nozzle_polygon_parts(shape: &NozzleShape, corners: &[DVec3], cone: bool, head: bool) -> bool {
     let s = KERNEL_SLACK_MM;
     let l = shape.cone_len;
     let top = shape.head_end;
@@ -195,10 +208,19 @@ pub fn collides_nozzle_polygon(shape: &NozzleShape, corners: &[DVec3]) -> bool {
     }
     let mut poly = Poly { v: [DVec3::ZERO; 8], n: corners.len().min(4) };
     poly.v[..poly.n].copy_from_slice(&corners[..poly.n]);
-    if zmax >= shape.head_start - s && head_hits(shape, &poly, zmin, zmax) {
+    // Quick reject: the whole nozzle lies within the infinite cylinder of radius
+    // max(R, L tan α) about its axis; P's projection missing that disk misses it all.
+    let r_all = shape.head_radius.max(shape.tan_a * shape.cone_len) + s;
+    if !Vec2s::from_poly(&poly).distance_to_origin_at_most(r_all) {
+        return false;
+    }
+    if head && zmax >= shape.head_start - s && head_hits(shape, &poly, zmin, zmax) {
         return true;
     }
-    zmin < l + s && cone_hits(shape, &poly, zmin, zmax)
+    if !cone || zmin >= l + s || (poly.n >= 3 && plane_separates_cone(shape, &poly)) {
+        return false;
+    }
+    cone_hits(shape, &poly, zmin, zmax)
 }
 
 fn head_hits(shape: &NozzleShape, poly: &Poly, zmin: f64, zmax: f64) -> bool {
@@ -371,6 +393,22 @@ fn cone_hits(shape: &NozzleShape, poly: &Poly, zmin: f64, zmax: f64) -> bool {
         }
     }
     false
+}
+
+/// Whether the plane of polygon `p` has the whole truncated cone strictly on one side.
+/// The cone's support function along unit `u` (nozzle frame) is
+/// `max(0, L·(u_z + tan α·|u_xy|))`.
+fn plane_separates_cone(shape: &NozzleShape, p: &Poly) -> bool {
+    let n = (p.v[1] - p.v[0]).cross(p.v[2] - p.v[1]);
+    let nl = n.length();
+    if nl < 1e-12 {
+        return false;
+    }
+    let n = n / nl;
+    let d = n.dot(p.v[0]);
+    let support = |u: DVec3| (shape.cone_len * (u.z + shape.tan_a * (u.x * u.x + u.y * u.y).sqrt())).max(0.0);
+    let s = KERNEL_SLACK_MM;
+    d > support(n) + s || -d > support(-n) + s
 }
 
 /// Whether `y` (in the polygon's plane) lies in the convex polygon with normal `n`.
