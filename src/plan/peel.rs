@@ -14,53 +14,64 @@ use crate::mesh::EdgeId;
 #[derive(Debug, Clone)]
 pub(crate) struct OpenSets {
     pub dirs: usize,
+    words: usize,
     /// `counts[v * dirs + k]`: absent out-arcs of v colliding in orientation k.
-    pub counts: Vec<u32>,
-    /// Open orientations per node and start end.
+    counts: Vec<u32>,
+    /// `zero[v * words ..]`: orientations whose counter is zero, as a bitset.
+    zero: Vec<u64>,
+    /// `closed[(2 v + end) * words ..]`: self ∪ platform set of v drawn from `end`.
+    closed: Vec<u64>,
+    /// Open orientations per node and start end: |zero ∖ closed_end|.
     pub open: Vec<[u32; 2]>,
-    /// `closed[v][end]`: self ∪ platform set, as bools per orientation.
-    pub closed: Vec<[Vec<bool>; 2]>,
 }
 
 impl OpenSets {
     /// Every arc absent (the empty graph G'_1), arcs to inactive nodes ignored.
     pub fn empty_graph(g: &CollisionGraph, active: &[bool]) -> OpenSets {
+        use rayon::prelude::*;
         let n = g.nodes();
         let nd = g.dirs();
+        let words = g.words();
         let mut counts = vec![0u32; n * nd];
-        let mut closed = Vec::with_capacity(n);
-        for v in 0..n {
+        counts.par_chunks_mut(nd.max(1)).enumerate().for_each(|(v, row)| {
             if active[v] {
                 for (arc, b) in g.out_arcs(v) {
                     if active[b] {
-                        for_each_bit(g.arc_set(arc), |k| counts[v * nd + k] += 1);
+                        for_each_bit(g.arc_set(arc), |k| row[k] += 1);
                     }
                 }
             }
-            let p = g.platform_set(v);
-            let mk = |end: usize| {
-                let s = g.self_set(v, end);
-                (0..nd).map(|k| bit(s, k) || bit(p, k)).collect::<Vec<bool>>()
-            };
-            closed.push([mk(0), mk(1)]);
-        }
-        let mut o = OpenSets { dirs: nd, counts, open: vec![[0, 0]; n], closed };
+        });
+        let mut zero = vec![0u64; n * words];
+        let mut closed = vec![0u64; 2 * n * words];
         for v in 0..n {
-            o.open[v] = o.count_open(v);
+            for k in 0..nd {
+                if counts[v * nd + k] == 0 {
+                    zero[v * words + k / 64] |= 1 << (k % 64);
+                }
+            }
+            for end in 0..2 {
+                let at = (2 * v + end) * words;
+                for (i, (s, p)) in g.self_set(v, end).iter().zip(g.platform_set(v)).enumerate() {
+                    closed[at + i] = s | p;
+                }
+            }
+        }
+        let mut o = OpenSets { dirs: nd, words, counts, zero, closed, open: vec![[0, 0]; n] };
+        for v in 0..n {
+            o.open[v] = o.lost_if_cleared(v, None);
         }
         o
     }
 
-    fn count_open(&self, v: EdgeId) -> [u32; 2] {
+    /// Per end, |set ∩ zero ∖ closed_end| (`None`: the whole of D).
+    fn lost_if_cleared(&self, v: EdgeId, set: Option<&[u64]>) -> [u32; 2] {
+        let w = self.words;
+        let z = &self.zero[v * w..(v + 1) * w];
         let mut r = [0u32; 2];
-        for k in 0..self.dirs {
-            if self.counts[v * self.dirs + k] == 0 {
-                for (end, slot) in r.iter_mut().enumerate() {
-                    if !self.closed[v][end][k] {
-                        *slot += 1;
-                    }
-                }
-            }
+        for (end, slot) in r.iter_mut().enumerate() {
+            let c = &self.closed[(2 * v + end) * w..(2 * v + end + 1) * w];
+            *slot = (0..w).map(|i| (z[i] & !c[i] & set.map_or(u64::MAX, |s| s[i])).count_ones()).sum();
         }
         r
     }
@@ -72,41 +83,37 @@ impl OpenSets {
 
     /// Adds arc (v, ·) with orientation set `set` back into G'.
     pub fn add_arc(&mut self, v: EdgeId, set: &[u64]) {
-        let nd = self.dirs;
+        let (nd, w) = (self.dirs, self.words);
+        // D has at most 4096 orientations (the profile's limit): 64 words.
+        let mut newly = [0u64; 64];
         for_each_bit(set, |k| {
             let c = &mut self.counts[v * nd + k];
             *c -= 1;
             if *c == 0 {
-                for end in 0..2 {
-                    if !self.closed[v][end][k] {
-                        self.open[v][end] += 1;
-                    }
-                }
+                newly[k / 64] |= 1 << (k % 64);
             }
         });
+        for (i, n) in newly[..w].iter().enumerate() {
+            self.zero[v * w + i] |= n;
+        }
+        let gained = self.lost_if_cleared(v, Some(&newly[..w]));
+        self.open[v][0] += gained[0];
+        self.open[v][1] += gained[1];
     }
 
     /// Open orientations of v that removing an arc with `set` would close, per end.
     pub fn would_close(&self, v: EdgeId, set: &[u64]) -> [u32; 2] {
-        let nd = self.dirs;
-        let mut r = [0u32; 2];
-        for_each_bit(set, |k| {
-            if self.counts[v * nd + k] == 0 {
-                for (end, slot) in r.iter_mut().enumerate() {
-                    if !self.closed[v][end][k] {
-                        *slot += 1;
-                    }
-                }
-            }
-        });
-        r
+        self.lost_if_cleared(v, Some(set))
     }
 
     /// Removes arc (v, ·) with orientation set `set` from G'.
     pub fn remove_arc(&mut self, v: EdgeId, set: &[u64]) {
         let lost = self.would_close(v, set);
-        let nd = self.dirs;
+        let (nd, w) = (self.dirs, self.words);
         for_each_bit(set, |k| self.counts[v * nd + k] += 1);
+        for (i, s) in set.iter().enumerate() {
+            self.zero[v * w + i] &= !s;
+        }
         self.open[v][0] -= lost[0];
         self.open[v][1] -= lost[1];
     }

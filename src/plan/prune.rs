@@ -7,14 +7,10 @@ use crate::collide::CollisionGraph;
 /// Removes redundant arcs from `p.kept` in place. `height[u]`: height of node u's edge.
 /// Returns the number of arcs removed.
 pub(crate) fn prune(g: &CollisionGraph, p: &mut Peeled, height: &[f64]) -> usize {
-    let mut order: Vec<usize> = (0..g.arcs()).filter(|&a| p.kept[a]).collect();
-    order.sort_by(|&x, &y| {
-        let hx = height[g.arc_ends(x).1];
-        let hy = height[g.arc_ends(y).1];
-        hx.total_cmp(&hy).then(x.cmp(&y))
-    });
+    let mut order: Vec<(f64, usize)> = (0..g.arcs()).filter(|&a| p.kept[a]).map(|a| (height[g.arc_ends(a).1], a)).collect();
+    order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
     let mut removed = 0;
-    for arc in order {
+    for (_, arc) in order {
         let (v, _) = g.arc_ends(arc);
         let set = g.arc_set(arc);
         let lost = p.open.would_close(v, set);

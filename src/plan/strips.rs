@@ -125,8 +125,11 @@ impl State<'_> {
 /// strip's last orientation.
 pub(crate) fn choose_orientations(steps: &[RawStep], dirs: &[glam::DVec3]) -> Vec<usize> {
     let nd = dirs.len();
-    let angle = |a: usize, b: usize| dirs[a].dot(dirs[b]).clamp(-1.0, 1.0).acos();
-    let tilt = |a: usize| dirs[a].z.clamp(-1.0, 1.0).acos();
+    // Angles between orientations, once: the layered search looks them up many times.
+    let table: Vec<f64> = (0..nd * nd).map(|i| dirs[i / nd].dot(dirs[i % nd]).clamp(-1.0, 1.0).acos()).collect();
+    let angle = |a: usize, b: usize| table[a * nd + b];
+    let tilts: Vec<f64> = dirs.iter().map(|d| d.z.clamp(-1.0, 1.0).acos()).collect();
+    let tilt = |a: usize| tilts[a];
     let tilt_weight = 1e-3;
     let mut chosen = vec![0usize; steps.len()];
     let mut prev: usize = 0; // +z
@@ -165,7 +168,6 @@ pub(crate) fn choose_orientations(steps: &[RawStep], dirs: &[glam::DVec3]) -> Ve
             }
         }
         prev = chosen[j - 1];
-        let _ = nd;
         i = j;
     }
     chosen
