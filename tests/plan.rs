@@ -49,6 +49,7 @@ fn contract_check(s: &Schedule, name: &str) -> Option<(bool, String)> {
 }
 
 fn assert_sound(s: &Schedule, name: &str) {
+    crate::schema::assert_valid(&s.to_json());
     // Every step starts on a supported vertex and prints each edge once.
     let mut printed = vec![false; s.edges.len()];
     let mut supported: Vec<bool> = s.vertices.iter().map(|v| v[2] <= s.printer.platform_tolerance_mm).collect();

@@ -6,8 +6,10 @@
 //! - `readers`: every mesh reader on generated glTF/GLB, 3MF and STL exports of the quad
 //!   bunny, on the frame JSON samples, and on the bad inputs in tests/data/bad/ (library
 //!   errors and `wireplan info` exit codes); a mutation fuzz that no reader panics.
+//! - `schema`: `schema/schedule.v1.json`, against which every plan the tests write is validated.
 
 mod check;
 mod cli;
 mod plan;
 mod readers;
+mod schema;
