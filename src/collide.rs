@@ -284,6 +284,26 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         let spread_p = corners.iter().map(|c| c.distance(centre)).fold(0.0f64, f64::max);
                         let r_out = shape.head_radius.max(shape.tan_a * shape.cone_len) + spread_p;
                         let top = shape.head_end;
+                        // Near pairs: decided exactly on the sphere of directions.
+                        if let Some(near) = geom::NearCone::new(&shape, &corners, d, d_max) {
+                            let mut test = |k: usize| {
+                                out.tests += 1;
+                                if near.hits(dirs.dirs()[k]) {
+                                    bits[k / 64] |= 1 << (k % 64);
+                                    any = true;
+                                }
+                            };
+                            let limit = reach_cone.unwrap_or(0.0) + cone.half_angle;
+                            if limit >= std::f64::consts::PI {
+                                (0..nd).for_each(&mut test);
+                            } else {
+                                index.within(cone.axis, limit).for_each(&mut test);
+                            }
+                            if any {
+                                out.arcs.push((b as u32, bits.clone()));
+                            }
+                            continue;
+                        }
                         let mut test = |k: usize| {
                             let w = dirs.dirs()[k];
                             let c = w.dot(cone.axis);

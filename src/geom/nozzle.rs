@@ -208,16 +208,26 @@ pub fn collides_nozzle_polygon_parts(shape: &NozzleShape, corners: &[DVec3], con
     }
     let mut poly = Poly { v: [DVec3::ZERO; 8], n: corners.len().min(4) };
     poly.v[..poly.n].copy_from_slice(&corners[..poly.n]);
-    // Quick reject: the whole nozzle lies within the infinite cylinder of radius
-    // max(R, L tan α) about its axis; P's projection missing that disk misses it all.
-    let r_all = shape.head_radius.max(shape.tan_a * shape.cone_len) + s;
-    if !Vec2s::from_poly(&poly).distance_to_origin_at_most(r_all) {
+    // Squared distance of P's projection from the axis, once: the nozzle lies within
+    // radius R of the axis (head) and radius min(z, L)·tan α (cone).
+    let d2 = Vec2s::from_poly(&poly).distance2_to_origin();
+    let head_r = shape.head_radius + s;
+    let cone_r = shape.tan_a * zmax.min(l).max(0.0) + s;
+    let reach_r = if head { head_r.max(if cone { cone_r } else { 0.0 }) } else { cone_r };
+    if d2 > reach_r * reach_r {
         return false;
     }
-    if head && zmax >= shape.head_start - s && head_hits(shape, &poly, zmin, zmax) {
-        return true;
+    if head && zmax >= shape.head_start - s {
+        if zmin >= shape.head_start && zmax <= top {
+            // P lies within the head's slab: the head decides, and the cone's part of
+            // that slab lies inside the head.
+            return d2 <= head_r * head_r;
+        }
+        if head_hits(shape, &poly, zmin, zmax) {
+            return true;
+        }
     }
-    if !cone || zmin >= l + s || (poly.n >= 3 && plane_separates_cone(shape, &poly)) {
+    if !cone || zmin >= l + s || d2 > cone_r * cone_r || (poly.n >= 3 && plane_separates_cone(shape, &poly)) {
         return false;
     }
     cone_hits(shape, &poly, zmin, zmax)
@@ -249,6 +259,41 @@ impl Vec2s {
         }
         Vec2s { v, n: p.n }
     }
+    /// Squared distance from the origin to the convex polygon (or segment, or point).
+    fn distance2_to_origin(&self) -> f64 {
+        let n = self.n;
+        if n == 1 {
+            return self.v[0].length_squared();
+        }
+        let mut area2 = 0.0;
+        let mut scale: f64 = 0.0;
+        for i in 0..n {
+            let (p, q) = (self.v[i], self.v[(i + 1) % n]);
+            area2 += p.perp_dot(q);
+            scale = scale.max(p.length_squared());
+        }
+        if n >= 3 && area2.abs() > 1e-12 * scale.max(1e-12) {
+            let sign = area2.signum();
+            let inside = (0..n).all(|i| {
+                let (p, q) = (self.v[i], self.v[(i + 1) % n]);
+                sign * (q - p).perp_dot(-p) >= -1e-12 * scale.max(1e-12)
+            });
+            if inside {
+                return 0.0;
+            }
+        }
+        let edges = if n == 2 { 1 } else { n };
+        let mut best = f64::INFINITY;
+        for i in 0..edges {
+            let (p, q) = (self.v[i], self.v[(i + 1) % n]);
+            let d = q - p;
+            let dd = d.length_squared();
+            let t = if dd > 0.0 { (-p.dot(d) / dd).clamp(0.0, 1.0) } else { 0.0 };
+            best = best.min((p + d * t).length_squared());
+        }
+        best
+    }
+
     /// Whether the convex polygon (or segment, or point) comes within `r` of the origin.
     fn distance_to_origin_at_most(&self, r: f64) -> bool {
         let n = self.n;

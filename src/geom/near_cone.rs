@@ -1,0 +1,122 @@
+//! The swept cone against a segment for *near* pairs, decided on the sphere of
+//! directions: when every point of the parallelogram P lies between the clearance and
+//! the head's start from the tip, only the cone can reach it, with no length limit, so
+//! ω collides iff ω is within the half-angle α of P's central projection, a spherical
+//! quadrilateral. Exact, and a few dot products per orientation. Knows nothing else.
+
+use glam::DVec3;
+
+use super::NozzleShape;
+
+/// P's central projection, prepared for per-orientation tests.
+#[derive(Debug, Clone, Copy)]
+pub struct NearCone {
+    /// Unit corner directions.
+    u: [DVec3; 4],
+    /// Inward edge normals of the spherical quadrilateral (unit).
+    inward: [DVec3; 4],
+    /// Unit normals of each edge's great circle.
+    n: [DVec3; 4],
+    /// Foot-in-arc tests: ω·g ≥ 0 and ω·h ≥ 0.
+    g: [DVec3; 4],
+    h: [DVec3; 4],
+    cos_a: f64,
+    sin_a: f64,
+}
+
+impl NearCone {
+    /// Prepares the test when it applies to the parallelogram with world corners
+    /// `corners` (cyclic, differences x − t): `d_min` is the distance from the tip to P,
+    /// `d_max` its farthest corner. `None` when the test does not apply.
+    pub fn new(shape: &NozzleShape, corners: &[DVec3; 4], d_min: f64, d_max: f64) -> Option<NearCone> {
+        // Outside the clearance ball, inside the cone's length and short of the head.
+        if d_min <= shape.clearance || d_max >= shape.head_start.min(shape.cone_len) {
+            return None;
+        }
+        let u = corners.map(|c| c.normalize());
+        // P's plane must stay away from the tip, so the projection is a proper convex
+        // spherical polygon.
+        let normal = (corners[1] - corners[0]).cross(corners[3] - corners[0]);
+        let nl = normal.length();
+        if nl < 1e-9 || (normal.dot(corners[0]) / nl).abs() < 1e-6 {
+            return None;
+        }
+        let centre = (u[0] + u[1] + u[2] + u[3]).normalize();
+        let mut inward = [DVec3::ZERO; 4];
+        let mut n = [DVec3::ZERO; 4];
+        let mut g = [DVec3::ZERO; 4];
+        let mut h = [DVec3::ZERO; 4];
+        let mut sign = 0.0;
+        for i in 0..4 {
+            let (a, b) = (u[i], u[(i + 1) % 4]);
+            let c = a.cross(b);
+            let cl = c.length();
+            if cl < 1e-12 {
+                return None;
+            }
+            let c = c / cl;
+            let s = c.dot(centre).signum();
+            if s == 0.0 || (sign != 0.0 && s != sign) {
+                return None;
+            }
+            sign = s;
+            inward[i] = c * s;
+            n[i] = c;
+            g[i] = c.cross(a);
+            h[i] = b.cross(c);
+        }
+        Some(NearCone { u, inward, n, g, h, cos_a: shape.cos_a, sin_a: shape.half_angle.sin() })
+    }
+
+    /// Whether the cone along unit `w` reaches P.
+    #[inline]
+    pub fn hits(&self, w: DVec3) -> bool {
+        if self.inward.iter().all(|n| n.dot(w) >= 0.0) {
+            return true;
+        }
+        for i in 0..4 {
+            if w.dot(self.u[i]) >= self.cos_a {
+                return true;
+            }
+            if w.dot(self.n[i]).abs() <= self.sin_a && w.dot(self.g[i]) >= 0.0 && w.dot(self.h[i]) >= 0.0 {
+                return true;
+            }
+        }
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::{collides_swept_nozzle_segment, DirFrame};
+    use crate::printer::Printer;
+
+    #[test]
+    fn agrees_with_the_exact_kernel_where_it_applies() {
+        let shape = NozzleShape::planning(&Printer::default().nozzle);
+        let dirs = Printer::default().orientations();
+        let mut seed = 11u64;
+        let mut rnd = |lo: f64, hi: f64| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let mut applied = 0;
+        for _ in 0..3000 {
+            let a0 = DVec3::new(rnd(-3.0, 3.0), rnd(-3.0, 3.0), rnd(-3.0, 3.0));
+            let a1 = a0 + DVec3::new(rnd(-4.0, 4.0), rnd(-4.0, 4.0), rnd(-4.0, 4.0));
+            let b0 = DVec3::new(rnd(-6.0, 6.0), rnd(-6.0, 6.0), rnd(-4.0, 8.0));
+            let b1 = b0 + DVec3::new(rnd(-4.0, 4.0), rnd(-4.0, 4.0), rnd(-4.0, 4.0));
+            let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
+            let d_min = crate::geom::distance_segment_segment(a0, a1, b0, b1);
+            let d_max = corners.iter().map(|c| c.length()).fold(0.0, f64::max);
+            let Some(nc) = NearCone::new(&shape, &corners, d_min, d_max) else { continue };
+            applied += 1;
+            for w in dirs.dirs() {
+                let exact = collides_swept_nozzle_segment(&shape, &DirFrame::new(*w), a0, a1, b0, b1);
+                assert_eq!(nc.hits(*w), exact, "a {a0}..{a1} b {b0}..{b1} w {w}");
+            }
+        }
+        assert!(applied > 500, "applied {applied}");
+    }
+}
