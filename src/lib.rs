@@ -32,10 +32,12 @@ mod error;
 pub mod generate;
 pub mod geom;
 pub mod io;
+pub mod machine;
 pub mod mesh;
 pub mod place;
 pub mod plan;
 pub mod printer;
+pub mod render;
 pub mod schedule;
 pub mod tolerance;
 

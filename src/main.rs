@@ -66,6 +66,8 @@ enum Command {
         /// Add per-stage timings to the schedule's stats (the JSON then differs run to run).
         #[arg(long)]
         timings: bool,
+        #[command(flatten)]
+        outputs: OutputArgs,
     },
     /// Build the collision graph and print its statistics.
     Collide {
@@ -80,11 +82,54 @@ enum Command {
     /// Re-simulate a plan independently: every edge once, support, orientation and
     /// exact collisions. Exit 0 when valid, 1 with violations, 2 on unreadable input.
     Check {
-        /// The schedule JSON (wireplan-schedule version 1).
+        /// The schedule: JSON (wireplan-schedule version 1) or an annotated 3MF.
         plan: PathBuf,
         /// Print the report as JSON instead of text.
         #[arg(long)]
         json: bool,
+    },
+    /// Write the G-code of a plan (machine XYZ and B/C from the profile's kinematics).
+    Gcode {
+        /// The schedule: JSON or an annotated 3MF.
+        plan: PathBuf,
+        /// Where to write the G-code.
+        #[arg(short, long, value_name = "FILE")]
+        output: PathBuf,
+        /// No warnings on stderr.
+        #[arg(short, long)]
+        quiet: bool,
+    },
+    /// Export a plan as an annotated 3MF (beam lattice in print order, schedule embedded)
+    /// or as a plain core 3MF of its faces.
+    Export {
+        /// The schedule: JSON or an annotated 3MF.
+        plan: PathBuf,
+        #[command(flatten)]
+        threemf: ThreeMfArgs,
+    },
+    /// Draw a plan: the print order (the paper's Figure 10) or the peeling levels
+    /// (Figure 6) as SVG or PNG, and/or the HTML preview that plays the order.
+    Render {
+        /// The schedule: JSON or an annotated 3MF.
+        plan: PathBuf,
+        /// Picture to write: .svg or .png.
+        #[arg(short, long, value_name = "FILE", required_unless_present = "html")]
+        output: Option<PathBuf>,
+        /// Colour by peeling level instead of print order.
+        #[arg(long)]
+        levels: bool,
+        /// Camera azimuth about +z from +x, degrees.
+        #[arg(long, value_name = "DEG", default_value_t = 30.0, allow_hyphen_values = true)]
+        azimuth: f64,
+        /// Camera elevation above the platform, degrees.
+        #[arg(long, value_name = "DEG", default_value_t = 20.0, allow_hyphen_values = true)]
+        elevation: f64,
+        /// Picture size in pixels, WIDTHxHEIGHT.
+        #[arg(long, value_name = "WxH", default_value = "800x600")]
+        size: String,
+        /// Also write the HTML preview here.
+        #[arg(long, value_name = "FILE")]
+        html: Option<PathBuf>,
     },
     /// Print a printer profile (TOML).
     Printer {
@@ -121,6 +166,30 @@ struct InputArgs {
     /// Refuse meshes with more vertices than this.
     #[arg(long, value_name = "N", default_value_t = 5_000_000)]
     max_vertices: usize,
+}
+
+/// The 3MF outputs, shared by `plan` and `export`.
+#[derive(Args, Clone, Default)]
+struct ThreeMfArgs {
+    /// Write the annotated 3MF (beam lattice in print order, schedule embedded) here.
+    #[arg(long = "3mf", value_name = "FILE")]
+    three_mf: Option<PathBuf>,
+    /// Write a plain core 3MF of the faces (triangles only, for slicers) here.
+    #[arg(long = "3mf-core", value_name = "FILE")]
+    three_mf_core: Option<PathBuf>,
+}
+
+/// Outputs `plan` writes besides the schedule JSON.
+#[derive(Args, Clone, Default)]
+struct OutputArgs {
+    /// Also write the G-code here.
+    #[arg(long, value_name = "FILE")]
+    gcode: Option<PathBuf>,
+    #[command(flatten)]
+    threemf: ThreeMfArgs,
+    /// Also write the HTML preview here.
+    #[arg(long, value_name = "FILE")]
+    html: Option<PathBuf>,
 }
 
 #[derive(Args, Clone)]
@@ -265,8 +334,7 @@ fn info(input: &InputArgs, as_json: bool) -> Result<()> {
 
 /// `wireplan check`: read a schedule, re-simulate it, print every violation and a summary.
 fn check_cmd(path: &Path, as_json: bool) -> Result<ExitCode> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let schedule = wireplan::Schedule::from_json(&text).with_context(|| format!("{}: not a readable schedule", path.display()))?;
+    let schedule = io::read_schedule(path).context("not a readable schedule")?;
     let report = wireplan::check_schedule(&schedule);
     if as_json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -298,7 +366,7 @@ fn check_cmd(path: &Path, as_json: bool) -> Result<ExitCode> {
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Info { input, json } => info(&input, json).map(|_| ExitCode::SUCCESS),
-        Command::Plan { input, method, output, no_min_cut, timings } => plan_cmd(&input, &method, output, no_min_cut, timings),
+        Command::Plan { input, method, output, no_min_cut, timings, outputs } => plan_cmd(&input, &method, output, no_min_cut, timings, &outputs),
         Command::Collide { input, method, json } => {
             let l = load(&input)?;
             let dirs = l.printer.orientations();
@@ -330,6 +398,24 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Check { plan, json } => check_cmd(&plan, json),
+        Command::Gcode { plan, output, quiet } => {
+            let s = io::read_schedule(&plan).context("not a readable schedule")?;
+            write_gcode_file(&s, &output, quiet)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Export { plan, threemf } => {
+            if threemf.three_mf.is_none() && threemf.three_mf_core.is_none() {
+                anyhow::bail!("nothing to export: give --3mf FILE and/or --3mf-core FILE");
+            }
+            let s = io::read_schedule(&plan).context("not a readable schedule")?;
+            write_3mf_files(&s, &threemf)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Render { plan, output, levels, azimuth, elevation, size, html } => {
+            let s = io::read_schedule(&plan).context("not a readable schedule")?;
+            render_cmd(&s, output.as_deref(), levels, azimuth, elevation, &size, html.as_deref())?;
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Printer { default: _, check } => {
             let p = match check {
                 Some(path) => {
@@ -344,7 +430,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
     }
 }
 
-fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, no_min_cut: bool, timings: bool) -> Result<ExitCode> {
+fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, no_min_cut: bool, timings: bool, outputs: &OutputArgs) -> Result<ExitCode> {
     let l = load(input)?;
     let out = match output {
         Some(p) => p,
@@ -371,6 +457,7 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, no_
     sched.extra.insert("placement".into(), serde_json::to_value(&l.placement)?);
     sched.extra.insert("warnings".into(), serde_json::to_value(&l.warnings)?);
     io::write_atomic(&out, sched.to_json().as_bytes())?;
+    write_outputs(&sched, outputs, input.quiet)?;
     if !input.quiet {
         let st = &sched.stats;
         eprintln!(
@@ -393,6 +480,73 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, no_
         }
     }
     Ok(if sched.status == wireplan::Status::Complete { ExitCode::SUCCESS } else { ExitCode::from(3) })
+}
+
+/// The outputs `plan` writes besides the schedule JSON.
+fn write_outputs(s: &wireplan::Schedule, outputs: &OutputArgs, quiet: bool) -> Result<()> {
+    if let Some(path) = &outputs.gcode {
+        write_gcode_file(s, path, quiet)?;
+    }
+    write_3mf_files(s, &outputs.threemf)?;
+    if let Some(path) = &outputs.html {
+        let page = wireplan::render::render_html(s).context("cannot build the HTML preview")?;
+        io::write_atomic(path, page.as_bytes())?;
+    }
+    Ok(())
+}
+
+fn write_gcode_file(s: &wireplan::Schedule, path: &Path, quiet: bool) -> Result<()> {
+    let text = io::write_gcode(s).context("cannot write G-code")?;
+    io::write_atomic(path, text.as_bytes())?;
+    if !quiet {
+        let long = io::gcode::long_strands(s);
+        if let Some((i, len)) = long.first() {
+            eprintln!(
+                "wireplan: warning: {} strand(s) longer than max_strand_mm = {} mm, the first at step {i} ({len:.1} mm)",
+                long.len(),
+                s.printer.gcode.max_strand_mm
+            );
+        }
+        if s.status != wireplan::Status::Complete {
+            eprintln!("wireplan: warning: the plan is {}: the G-code prints only its {} scheduled steps", s.status, s.steps.len());
+        }
+    }
+    Ok(())
+}
+
+fn write_3mf_files(s: &wireplan::Schedule, args: &ThreeMfArgs) -> Result<()> {
+    if let Some(path) = &args.three_mf {
+        let bytes = io::write_annotated_3mf(s).context("cannot write the annotated 3MF")?;
+        io::write_atomic(path, &bytes)?;
+    }
+    if let Some(path) = &args.three_mf_core {
+        let bytes = io::write_core_3mf(s).context("cannot write the core 3MF")?;
+        io::write_atomic(path, &bytes)?;
+    }
+    Ok(())
+}
+
+fn render_cmd(s: &wireplan::Schedule, output: Option<&Path>, levels: bool, azimuth: f64, elevation: f64, size: &str, html: Option<&Path>) -> Result<()> {
+    use wireplan::render::{Colouring, View};
+    let (w, h) = size
+        .split_once(['x', 'X'])
+        .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
+        .with_context(|| format!("--size {size}: expected WIDTHxHEIGHT, for example 800x600"))?;
+    let view = View { azimuth_deg: azimuth, elevation_deg: elevation, width: w, height: h, colouring: if levels { Colouring::Levels } else { Colouring::Order } };
+    if let Some(path) = output {
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let bytes = match ext.as_deref() {
+            Some("svg") => wireplan::render::render_svg(s, &view)?.into_bytes(),
+            Some("png") => wireplan::render::render_png(s, &view)?,
+            _ => anyhow::bail!("{}: unknown picture type (use .svg or .png)", path.display()),
+        };
+        io::write_atomic(path, &bytes)?;
+    }
+    if let Some(path) = html {
+        let page = wireplan::render::render_html(s).context("cannot build the HTML preview")?;
+        io::write_atomic(path, page.as_bytes())?;
+    }
+    Ok(())
 }
 
 /// Peak resident memory of this process (Linux `VmHWM`), bytes.

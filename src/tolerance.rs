@@ -50,3 +50,10 @@ pub const CHECK_ROUNDING_MM: f64 = 1e-7;
 /// Rounding allowance of `check` on segment parameters (dimensionless, 0..1): a candidate
 /// this far outside its segment is clamped onto it, any farther is dropped.
 pub const CHECK_ROUNDING_PARAM: f64 = 1e-12;
+
+/// A nozzle orientation whose horizontal component (the sine of its tilt) is below this
+/// counts as vertical for the machine kinematics: the platform keeps its previous C.
+pub const VERTICAL_SINE: f64 = 1e-9;
+
+/// Slack (degrees) on the profile's B limits when writing G-code, for rounding only.
+pub const B_LIMIT_SLACK_DEG: f64 = 1e-9;

@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 
 use crate::mesh::RawMesh;
 
+mod annotated3mf;
 mod frame;
+pub mod gcode;
 mod gltf;
 mod obj;
 mod stl;
@@ -19,6 +21,8 @@ pub use self::gltf::read_gltf;
 pub use frame::read_frame;
 pub use obj::read_obj;
 pub use stl::read_stl;
+pub use annotated3mf::{read_annotated_3mf, write_annotated_3mf, write_core_3mf, ThreeMfWriteError, SCHEDULE_PART, SCHEDULE_REL, WP_NS};
+pub use gcode::{write_gcode, GcodeError};
 pub use threemf::{read_3mf, DEFAULT_MODEL_PART};
 
 /// A mesh file format wireplan reads.
@@ -231,6 +235,29 @@ pub fn read_mesh_bytes(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result
         ));
     }
     Ok((raw, format))
+}
+
+/// Reads a schedule from a file: the schedule JSON, or an annotated 3MF that wireplan
+/// wrote (told apart by the zip signature).
+///
+/// # Errors
+/// I/O errors; not a schedule (with the reason); a 3MF without an embedded schedule.
+pub fn read_schedule(path: &Path) -> Result<crate::schedule::Schedule, ReadError> {
+    let limits = ReadLimits::default();
+    let bytes = read_bytes(path, &limits)?;
+    read_schedule_bytes(&bytes, path, &limits)
+}
+
+/// Reads a schedule from bytes already in memory; `path` names it in errors.
+///
+/// # Errors
+/// As [`read_schedule`].
+pub fn read_schedule_bytes(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result<crate::schedule::Schedule, ReadError> {
+    if bytes.starts_with(b"PK\x03\x04") {
+        return read_annotated_3mf(bytes, path, limits);
+    }
+    let text = std::str::from_utf8(bytes).map_err(|_| ReadError::new(path, ReadErrorKind::Syntax("not a schedule: neither UTF-8 JSON nor a 3MF package".into())))?;
+    crate::schedule::Schedule::from_json(text).map_err(|e| ReadError::new(path, ReadErrorKind::Syntax(e.to_string())))
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file beside it, then a rename, so a

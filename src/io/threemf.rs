@@ -52,7 +52,7 @@ pub fn read_3mf(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result<RawMes
 /// Reads one zip entry (matching the name case-insensitively if there is no exact
 /// match), bounded by `limits.max_entry_bytes` whatever its header says. `None` when
 /// the package has no such entry.
-fn read_entry<R: Read + std::io::Seek>(zip: &mut ZipArchive<R>, name: &str, path: &Path, limits: &ReadLimits) -> Result<Option<Vec<u8>>, ReadError> {
+pub(super) fn read_entry<R: Read + std::io::Seek>(zip: &mut ZipArchive<R>, name: &str, path: &Path, limits: &ReadLimits) -> Result<Option<Vec<u8>>, ReadError> {
     let index = match zip.index_for_name(name) {
         Some(i) => i,
         None => match zip.file_names().position(|n| n.eq_ignore_ascii_case(name)) {
@@ -82,7 +82,7 @@ fn read_entry<R: Read + std::io::Seek>(zip: &mut ZipArchive<R>, name: &str, path
 }
 
 /// The model part named by `_rels/.rels`, else [`DEFAULT_MODEL_PART`].
-fn start_part<R: Read + std::io::Seek>(zip: &mut ZipArchive<R>, path: &Path, limits: &ReadLimits) -> Result<String, ReadError> {
+pub(super) fn start_part<R: Read + std::io::Seek>(zip: &mut ZipArchive<R>, path: &Path, limits: &ReadLimits) -> Result<String, ReadError> {
     let entry = "_rels/.rels";
     let Some(xml) = read_entry(zip, entry, path, limits)? else {
         return Ok(DEFAULT_MODEL_PART.to_string());

@@ -1,0 +1,220 @@
+//! G-code for a schedule: machine XYZ and B/C from the profile's kinematics
+//! (`crate::machine`), relative extrusion, one extruding move per strand, safe travel
+//! (lift, rotate, move, approach) and a cooling dwell at each node. Returns text; writes
+//! no file and plans nothing.
+//!
+//! Per step: lift `lift_mm` straight up (machine +Z, which is the previous orientation),
+//! turn B/C (only ever on this non-extruding move, at the lifted height), move above the
+//! `from` vertex, approach down to it, one `G1` to the `to` vertex with
+//! `E = length × (wire diameter / filament diameter)²` at `wire_feed_mm_min`, then
+//! `G4 P<dwell_ms>`. A step that starts where the previous one ended, in the same pose,
+//! continues the strand without travel. Numbers have three decimals, never `-0.000`.
+
+use glam::DVec3;
+
+use crate::machine::{pose_for, MachineError, Pose};
+use crate::printer::PrinterError;
+use crate::schedule::Schedule;
+
+/// Why a schedule cannot become G-code.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+#[allow(missing_docs)] // variant fields are described by the messages
+pub enum GcodeError {
+    /// The schedule's printer profile is invalid.
+    #[error("printer profile: {0}")]
+    Profile(#[from] PrinterError),
+    /// The schedule's indices or numbers are invalid.
+    #[error("{0}")]
+    Schedule(#[from] crate::schedule::ScheduleError),
+    /// A step's orientation has no platform pose within the machine's limits.
+    #[error("step {step} (edge {edge}): {source}")]
+    Pose { step: usize, edge: usize, source: MachineError },
+}
+
+/// A number with three decimals, no exponent and no negative zero.
+pub fn fmt3(x: f64) -> String {
+    let s = format!("{x:.3}");
+    if s == "-0.000" {
+        "0.000".to_string()
+    } else {
+        s
+    }
+}
+
+/// A feed rate: whole numbers without decimals, others with three.
+fn feed(x: f64) -> String {
+    if x.fract() == 0.0 && x.abs() < 1e15 {
+        format!("{x:.0}")
+    } else {
+        fmt3(x)
+    }
+}
+
+/// The strands longer than the profile's `max_strand_mm`: (step index, length mm).
+pub fn long_strands(s: &Schedule) -> Vec<(usize, f64)> {
+    let limit = s.printer.gcode.max_strand_mm;
+    s.steps
+        .iter()
+        .enumerate()
+        .filter_map(|(i, st)| {
+            let (a, b) = (s.vertices.get(st.from)?, s.vertices.get(st.to)?);
+            let len = DVec3::from(*a).distance(DVec3::from(*b));
+            (len > limit).then_some((i, len))
+        })
+        .collect()
+}
+
+/// Whether a block of profile lines already has a line starting with `code`.
+fn has_code(block: &str, code: &str) -> bool {
+    block.lines().any(|l| l.trim_start().split(|c: char| c.is_whitespace() || c == ';').next() == Some(code))
+}
+
+/// The G-code of a schedule (the printed steps, whatever the status), byte-stable.
+///
+/// # Errors
+/// An invalid profile or schedule; a step whose tilt needs a B outside the profile's
+/// limits (named by its index and edge, never clamped).
+pub fn write_gcode(s: &Schedule) -> Result<String, GcodeError> {
+    s.printer.validate()?;
+    s.validate()?;
+    let k = &s.printer.kinematics;
+    let g = &s.printer.gcode;
+    let e_per_mm = (g.wire_diameter_mm / g.filament_diameter_mm).powi(2);
+    let source = s.extra.get("source").and_then(|v| v.as_str()).unwrap_or("unknown");
+    let (bl, cl) = (&k.b_axis, &k.c_axis);
+    let mut out = String::new();
+    let mut line = |text: String| {
+        out.push_str(&text);
+        out.push('\n');
+    };
+    line(format!("; wireplan {} G-code for a 5-axis wireframe print", env!("CARGO_PKG_VERSION")));
+    line(format!("; source: {}", one_line(source)));
+    line(format!("; profile: {}", one_line(&s.printer.name)));
+    line(format!("; status: {}", s.status));
+    line(format!("; steps: {} (unprinted edges: {})", s.steps.len(), s.unprinted.len()));
+    line(format!(
+        "; machine = pivot + R_B(b)*R_C(c)*model, pivot [{}, {}, {}] mm; head vertical; {bl} = {}*b about machine Y, {cl} = {}*c about the platform normal (continuous)",
+        fmt3(k.pivot_mm[0]),
+        fmt3(k.pivot_mm[1]),
+        fmt3(k.pivot_mm[2]),
+        fmt3(k.b_sign),
+        fmt3(k.c_sign)
+    ));
+    line(format!(
+        "; wire {} mm, filament {} mm, relative E {} per mm of strand",
+        fmt3(g.wire_diameter_mm),
+        fmt3(g.filament_diameter_mm),
+        format_args!("{e_per_mm:.5}")
+    ));
+    for l in g.start.lines() {
+        line(l.to_string());
+    }
+    if !has_code(&g.start, "G90") {
+        line("G90 ; absolute positions".into());
+    }
+    if !has_code(&g.start, "M83") {
+        line("M83 ; relative extrusion".into());
+    }
+    let travel = feed(g.travel_feed_mm_min);
+    let wire = feed(g.wire_feed_mm_min);
+    let xyz = |m: DVec3| format!("X{} Y{} Z{}", fmt3(m.x), fmt3(m.y), fmt3(m.z));
+    let mut pose = Pose::HOME;
+    // The machine position of the tip and whether the head is at a node (after a strand).
+    let mut at: Option<(usize, DVec3)> = None;
+    for (i, st) in s.steps.iter().enumerate() {
+        let next = pose_for(k, st.orientation, pose).map_err(|source| GcodeError::Pose { step: i, edge: st.edge, source })?;
+        let (b, c) = next.axis_values(k);
+        let (pb, pc) = pose.axis_values(k);
+        let turns = fmt3(b) != fmt3(pb) || fmt3(c) != fmt3(pc);
+        let p = DVec3::from(s.vertices[st.from]);
+        let q = DVec3::from(s.vertices[st.to]);
+        let from_m = next.to_machine(k, p);
+        let to_m = next.to_machine(k, q);
+        line(format!("; step {i}: edge {}, vertex {} -> {}, strip {}", st.edge, st.from, st.to, st.strip));
+        let continues = matches!(at, Some((v, _)) if v == st.from) && !turns;
+        if !continues {
+            if let Some((_, m)) = at {
+                line(format!("G0 Z{} F{travel} ; lift", fmt3(m.z + g.lift_mm)));
+            }
+            if turns || at.is_none() {
+                line(format!("G0 {bl}{} {cl}{} F{travel} ; turn the platform", fmt3(b), fmt3(c)));
+            }
+            line(format!("G0 {} F{travel}", xyz(from_m + DVec3::Z * g.lift_mm)));
+            line(format!("G0 Z{} F{travel} ; approach", fmt3(from_m.z)));
+        }
+        let e = p.distance(q) * e_per_mm;
+        line(format!("G1 {} E{} F{wire}", xyz(to_m), fmt3(e)));
+        let dwell = g.dwell_ms.round();
+        if dwell > 0.0 {
+            line(format!("G4 P{dwell:.0} ; cool the node"));
+        }
+        pose = next;
+        at = Some((st.to, to_m));
+    }
+    if let Some((_, m)) = at {
+        line(format!("G0 Z{} F{travel} ; lift", fmt3(m.z + g.lift_mm)));
+    }
+    for l in g.end.lines() {
+        line(l.to_string());
+    }
+    out.push_str("; end of wireplan G-code\n");
+    Ok(out)
+}
+
+/// A profile or file name safe inside a one-line comment.
+fn one_line(s: &str) -> String {
+    s.chars().map(|c| if c.is_control() { ' ' } else { c }).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::printer::Printer;
+    use crate::schedule::{platform_angles, Status, Step};
+
+    fn schedule(orientations: &[[f64; 3]]) -> Schedule {
+        let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0; 3], [10.0, 0.0, 0.0], [10.0, 0.0, 10.0]], vec![[0, 1], [1, 2]], vec![]);
+        for (i, w) in orientations.iter().enumerate() {
+            s.steps.push(Step { edge: i, from: i, to: i + 1, orientation: *w, strip: 0, platform: platform_angles(*w, 0.0) });
+        }
+        s
+    }
+
+    #[test]
+    fn numbers_are_fixed_and_never_negative_zero() {
+        assert_eq!(fmt3(-0.0001), "0.000");
+        assert_eq!(fmt3(-0.0), "0.000");
+        assert_eq!(fmt3(1e-9), "0.000");
+        assert_eq!(fmt3(-1.2345), "-1.234");
+        assert_eq!(fmt3(1e7), "10000000.000");
+    }
+
+    #[test]
+    fn a_continued_strip_has_no_travel_and_a_turn_does() {
+        let text = write_gcode(&schedule(&[[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])).unwrap();
+        assert_eq!(text.matches("; lift").count(), 1, "{text}");
+        let text = write_gcode(&schedule(&[[0.0, 0.0, 1.0], [0.5, 0.0, 0.866]])).unwrap();
+        assert_eq!(text.matches("; lift").count(), 2, "{text}");
+        assert_eq!(text.matches("; turn the platform").count(), 2, "{text}");
+    }
+
+    #[test]
+    fn beyond_limits_names_the_step() {
+        let mut s = schedule(&[[0.0, 0.0, 1.0], [0.9, 0.0, 0.1]]);
+        s.printer.kinematics.b_min_deg = -30.0;
+        s.printer.kinematics.b_max_deg = 30.0;
+        let e = write_gcode(&s).unwrap_err().to_string();
+        assert!(e.starts_with("step 1 (edge 1): a tilt of 83.660°"), "{e}");
+    }
+
+    #[test]
+    fn start_block_codes_are_not_repeated() {
+        let text = write_gcode(&schedule(&[[0.0, 0.0, 1.0]])).unwrap();
+        assert_eq!(text.lines().filter(|l| l.starts_with("M83")).count(), 1);
+        let mut s = schedule(&[[0.0, 0.0, 1.0]]);
+        s.printer.gcode.start = "G28".into();
+        let text = write_gcode(&s).unwrap();
+        assert!(text.contains("\nG90 ; absolute positions\nM83 ; relative extrusion\n"), "{text}");
+    }
+}

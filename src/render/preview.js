@@ -1,0 +1,240 @@
+// wireplan preview: a 2D-canvas orthographic renderer of the embedded schedule.
+// Drag to orbit, wheel to zoom, slider / play / arrow keys to step through the print order.
+(function () {
+  'use strict';
+  var data = JSON.parse(document.getElementById('schedule').textContent);
+  var V = data.vertices, E = data.edges, S = data.steps;
+  var canvas = document.getElementById('view');
+  var ctx = canvas.getContext('2d');
+  var slider = document.getElementById('step');
+  var playButton = document.getElementById('play');
+  var label = document.getElementById('label');
+  var stateEl = document.getElementById('state');
+  var nozzle = (data.printer && data.printer.nozzle) || { cone_half_angle_deg: 30, cone_length_mm: 15 };
+
+  var stepOf = new Array(E.length).fill(-1);
+  S.forEach(function (s, i) { if (stepOf[s.edge] < 0) stepOf[s.edge] = i; });
+
+  // Centre and size of the model.
+  var lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+  V.forEach(function (v) { for (var c = 0; c < 3; c++) { lo[c] = Math.min(lo[c], v[c]); hi[c] = Math.max(hi[c], v[c]); } });
+  if (!V.length) { lo = [0, 0, 0]; hi = [1, 1, 1]; }
+  var centre = [0, 1, 2].map(function (c) { return (lo[c] + hi[c]) / 2; });
+  var radius = Math.max(1e-6, Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) / 2);
+
+  function number(text, fallback) { var x = parseFloat(text); return isFinite(x) ? x : fallback; }
+  var params = new URLSearchParams(window.location.search);
+  var azimuth = number(params.get('azimuth'), 30);
+  var elevation = Math.max(-89, Math.min(89, number(params.get('elevation'), 20)));
+  var zoom = 1;
+  var step = 0;
+  var timer = null;
+
+  function printedCount() { return step; }
+
+  function writeState() {
+    var cur = step > 0 ? S[step - 1] : null;
+    stateEl.textContent = JSON.stringify({
+      step: step,
+      printed: printedCount(),
+      total: S.length,
+      edges: E.length,
+      unprinted: (data.unprinted || []).length,
+      status: data.status,
+      playing: timer !== null,
+      azimuth: azimuth,
+      elevation: elevation,
+      zoom: zoom,
+      current: cur ? { index: step - 1, edge: cur.edge, from: cur.from, to: cur.to, strip: cur.strip, orientation: cur.orientation } : null
+    });
+    label.textContent = cur
+      ? 'step ' + step + ' / ' + S.length + ': edge ' + cur.edge + ' (' + cur.from + ' \u2192 ' + cur.to + '), strip ' + cur.strip
+      : 'step 0 / ' + S.length + ' (' + data.status + ')';
+  }
+
+  function basis() {
+    var a = azimuth * Math.PI / 180, e = elevation * Math.PI / 180;
+    var d = [Math.cos(e) * Math.cos(a), Math.cos(e) * Math.sin(a), Math.sin(e)];
+    var r = [-Math.sin(a), Math.cos(a), 0];
+    var u = [d[1] * r[2] - d[2] * r[1], d[2] * r[0] - d[0] * r[2], d[0] * r[1] - d[1] * r[0]];
+    return { d: d, r: r, u: u };
+  }
+
+  function draw() {
+    var dpr = window.devicePixelRatio || 1;
+    var w = canvas.clientWidth || window.innerWidth || 800;
+    var h = canvas.clientHeight || (window.innerHeight - 44) || 556;
+    if (canvas.width !== Math.round(w * dpr) || canvas.height !== Math.round(h * dpr)) {
+      canvas.width = Math.round(w * dpr);
+      canvas.height = Math.round(h * dpr);
+    }
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    ctx.fillStyle = '#ffffff';
+    ctx.fillRect(0, 0, w, h);
+    var b = basis();
+    var scale = zoom * 0.45 * Math.min(w, h) / radius;
+    function project(p) {
+      var q = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
+      return [
+        w / 2 + scale * (q[0] * b.r[0] + q[1] * b.r[1] + q[2] * b.r[2]),
+        h / 2 - scale * (q[0] * b.u[0] + q[1] * b.u[1] + q[2] * b.u[2]),
+        q[0] * b.d[0] + q[1] * b.d[1] + q[2] * b.d[2]
+      ];
+    }
+    var P = V.map(project);
+
+    // The platform: a ring around the model's base, for orientation.
+    ctx.strokeStyle = '#c8d8e8';
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    for (var i = 0; i <= 64; i++) {
+      var t = i / 64 * 2 * Math.PI;
+      var p = project([centre[0] + radius * Math.cos(t), centre[1] + radius * Math.sin(t), 0]);
+      if (i === 0) ctx.moveTo(p[0], p[1]); else ctx.lineTo(p[0], p[1]);
+    }
+    ctx.stroke();
+
+    var order = E.map(function (e, k) { return k; });
+    order.sort(function (x, y) {
+      var dx = P[E[x][0]][2] + P[E[x][1]][2], dy = P[E[y][0]][2] + P[E[y][1]][2];
+      return dx - dy || x - y;
+    });
+    ctx.lineCap = 'round';
+    order.forEach(function (k) {
+      var s = stepOf[k];
+      var a = P[E[k][0]], c = P[E[k][1]];
+      ctx.setLineDash([]);
+      if (s < 0) { ctx.strokeStyle = '#d62728'; ctx.lineWidth = 2; ctx.setLineDash([5, 4]); }
+      else if (s === step - 1) { ctx.strokeStyle = '#ff7f0e'; ctx.lineWidth = 4; }
+      else if (s < step) { ctx.strokeStyle = '#333333'; ctx.lineWidth = 1.5; }
+      else { ctx.strokeStyle = '#d9d9d9'; ctx.lineWidth = 1; }
+      ctx.beginPath();
+      ctx.moveTo(a[0], a[1]);
+      ctx.lineTo(c[0], c[1]);
+      ctx.stroke();
+    });
+    ctx.setLineDash([]);
+
+    if (step > 0) drawNozzle(S[step - 1], project);
+
+    ctx.fillStyle = '#555';
+    ctx.font = '12px system-ui, sans-serif';
+    ctx.fillText((data.source || 'schedule') + ' \u2014 ' + data.status + ', ' + S.length + ' of ' + E.length + ' edges', 10, 18);
+  }
+
+  // The nozzle cone from the tip (the current step's end vertex) up along its orientation.
+  function drawNozzle(s, project) {
+    var tip = V[s.to], w = s.orientation;
+    var n = Math.hypot(w[0], w[1], w[2]) || 1;
+    w = [w[0] / n, w[1] / n, w[2] / n];
+    var len = nozzle.cone_length_mm, rad = len * Math.tan(nozzle.cone_half_angle_deg * Math.PI / 180);
+    var helper = Math.abs(w[2]) < 0.9 ? [0, 0, 1] : [1, 0, 0];
+    var e1 = [w[1] * helper[2] - w[2] * helper[1], w[2] * helper[0] - w[0] * helper[2], w[0] * helper[1] - w[1] * helper[0]];
+    var m = Math.hypot(e1[0], e1[1], e1[2]);
+    e1 = [e1[0] / m, e1[1] / m, e1[2] / m];
+    var e2 = [w[1] * e1[2] - w[2] * e1[1], w[2] * e1[0] - w[0] * e1[2], w[0] * e1[1] - w[1] * e1[0]];
+    var base = [tip[0] + w[0] * len, tip[1] + w[1] * len, tip[2] + w[2] * len];
+    var T = project(tip);
+    var ring = [];
+    for (var i = 0; i <= 24; i++) {
+      var t = i / 24 * 2 * Math.PI, c = Math.cos(t) * rad, d = Math.sin(t) * rad;
+      ring.push(project([base[0] + e1[0] * c + e2[0] * d, base[1] + e1[1] * c + e2[1] * d, base[2] + e1[2] * c + e2[2] * d]));
+    }
+    ctx.fillStyle = 'rgba(31, 119, 180, 0.18)';
+    ctx.strokeStyle = 'rgba(31, 119, 180, 0.9)';
+    ctx.lineWidth = 1.5;
+    for (var j = 0; j < 24; j++) {
+      ctx.beginPath();
+      ctx.moveTo(T[0], T[1]);
+      ctx.lineTo(ring[j][0], ring[j][1]);
+      ctx.lineTo(ring[j + 1][0], ring[j + 1][1]);
+      ctx.closePath();
+      ctx.fill();
+    }
+    ctx.beginPath();
+    ring.forEach(function (p, k) { if (k === 0) ctx.moveTo(p[0], p[1]); else ctx.lineTo(p[0], p[1]); });
+    for (var g = 0; g < 24; g += 6) { ctx.moveTo(T[0], T[1]); ctx.lineTo(ring[g][0], ring[g][1]); }
+    ctx.stroke();
+    var top = project([tip[0] + w[0] * len * 2.5, tip[1] + w[1] * len * 2.5, tip[2] + w[2] * len * 2.5]);
+    ctx.strokeStyle = '#1f77b4';
+    ctx.lineWidth = 2;
+    ctx.beginPath();
+    ctx.moveTo(T[0], T[1]);
+    ctx.lineTo(top[0], top[1]);
+    ctx.stroke();
+  }
+
+  function setStep(n) {
+    var k = Math.round(Number(n));
+    if (!isFinite(k)) k = 0;
+    step = Math.max(0, Math.min(S.length, k));
+    slider.value = String(step);
+    writeState();
+    draw();
+    return step;
+  }
+
+  function stop() {
+    if (timer !== null) { clearInterval(timer); timer = null; }
+    playButton.textContent = 'Play';
+    writeState();
+  }
+
+  function play() {
+    if (timer !== null) { stop(); return; }
+    if (step >= S.length) setStep(0);
+    playButton.textContent = 'Pause';
+    var every = Math.max(10, Math.min(120, 20000 / Math.max(1, S.length)));
+    timer = setInterval(function () {
+      if (step >= S.length) { stop(); return; }
+      setStep(step + 1);
+    }, every);
+    writeState();
+  }
+
+  slider.max = String(S.length);
+  slider.addEventListener('input', function () { stop(); setStep(slider.value); });
+  playButton.addEventListener('click', play);
+  window.addEventListener('keydown', function (ev) {
+    if (ev.key === 'ArrowRight') { stop(); setStep(step + 1); }
+    else if (ev.key === 'ArrowLeft') { stop(); setStep(step - 1); }
+    else if (ev.key === ' ') { ev.preventDefault(); play(); }
+  });
+
+  var drag = null;
+  canvas.addEventListener('pointerdown', function (ev) {
+    drag = { x: ev.clientX, y: ev.clientY };
+    canvas.setPointerCapture(ev.pointerId);
+    canvas.style.cursor = 'grabbing';
+  });
+  canvas.addEventListener('pointermove', function (ev) {
+    if (!drag) return;
+    azimuth -= (ev.clientX - drag.x) * 0.5;
+    elevation = Math.max(-89, Math.min(89, elevation + (ev.clientY - drag.y) * 0.5));
+    drag = { x: ev.clientX, y: ev.clientY };
+    writeState();
+    draw();
+  });
+  function endDrag() { drag = null; canvas.style.cursor = 'grab'; }
+  canvas.addEventListener('pointerup', endDrag);
+  canvas.addEventListener('pointercancel', endDrag);
+  canvas.addEventListener('wheel', function (ev) {
+    ev.preventDefault();
+    zoom = Math.max(0.1, Math.min(40, zoom * Math.exp(-ev.deltaY * 0.0015)));
+    writeState();
+    draw();
+  }, { passive: false });
+  window.addEventListener('resize', draw);
+
+  window.wireplan = {
+    get step() { return step; },
+    setStep: setStep,
+    printedCount: printedCount,
+    play: play,
+    stop: stop,
+    data: data
+  };
+
+  var initial = parseInt(params.get('step'), 10);
+  setStep(isFinite(initial) ? initial : S.length);
+})();

@@ -1,0 +1,190 @@
+//! The scene shared by the SVG and PNG renderers: every edge projected orthographically
+//! for a camera at an azimuth and elevation, coloured by print order or peeling level,
+//! sorted far to near (painter's order). Computes geometry and colours only.
+
+use glam::DVec3;
+
+use super::RenderError;
+use crate::schedule::Schedule;
+
+/// How edges are coloured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Colouring {
+    /// Grey from light (first printed) to black (last), strip boundaries thick.
+    #[default]
+    Order,
+    /// The peeling level of each edge as a colour map.
+    Levels,
+}
+
+/// Camera and picture size.
+#[derive(Debug, Clone, PartialEq)]
+pub struct View {
+    /// Camera azimuth about +z from +x, degrees.
+    pub azimuth_deg: f64,
+    /// Camera elevation above the platform plane, degrees.
+    pub elevation_deg: f64,
+    /// Picture width, pixels.
+    pub width: u32,
+    /// Picture height, pixels.
+    pub height: u32,
+    /// Edge colours.
+    pub colouring: Colouring,
+}
+
+impl Default for View {
+    fn default() -> View {
+        View { azimuth_deg: 30.0, elevation_deg: 20.0, width: 800, height: 600, colouring: Colouring::Order }
+    }
+}
+
+/// One stroked line of the picture, in pixels (y down).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    /// Start point.
+    pub a: [f64; 2],
+    /// End point.
+    pub b: [f64; 2],
+    /// Colour.
+    pub rgb: [u8; 3],
+    /// Stroke width, pixels.
+    pub width: f64,
+}
+
+/// Everything to draw, in drawing order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    /// Picture width, pixels.
+    pub width: u32,
+    /// Picture height, pixels.
+    pub height: u32,
+    /// A one-line description (the SVG title).
+    pub title: String,
+    /// The edges, far to near, then the legend.
+    pub segments: Vec<Segment>,
+}
+
+/// Colour of unprinted edges.
+pub const RED: [u8; 3] = [214, 39, 40];
+const THIN: f64 = 1.25;
+const THICK: f64 = 3.0;
+const MARGIN: f64 = 24.0;
+
+/// Matplotlib's viridis at nine stops.
+const VIRIDIS: [[f64; 3]; 9] = [
+    [68.0, 1.0, 84.0],
+    [71.0, 44.0, 122.0],
+    [59.0, 81.0, 139.0],
+    [44.0, 113.0, 142.0],
+    [33.0, 144.0, 141.0],
+    [39.0, 173.0, 129.0],
+    [92.0, 200.0, 99.0],
+    [170.0, 220.0, 50.0],
+    [253.0, 231.0, 37.0],
+];
+
+/// The colour map at `t` in [0, 1].
+pub fn viridis(t: f64) -> [u8; 3] {
+    let x = t.clamp(0.0, 1.0) * (VIRIDIS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(VIRIDIS.len() - 2);
+    let f = x - i as f64;
+    let (a, b) = (VIRIDIS[i], VIRIDIS[i + 1]);
+    [0, 1, 2].map(|c| (a[c] + (b[c] - a[c]) * f).round() as u8)
+}
+
+/// Grey for the `i`-th of `n` printed steps: light first, black last.
+pub fn order_grey(i: usize, n: usize) -> [u8; 3] {
+    let t = if n > 1 { i as f64 / (n - 1) as f64 } else { 1.0 };
+    let g = (215.0 * (1.0 - t)).round() as u8;
+    [g, g, g]
+}
+
+/// Projects and colours a schedule.
+///
+/// # Errors
+/// A picture size outside 16–8192 pixels, non-finite angles, an invalid schedule.
+pub fn scene(s: &Schedule, view: &View) -> Result<Scene, RenderError> {
+    let (w, h) = (view.width, view.height);
+    if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
+        return Err(RenderError::Size { width: w, height: h });
+    }
+    if !view.azimuth_deg.is_finite() || !view.elevation_deg.is_finite() {
+        return Err(RenderError::Camera);
+    }
+    s.validate()?;
+    let (az, el) = (view.azimuth_deg.to_radians(), view.elevation_deg.to_radians());
+    let towards_camera = DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+    let right = DVec3::new(-az.sin(), az.cos(), 0.0);
+    let up = towards_camera.cross(right);
+    let proj: Vec<(f64, f64, f64)> = s.vertices.iter().map(|v| {
+        let p = DVec3::from(*v);
+        (p.dot(right), p.dot(up), p.dot(towards_camera))
+    }).collect();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for &[a, b] in &s.edges {
+        for v in [a, b] {
+            let (x, y, _) = proj[v];
+            lo = [lo[0].min(x), lo[1].min(y)];
+            hi = [hi[0].max(x), hi[1].max(y)];
+        }
+    }
+    if s.edges.is_empty() {
+        (lo, hi) = ([-1.0; 2], [1.0; 2]);
+    }
+    let span = [(hi[0] - lo[0]).max(1e-9), (hi[1] - lo[1]).max(1e-9)];
+    let legend_room = 28.0;
+    let scale = ((w as f64 - 2.0 * MARGIN) / span[0]).min((h as f64 - 2.0 * MARGIN - legend_room) / span[1]).max(1e-9);
+    let centre = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
+    let (cx, cy) = (w as f64 / 2.0, (h as f64 - legend_room) / 2.0);
+    let px = |v: usize| {
+        let (x, y, _) = proj[v];
+        [cx + (x - centre[0]) * scale, cy - (y - centre[1]) * scale]
+    };
+
+    let n = s.steps.len();
+    let mut step_of: Vec<Option<usize>> = vec![None; s.edges.len()];
+    for (i, st) in s.steps.iter().enumerate() {
+        step_of[st.edge].get_or_insert(i);
+    }
+    let levels = crate::plan::peel_levels(s);
+    let max_level = levels.iter().flatten().copied().max().unwrap_or(0);
+    let boundary = |i: usize| {
+        let strip = s.steps[i].strip;
+        (i > 0 && s.steps[i - 1].strip != strip) || (i + 1 < n && s.steps[i + 1].strip != strip)
+    };
+    let mut edges: Vec<(f64, usize, Segment)> = Vec::with_capacity(s.edges.len());
+    for (k, &[a, b]) in s.edges.iter().enumerate() {
+        let (rgb, width) = match (view.colouring, step_of[k]) {
+            (_, None) => (RED, THIN * 1.6),
+            (Colouring::Order, Some(i)) => (order_grey(i, n), if boundary(i) { THICK } else { THIN }),
+            (Colouring::Levels, Some(_)) => match levels.get(k).copied().flatten() {
+                Some(l) => (viridis(if max_level > 0 { l as f64 / max_level as f64 } else { 0.0 }), THIN * 1.6),
+                None => ([150, 150, 150], THIN),
+            },
+        };
+        let depth = (proj[a].2 + proj[b].2) / 2.0;
+        edges.push((depth, k, Segment { a: px(a), b: px(b), rgb, width }));
+    }
+    // Far first; ties by edge index so the order is deterministic.
+    edges.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+    let mut segments: Vec<Segment> = edges.into_iter().map(|(_, _, seg)| seg).collect();
+    // Legend: a ramp along the bottom left, early/low on the left.
+    let stops = 24;
+    let (x0, y0, len) = (MARGIN, h as f64 - MARGIN / 2.0 - 6.0, (w as f64 / 3.0).min(240.0));
+    for j in 0..stops {
+        let t = j as f64 / (stops - 1) as f64;
+        let rgb = match view.colouring {
+            Colouring::Order => order_grey(j, stops),
+            Colouring::Levels => viridis(t),
+        };
+        let xa = x0 + len * j as f64 / stops as f64;
+        segments.push(Segment { a: [xa, y0], b: [xa + len / stops as f64, y0], rgb, width: 8.0 });
+    }
+    let what = match view.colouring {
+        Colouring::Order => "print order (light first, black last; strip boundaries thick)",
+        Colouring::Levels => "peeling levels (viridis, level 0 dark)",
+    };
+    let name = s.extra.get("source").and_then(|v| v.as_str()).unwrap_or("schedule");
+    let title = format!("wireplan {}: {what}; {} of {} edges printed, {}, unprinted in red", name, n, s.edges.len(), s.status);
+    Ok(Scene { width: w, height: h, title, segments })
+}
