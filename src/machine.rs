@@ -154,11 +154,12 @@ mod tests {
         let mut k = Printer::default().kinematics;
         k.b_min_deg = 0.0;
         k.b_max_deg = 45.0;
+        let w = [0.5, 0.0, 0.75f64.sqrt()];
         // Only the b = +tilt pose is allowed.
-        let p = pose_for(&k, [0.5, 0.0, 0.866], Pose::HOME).unwrap();
+        let p = pose_for(&k, w, Pose::HOME).unwrap();
         assert!((p.b_deg - 30.0).abs() < 1e-6 && (p.c_deg.abs() - 180.0).abs() < 1e-6, "{p:?}");
         k.b_sign = -1.0;
-        let p = pose_for(&k, [0.5, 0.0, 0.866], Pose::HOME).unwrap();
+        let p = pose_for(&k, w, Pose::HOME).unwrap();
         assert!((p.b_deg + 30.0).abs() < 1e-6 && p.c_deg.abs() < 1e-6, "{p:?}");
         assert!((p.axis_values(&k).0 - 30.0).abs() < 1e-6);
         let e = pose_for(&k, [1.0, 0.0, 0.1], Pose::HOME).unwrap_err();

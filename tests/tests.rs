@@ -2,6 +2,10 @@
 //! - `cli`: the command line on the bundled and shared meshes.
 //! - `check`: `wireplan check` on hand-made schedules, one per rule, and the cross-check
 //!   with tests/contract/check_plan.py (needs Python 3 with numpy; see `WIREPLAN_PYTHON`).
+//! - `outputs`: G-code parsed back through the inverse kinematics, the annotated 3MF round
+//!   trip and lib3mf's strict reading of it (needs Python with lib3mf; see
+//!   `WIREPLAN_LIB3MF_PYTHON`), SVG/PNG pictures, and the HTML preview in headless Chromium
+//!   (see `WIREPLAN_CHROMIUM`).
 //! - `plan`: the planner on the paper's figures and every shared mesh, with the contract check.
 //! - `readers`: every mesh reader on generated glTF/GLB, 3MF and STL exports of the quad
 //!   bunny, on the frame JSON samples, and on the bad inputs in tests/data/bad/ (library
@@ -9,5 +13,6 @@
 
 mod check;
 mod cli;
+mod outputs;
 mod plan;
 mod readers;

@@ -188,3 +188,29 @@ pub fn scene(s: &Schedule, view: &View) -> Result<Scene, RenderError> {
     let title = format!("wireplan {}: {what}; {} of {} edges printed, {}, unprinted in red", name, n, s.edges.len(), s.status);
     Ok(Scene { width: w, height: h, title, segments })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::printer::Printer;
+    use crate::schedule::{platform_angles, Status, Step};
+
+    #[test]
+    fn painter_order_is_far_to_near_and_colours_follow_the_order() {
+        // Two parallel edges, one at y = -10 (nearer a camera at azimuth 270°), one at y = +10.
+        let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0, -10.0, 0.0], [10.0, -10.0, 0.0], [0.0, 10.0, 0.0], [10.0, 10.0, 0.0]], vec![[0, 1], [2, 3]], vec![]);
+        for (k, [a, b]) in [[0, 1], [2, 3]].into_iter().enumerate() {
+            s.steps.push(Step { edge: k, from: a, to: b, orientation: [0.0, 0.0, 1.0], strip: k, platform: platform_angles([0.0, 0.0, 1.0], 0.0) });
+        }
+        let view = View { azimuth_deg: 270.0, elevation_deg: 10.0, ..View::default() };
+        let sc = scene(&s, &view).unwrap();
+        // Edge 1 (far, printed last: black) first, edge 0 (near, printed first: light) second.
+        assert_eq!(sc.segments[0].rgb, [0, 0, 0]);
+        assert_eq!(sc.segments[1].rgb, [215, 215, 215]);
+        let sc = scene(&s, &View { azimuth_deg: 90.0, ..view }).unwrap();
+        assert_eq!(sc.segments[0].rgb, [215, 215, 215]);
+        assert_eq!(viridis(0.0), [68, 1, 84]);
+        assert_eq!(viridis(1.0), [253, 231, 37]);
+        assert!(scene(&s, &View { azimuth_deg: f64::NAN, ..View::default() }).is_err());
+    }
+}
