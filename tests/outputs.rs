@@ -268,7 +268,7 @@ fn gcode_keeps_c_continuous_and_vertical_keeps_c() {
     assert!(cs.windows(2).all(|w| (w[1] - w[0]).abs() <= 20.0 + 1e-6), "{cs:?}");
     assert!(cs.iter().any(|c| c.abs() > 720.0), "C should wind past two turns: {cs:?}");
     // The vertical strand continues the ring without a turn: C never jumps back.
-    let last = parse_gcode(&text, 'B', 'C').into_iter().filter(|m| m.words.contains_key(&'C')).last().unwrap();
+    let last = parse_gcode(&text, 'B', 'C').into_iter().rev().find(|m| m.words.contains_key(&'C')).unwrap();
     assert!(last.words[&'C'].abs() > 720.0);
 }
 
@@ -771,5 +771,60 @@ fn machine_map_matches_the_readme_convention() {
         assert!((pose.to_machine(&k2, p) - m.transform_point3(p)).length() < 1e-12);
         let (p_back, w_back) = inverse(&Printer { kinematics: k2.clone(), ..Printer::default() }, pose.to_machine(&k2, p), pose.b_deg, pose.c_deg);
         assert!((p_back - p).length() < 1e-12 && (w_back - DVec3::from(w)).length() < 1e-12);
+    }
+}
+
+#[test]
+fn no_writer_or_reader_panics_on_odd_input() {
+    // Odd schedules: empty, a zero-length edge, a zero orientation, far-away coordinates,
+    // a bad profile. Every output either succeeds or says why.
+    let mut cases = vec![Schedule::new(Status::Stuck, Printer::default(), vec![], vec![], vec![vec![]])];
+    let mut s = sticks().clone();
+    s.vertices[1] = s.vertices[0];
+    cases.push(s);
+    let mut s = sticks().clone();
+    s.steps[0].orientation = [0.0, 0.0, 0.0];
+    cases.push(s);
+    let mut s = bunny().clone();
+    s.vertices.iter_mut().for_each(|v| v[0] *= 1e200);
+    cases.push(s);
+    let mut s = bunny().clone();
+    s.printer.gcode.wire_diameter_mm = -1.0;
+    cases.push(s);
+    for (i, s) in cases.iter().enumerate() {
+        let results = [
+            io::write_gcode(s).map(|_| ()).map_err(|e| e.to_string()),
+            io::write_annotated_3mf(s).map(|_| ()).map_err(|e| e.to_string()),
+            io::write_core_3mf(s).map(|_| ()).map_err(|e| e.to_string()),
+            render_svg(s, &View::default()).map(|_| ()).map_err(|e| e.to_string()),
+            render_png(s, &View { width: 64, height: 64, ..View::default() }).map(|_| ()).map_err(|e| e.to_string()),
+            render_html(s).map(|_| ()).map_err(|e| e.to_string()),
+        ];
+        for e in results.iter().filter_map(|r| r.as_ref().err()) {
+            assert!(!e.is_empty() && !e.ends_with('.') && e.chars().next().is_some_and(|c| !c.is_uppercase()), "case {i}: {e}");
+        }
+    }
+    assert!(io::write_gcode(&cases[2]).unwrap_err().to_string().starts_with("step 0 (edge"));
+    assert!(io::write_annotated_3mf(&cases[1]).unwrap_err().to_string().contains("zero length"));
+    assert!(io::write_annotated_3mf(&cases[4]).unwrap_err().to_string().contains("wire_diameter_mm"));
+    // Mutated packages: the reader refuses or reads, never panics.
+    let bytes = io::write_annotated_3mf(sticks()).unwrap();
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    for _ in 0..300 {
+        let mut m = bytes.clone();
+        for _ in 0..1 + next() % 4 {
+            let at = (next() % m.len() as u64) as usize;
+            m[at] = next() as u8;
+        }
+        if next() % 5 == 0 {
+            m.truncate((next() % m.len() as u64) as usize);
+        }
+        let _ = io::read_schedule_bytes(&m, Path::new("mutated.3mf"), &ReadLimits::default());
     }
 }

@@ -46,6 +46,9 @@ pub enum ThreeMfWriteError {
     /// The schedule's indices or numbers are invalid.
     #[error("{0}")]
     Schedule(#[from] ScheduleError),
+    /// The schedule's printer profile is invalid (the beam radius comes from it).
+    #[error("printer profile: {0}")]
+    Profile(#[from] crate::printer::PrinterError),
     /// A core 3MF needs triangles.
     #[error("the schedule has no faces, and a core 3MF needs triangles (use the annotated 3MF with its beam lattice)")]
     NoFaces,
@@ -288,9 +291,10 @@ fn package(entries: &[(&str, Vec<u8>)]) -> Result<Vec<u8>, ThreeMfWriteError> {
 /// The annotated 3MF package of a schedule, byte-stable.
 ///
 /// # Errors
-/// An invalid schedule; an edge of zero length.
+/// An invalid schedule or profile; an edge of zero length.
 pub fn write_annotated_3mf(s: &Schedule) -> Result<Vec<u8>, ThreeMfWriteError> {
     s.validate()?;
+    s.printer.validate()?;
     let model = model_xml(s, Kind::Annotated)?;
     package(&[
         ("[Content_Types].xml", content_types(Kind::Annotated)?),
