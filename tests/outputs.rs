@@ -739,6 +739,14 @@ fn html_preview_steps_through_the_order_in_chromium() {
     assert_eq!(page_state(&browser, &profile, &url("?step=99999"))["step"], s.steps.len());
     assert_eq!(page_state(&browser, &profile, &url("?step=-3"))["current"], serde_json::Value::Null);
     assert_eq!(page_state(&browser, &profile, &url(""))["printed"], s.steps.len());
+    // Playing from step 5 advances the slider on a timer (virtual time runs it quickly).
+    let out = run_chromium(&browser, &profile, &["--virtual-time-budget=3000".into(), "--dump-dom".into(), url("?step=5&play")]);
+    let dom = String::from_utf8_lossy(&out.stdout);
+    let start = dom.find(r#"<pre id="state">"#).unwrap() + 16;
+    let played: serde_json::Value = serde_json::from_str(&dom[start..start + dom[start..].find("</pre>").unwrap()]).unwrap();
+    let reached = played["step"].as_u64().unwrap();
+    assert!(reached > 5, "play did not advance: {played}");
+    assert_eq!(played["playing"], reached < s.steps.len() as u64);
 
     // A screenshot part-way: printed edges dark, the current strand orange, the nozzle blue.
     let shot = tmp("preview.png");

@@ -3,7 +3,8 @@
 //! zoom (wheel), a slider and a play button stepping through the print order, and the
 //! nozzle cone drawn along the current step's orientation. No network, no libraries.
 //!
-//! For tests and scripts the page reads `?step=N` (and `azimuth`, `elevation`), exposes
+//! For tests and scripts the page reads `?step=N` (and `azimuth`, `elevation`, and `play`
+//! to start playing), exposes
 //! `window.wireplan = { step, setStep(n), printedCount() }`, and keeps its state as JSON
 //! in `<pre id="state">`.
 

@@ -237,4 +237,5 @@
 
   var initial = parseInt(params.get('step'), 10);
   setStep(isFinite(initial) ? initial : S.length);
+  if (params.has('play')) play();
 })();
