@@ -37,6 +37,7 @@ pub mod mesh;
 pub mod place;
 pub mod plan;
 pub mod printer;
+pub mod recover;
 pub mod render;
 pub mod schedule;
 pub mod tolerance;

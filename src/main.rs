@@ -67,6 +67,8 @@ enum Command {
         #[arg(long)]
         timings: bool,
         #[command(flatten)]
+        recovery: RecoveryArgs,
+        #[command(flatten)]
         outputs: OutputArgs,
     },
     /// Build the collision graph and print its statistics.
@@ -130,6 +132,16 @@ enum Command {
         /// Also write the HTML preview here.
         #[arg(long, value_name = "FILE")]
         html: Option<PathBuf>,
+    },
+    /// Write a generated example mesh as OBJ (+z up, mm): the paper's figures and test shapes.
+    Example {
+        /// tetrahedron (Figure 5), cube-hole (Figure 11), woven-sticks (Figure 7),
+        /// quad-sphere.
+        #[arg(value_parser = ["tetrahedron", "cube-hole", "woven-sticks", "quad-sphere"])]
+        name: String,
+        /// Output OBJ file.
+        #[arg(short, long, value_name = "FILE")]
+        output: PathBuf,
     },
     /// Print a printer profile (TOML).
     Printer {
@@ -253,6 +265,10 @@ impl Progress {
 struct Loaded {
     name: String,
     format: Format,
+    /// The mesh as read (validated, not placed), for re-placing (`--orient auto`).
+    unplaced: WireMesh,
+    /// How it was placed.
+    place_opts: PlaceOptions,
     mesh: WireMesh,
     placement: wireplan::Placement,
     printer: Printer,
@@ -286,8 +302,9 @@ fn load(input: &InputArgs) -> Result<Loaded> {
         unit_mm,
         height_mm: input.height.or(default_height),
     };
-    let (mesh, placement) = place(&mesh, &opts).with_context(|| format!("{name}: cannot place the model"))?;
-    Ok(Loaded { name, format, mesh, placement, printer, warnings })
+    let unplaced = mesh;
+    let (mesh, placement) = place(&unplaced, &opts).with_context(|| format!("{name}: cannot place the model"))?;
+    Ok(Loaded { name, format, unplaced, place_opts: opts, mesh, placement, printer, warnings })
 }
 
 fn info(input: &InputArgs, as_json: bool) -> Result<()> {
@@ -366,7 +383,9 @@ fn check_cmd(path: &Path, as_json: bool) -> Result<ExitCode> {
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Info { input, json } => info(&input, json).map(|_| ExitCode::SUCCESS),
-        Command::Plan { input, method, output, no_min_cut, timings, outputs } => plan_cmd(&input, &method, output, no_min_cut, timings, &outputs),
+        Command::Plan { input, method, output, no_min_cut, timings, recovery, outputs } => {
+            plan_cmd(&input, &method, output, no_min_cut, timings, &recovery, &outputs)
+        }
         Command::Collide { input, method, json } => {
             let l = load(&input)?;
             let dirs = l.printer.orientations();
@@ -416,6 +435,18 @@ fn run(cli: Cli) -> Result<ExitCode> {
             render_cmd(&s, output.as_deref(), levels, azimuth, elevation, &size, html.as_deref())?;
             Ok(ExitCode::SUCCESS)
         }
+        Command::Example { name, output } => {
+            let raw = match name.as_str() {
+                "tetrahedron" => wireplan::generate::tetrahedron(30.0),
+                "cube-hole" => wireplan::generate::cube_with_blind_hole(4, 1, 2, 10.0),
+                "woven-sticks" => wireplan::generate::woven_sticks(2.0),
+                _ => wireplan::generate::quad_sphere(8, 40.0),
+            };
+            let (mesh, _) = WireMesh::try_new(raw)?;
+            let text = io::obj_text(&mesh, &format!("wireplan example {name} (generated; +z up, mm)"));
+            io::write_atomic(&output, text.as_bytes())?;
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Printer { default: _, check } => {
             let p = match check {
                 Some(path) => {
@@ -430,7 +461,28 @@ fn run(cli: Cli) -> Result<ExitCode> {
     }
 }
 
-fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, no_min_cut: bool, timings: bool, outputs: &OutputArgs) -> Result<ExitCode> {
+#[derive(Args, Clone)]
+struct RecoveryArgs {
+    /// Plan exactly as the paper does: no alternative constraint choices and no edge
+    /// splitting when the plan is stuck or infeasible.
+    #[arg(long)]
+    no_recovery: bool,
+    /// `auto`: when the model as placed does not plan complete, try its stable resting
+    /// orientations (largest contact first) until one does; the rotation is written into
+    /// every output. `keep` (default): plan the model as placed.
+    #[arg(long, value_name = "MODE", default_value = "keep", value_parser = ["keep", "auto"])]
+    orient: String,
+}
+
+fn plan_cmd(
+    input: &InputArgs,
+    method: &MethodArgs,
+    output: Option<PathBuf>,
+    no_min_cut: bool,
+    timings: bool,
+    recovery: &RecoveryArgs,
+    outputs: &OutputArgs,
+) -> Result<ExitCode> {
     let l = load(input)?;
     let out = match output {
         Some(p) => p,
@@ -445,16 +497,16 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, no_
             eprintln!("wireplan: warning: {}: {}", l.name, w.message);
         }
     }
-    let dirs = l.printer.orientations();
     let progress = Progress::new("collision graph", input.quiet);
     let update = |d: usize, t: usize| progress.update(d, t);
     let opts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: None };
-    let graph = wireplan::collide::collide(&l.mesh, &l.printer, &dirs, &opts)?;
-    progress.finish();
     let popts = wireplan::plan::PlanOptions { min_cut: !no_min_cut, timings, ..Default::default() };
-    let mut sched = wireplan::plan::plan(&l.mesh, &l.printer, &dirs, &graph, &popts);
+    let ropts = wireplan::recover::RecoverOptions { enabled: !recovery.no_recovery, orient_auto: recovery.orient == "auto", ..Default::default() };
+    let rec = wireplan::recover::plan_recovering(&l.unplaced, &l.place_opts, &l.printer, &popts, &ropts, &opts)?;
+    progress.finish();
+    let mut sched = rec.schedule;
     sched.extra.insert("source".into(), json!(l.name));
-    sched.extra.insert("placement".into(), serde_json::to_value(&l.placement)?);
+    sched.extra.insert("placement".into(), serde_json::to_value(&rec.placement)?);
     sched.extra.insert("warnings".into(), serde_json::to_value(&l.warnings)?);
     io::write_atomic(&out, sched.to_json().as_bytes())?;
     write_outputs(&sched, outputs, input.quiet)?;

@@ -10,6 +10,7 @@
 //! - `readers`: every mesh reader on generated glTF/GLB, 3MF and STL exports of the quad
 //!   bunny, on the frame JSON samples, and on the bad inputs in tests/data/bad/ (library
 //!   errors and `wireplan info` exit codes); a mutation fuzz that no reader panics.
+//! - `recover`: recovery beyond the paper (alternative constraints, edge splitting, `--orient auto`).
 //! - `schema`: `schema/schedule.v1.json`, against which every plan the tests write is validated.
 
 mod check;
@@ -17,4 +18,5 @@ mod cli;
 mod outputs;
 mod plan;
 mod readers;
+mod recover;
 mod schema;

@@ -19,7 +19,7 @@ mod threemf;
 
 pub use self::gltf::read_gltf;
 pub use frame::read_frame;
-pub use obj::read_obj;
+pub use obj::{obj_text, read_obj};
 pub use stl::read_stl;
 pub use annotated3mf::{read_annotated_3mf, write_annotated_3mf, write_core_3mf, ThreeMfWriteError, SCHEDULE_PART, SCHEDULE_REL, WP_NS};
 pub use gcode::{write_gcode, GcodeError};

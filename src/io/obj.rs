@@ -113,9 +113,46 @@ fn scan(text: &str, path: &Path) -> Result<Scan, ReadError> {
     Ok(Scan { vertices, lines })
 }
 
+/// Writes a mesh as OBJ text (`v`, `f` for faces, `l` for free edges), 1-based, with a
+/// header comment line.
+pub fn obj_text(mesh: &crate::mesh::WireMesh, header: &str) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    for line in header.lines() {
+        let _ = writeln!(s, "# {line}");
+    }
+    for p in mesh.vertices() {
+        let _ = writeln!(s, "v {} {} {}", p.x, p.y, p.z);
+    }
+    for f in mesh.faces() {
+        s.push('f');
+        for v in f {
+            let _ = write!(s, " {}", v + 1);
+        }
+        s.push('\n');
+    }
+    for e in mesh.free_edges() {
+        let [a, b] = mesh.edges()[e];
+        let _ = writeln!(s, "l {} {}", a + 1, b + 1);
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn written_obj_reads_back() {
+        let (m, _) = crate::mesh::WireMesh::try_new(crate::generate::woven_sticks(2.0)).unwrap();
+        let text = obj_text(&m, "woven sticks");
+        let raw = read_obj(text.as_bytes(), Path::new("w.obj")).unwrap();
+        let (back, _) = crate::mesh::WireMesh::try_new(raw).unwrap();
+        assert_eq!(back.edges(), m.edges());
+        let (c, _) = crate::mesh::WireMesh::try_new(crate::generate::cube_with_blind_hole(4, 1, 2, 10.0)).unwrap();
+        let raw = read_obj(obj_text(&c, "").as_bytes(), Path::new("c.obj")).unwrap();
+        assert_eq!(crate::mesh::WireMesh::try_new(raw).unwrap().0.faces().len(), c.faces().len());
+    }
 
     #[test]
     fn keeps_polygons_and_lines() {

@@ -30,11 +30,52 @@ pub enum Field {
     Height,
 }
 
+/// How the collision constraints are chosen (sections 4.2 and 4.3). Every choice gives a
+/// feasible acyclic subgraph when one exists; they differ in how well it suits the
+/// traversal, which is where the paper's method can fail (Figure 11).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Constraints {
+    /// The paper: hop labels, every open node of maximum label per level, redundant arcs
+    /// tried in ascending height of their end node.
+    #[default]
+    Paper,
+    /// Redundant arcs that most contradict the traversal (their source farther from the
+    /// platform than their end) are tried first.
+    TraversalFirst,
+    /// One node per peeling level (maximum label, then height), so constraints follow the
+    /// reverse traversal closely; arcs pruned as the paper does.
+    FineLevels,
+    /// One node per level with seeded tie-breaks, and a seeded arc-removal order.
+    Seeded(u64),
+}
+
+impl Constraints {
+    /// A short name for reports.
+    pub fn name(&self) -> String {
+        match self {
+            Constraints::Paper => "paper".into(),
+            Constraints::TraversalFirst => "traversal-first-pruning".into(),
+            Constraints::FineLevels => "fine-levels".into(),
+            Constraints::Seeded(s) => format!("seeded-{s}"),
+        }
+    }
+}
+
+/// A deterministic 64-bit mix (SplitMix64) for seeded tie-breaks.
+fn mix(seed: u64, x: u64) -> u64 {
+    let mut z = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ x.wrapping_add(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
 /// Options for [`plan`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanOptions {
     /// Guiding field for the contours.
     pub field: Field,
+    /// How the collision constraints are chosen.
+    pub constraints: Constraints,
     /// Use the minimum-cut contour refinement of 5.2 (Algorithm 2 alone when false).
     pub min_cut: bool,
     /// Write per-stage timings into `stats` (they make the JSON differ run to run).
@@ -43,7 +84,7 @@ pub struct PlanOptions {
 
 impl Default for PlanOptions {
     fn default() -> PlanOptions {
-        PlanOptions { field: Field::Height, min_cut: true, timings: false }
+        PlanOptions { field: Field::Height, constraints: Constraints::Paper, min_cut: true, timings: false }
     }
 }
 
@@ -105,11 +146,25 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
 
     // Peel and prune.
     let t_peel = Instant::now();
-    let mut peeled = peel::peel(graph, &label, &active);
+    let tie: Option<Vec<u64>> = match opts.constraints {
+        Constraints::Paper | Constraints::TraversalFirst => None,
+        // Height in micrometres: higher edges are peeled first (printed last).
+        Constraints::FineLevels => Some(height.iter().map(|h| (h.max(0.0) * 1000.0) as u64).collect()),
+        Constraints::Seeded(seed) => Some((0..n as u64).map(|v| mix(seed, v)).collect()),
+    };
+    let mut peeled = peel::peel(graph, &label, &active, tie.as_deref());
     let arcs_after_peel = peeled.kept.iter().filter(|k| **k).count();
     let peel_ms = t_peel.elapsed().as_secs_f64() * 1e3;
     let t_prune = Instant::now();
-    let removed = prune::prune(graph, &mut peeled, &height);
+    let removed = match opts.constraints {
+        Constraints::Paper | Constraints::FineLevels => prune::prune(graph, &mut peeled, |a| height[graph.arc_ends(a).1]),
+        Constraints::TraversalFirst => prune::prune(graph, &mut peeled, |a| {
+            let (v, u) = graph.arc_ends(a);
+            // Most contradicting first, then the paper's order.
+            -(label[v] as f64 - label[u] as f64) * 1e6 + height[u]
+        }),
+        Constraints::Seeded(seed) => prune::prune(graph, &mut peeled, |a| mix(seed ^ 0xA5A5, a as u64) as f64),
+    };
     let prune_ms = t_prune.elapsed().as_secs_f64() * 1e3;
 
     let core = cyclic_core(graph, &peeled.remaining);
@@ -227,6 +282,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     stats.insert("edges".into(), json!(n));
     stats.insert("orientations".into(), json!(dirs.len()));
     stats.insert("collision_method".into(), json!(cs.method));
+    stats.insert("constraints".into(), json!(opts.constraints.name()));
     stats.insert("arcs".into(), json!(graph.arcs()));
     stats.insert("arcs_after_peeling".into(), json!(arcs_after_peel));
     stats.insert("arcs_after_pruning".into(), json!(arcs_after_peel - removed));

@@ -136,7 +136,10 @@ pub(crate) struct Peeled {
 
 /// Algorithm 1. `label[v]`: traversal distance from the platform (peel the largest first);
 /// `active[v]`: nodes taking part (others are ignored with their arcs).
-pub(crate) fn peel(g: &CollisionGraph, label: &[u64], active: &[bool]) -> Peeled {
+///
+/// `single`: peel one node per level, the one of maximum (label, `tie`, id), instead of
+/// every open node of maximum label (the paper's choice).
+pub(crate) fn peel(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<&[u64]>) -> Peeled {
     let n = g.nodes();
     let mut open = OpenSets::empty_graph(g, active);
     let mut kept = vec![false; g.arcs()];
@@ -151,7 +154,11 @@ pub(crate) fn peel(g: &CollisionGraph, label: &[u64], active: &[bool]) -> Peeled
             }
         }
         let Some(best) = best else { break };
-        let level: Vec<EdgeId> = (0..n).filter(|&v| active[v] && level_of[v].is_none() && open.is_open(v) && label[v] == best).collect();
+        let candidates = (0..n).filter(|&v| active[v] && level_of[v].is_none() && open.is_open(v) && label[v] == best);
+        let level: Vec<EdgeId> = match single {
+            None => candidates.collect(),
+            Some(tie) => candidates.max_by_key(|&v| (tie[v], v)).into_iter().collect(),
+        };
         let i = levels.len();
         for &u in &level {
             level_of[u] = Some(i);

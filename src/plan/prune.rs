@@ -4,10 +4,10 @@
 use super::peel::Peeled;
 use crate::collide::CollisionGraph;
 
-/// Removes redundant arcs from `p.kept` in place. `height[u]`: height of node u's edge.
-/// Returns the number of arcs removed.
-pub(crate) fn prune(g: &CollisionGraph, p: &mut Peeled, height: &[f64]) -> usize {
-    let mut order: Vec<(f64, usize)> = (0..g.arcs()).filter(|&a| p.kept[a]).map(|a| (height[g.arc_ends(a).1], a)).collect();
+/// Removes redundant arcs from `p.kept` in place, trying arcs in ascending `key(arc)`
+/// (the paper: the height of the arc's end node). Returns the number of arcs removed.
+pub(crate) fn prune(g: &CollisionGraph, p: &mut Peeled, key: impl Fn(usize) -> f64) -> usize {
+    let mut order: Vec<(f64, usize)> = (0..g.arcs()).filter(|&a| p.kept[a]).map(|a| (key(a), a)).collect();
     order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
     let mut removed = 0;
     for (_, arc) in order {
