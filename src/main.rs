@@ -63,6 +63,10 @@ enum Command {
         /// Order by Algorithm 2 alone, without the minimum-cut smooth contours of 5.2.
         #[arg(long)]
         no_min_cut: bool,
+        /// The field that guides the contours: `height` (the paper's), `geodesic`
+        /// (distance from the platform along the surface) or a direction `X,Y,Z`.
+        #[arg(long, value_name = "FIELD", default_value = "height", value_parser = parse_field)]
+        field: wireplan::plan::Field,
         /// Add per-stage timings to the schedule's stats (the JSON then differs run to run).
         #[arg(long)]
         timings: bool,
@@ -383,8 +387,8 @@ fn check_cmd(path: &Path, as_json: bool) -> Result<ExitCode> {
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Info { input, json } => info(&input, json).map(|_| ExitCode::SUCCESS),
-        Command::Plan { input, method, output, no_min_cut, timings, recovery, outputs } => {
-            plan_cmd(&input, &method, output, no_min_cut, timings, &recovery, &outputs)
+        Command::Plan { input, method, output, no_min_cut, field, timings, recovery, outputs } => {
+            plan_cmd(&input, &method, output, (no_min_cut, field), timings, &recovery, &outputs)
         }
         Command::Collide { input, method, json } => {
             let l = load(&input)?;
@@ -478,7 +482,7 @@ fn plan_cmd(
     input: &InputArgs,
     method: &MethodArgs,
     output: Option<PathBuf>,
-    no_min_cut: bool,
+    (no_min_cut, field): (bool, wireplan::plan::Field),
     timings: bool,
     recovery: &RecoveryArgs,
     outputs: &OutputArgs,
@@ -500,7 +504,7 @@ fn plan_cmd(
     let progress = Progress::new("collision graph", input.quiet);
     let update = |d: usize, t: usize| progress.update(d, t);
     let opts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: None };
-    let popts = wireplan::plan::PlanOptions { min_cut: !no_min_cut, timings, ..Default::default() };
+    let popts = wireplan::plan::PlanOptions { min_cut: !no_min_cut, field, timings, ..Default::default() };
     let ropts = wireplan::recover::RecoverOptions { enabled: !recovery.no_recovery, orient_auto: recovery.orient == "auto", ..Default::default() };
     let rec = wireplan::recover::plan_recovering(&l.unplaced, &l.place_opts, &l.printer, &popts, &ropts, &opts)?;
     progress.finish();
@@ -599,6 +603,20 @@ fn render_cmd(s: &wireplan::Schedule, output: Option<&Path>, levels: bool, azimu
         io::write_atomic(path, page.as_bytes())?;
     }
     Ok(())
+}
+
+fn parse_field(s: &str) -> Result<wireplan::plan::Field, String> {
+    match s {
+        "height" => Ok(wireplan::plan::Field::Height),
+        "geodesic" => Ok(wireplan::plan::Field::Geodesic),
+        _ => {
+            let parts: Vec<f64> = s.split(',').map(|p| p.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| format!("`{s}` is not height, geodesic or a direction X,Y,Z"))?;
+            match parts[..] {
+                [x, y, z] if (x * x + y * y + z * z) > 1e-12 && [x, y, z].iter().all(|c| c.is_finite()) => Ok(wireplan::plan::Field::Direction([x, y, z])),
+                _ => Err(format!("`{s}` is not height, geodesic or a non-zero direction X,Y,Z")),
+            }
+        }
+    }
 }
 
 /// Peak resident memory of this process (Linux `VmHWM`), bytes.

@@ -22,12 +22,70 @@ use crate::schedule::{platform_angles, Schedule, Status, Step, Unprinted};
 use order::Traversal;
 use strips::RawStep;
 
-/// The scalar field that guides the contours (section 5.2).
+/// The scalar field that guides the contours (section 5.2) and the order within sets.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Field {
     /// Height above the platform (the paper's choice).
     #[default]
     Height,
+    /// Geodesic distance from the platform along the mesh's edges (Dijkstra, mm): the
+    /// contours follow the surface from where it touches the platform.
+    Geodesic,
+    /// Distance along a user-given direction (unit vector, printing frame).
+    Direction([f64; 3]),
+}
+
+impl Field {
+    /// A short name for reports.
+    pub fn name(&self) -> String {
+        match self {
+            Field::Height => "height".into(),
+            Field::Geodesic => "geodesic".into(),
+            Field::Direction([x, y, z]) => format!("direction({x},{y},{z})"),
+        }
+    }
+
+    /// The field's value at every vertex of `mesh`; `platform` marks the sources of the
+    /// geodesic field. Vertices the geodesic cannot reach get the largest finite value.
+    pub fn values(&self, mesh: &WireMesh, platform: &[bool]) -> Vec<f64> {
+        match *self {
+            Field::Height => mesh.vertices().iter().map(|p| p.z).collect(),
+            Field::Direction(d) => {
+                let d = glam::DVec3::from(d).normalize_or(glam::DVec3::Z);
+                mesh.vertices().iter().map(|p| p.dot(d)).collect()
+            }
+            Field::Geodesic => {
+                use std::cmp::Reverse;
+                use std::collections::BinaryHeap;
+                let nv = mesh.vertices().len();
+                let mut dist = vec![f64::INFINITY; nv];
+                let mut heap = BinaryHeap::new();
+                for v in 0..nv {
+                    if platform[v] {
+                        dist[v] = 0.0;
+                        heap.push(Reverse((0u64, v)));
+                    }
+                }
+                // Distances as integer nanometres keep the heap total-ordered.
+                while let Some(Reverse((d, v))) = heap.pop() {
+                    let d = d as f64 * 1e-6;
+                    if d > dist[v] {
+                        continue;
+                    }
+                    for &e in mesh.vertex_edges(v) {
+                        let w = mesh.other_end(e, v);
+                        let nd = d + mesh.vertices()[v].distance(mesh.vertices()[w]);
+                        if nd < dist[w] {
+                            dist[w] = nd;
+                            heap.push(Reverse(((nd * 1e6) as u64, w)));
+                        }
+                    }
+                }
+                let max = dist.iter().copied().filter(|d| d.is_finite()).fold(0.0, f64::max);
+                dist.into_iter().map(|d| if d.is_finite() { d } else { max }).collect()
+            }
+        }
+    }
 }
 
 /// How the collision constraints are chosen (sections 4.2 and 4.3). Every choice gives a
@@ -188,9 +246,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
             }
         }
     }
-    let vertex_field: Vec<f64> = match opts.field {
-        Field::Height => mesh.vertices().iter().map(|p| p.z).collect(),
-    };
+    let vertex_field: Vec<f64> = opts.field.values(mesh, &platform);
     let edge_field: Vec<f64> = mesh.edges().iter().map(|&[a, b]| 0.5 * (vertex_field[a] + vertex_field[b])).collect();
 
     let t_order = Instant::now();
@@ -283,6 +339,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     stats.insert("orientations".into(), json!(dirs.len()));
     stats.insert("collision_method".into(), json!(cs.method));
     stats.insert("constraints".into(), json!(opts.constraints.name()));
+    stats.insert("field".into(), json!(opts.field.name()));
     stats.insert("arcs".into(), json!(graph.arcs()));
     stats.insert("arcs_after_peeling".into(), json!(arcs_after_peel));
     stats.insert("arcs_after_pruning".into(), json!(arcs_after_peel - removed));
