@@ -26,8 +26,11 @@
 
 #![warn(missing_docs)]
 
+pub mod baseline;
 pub mod check;
 pub mod collide;
+pub mod compare;
+pub mod depict;
 mod error;
 pub mod generate;
 pub mod geom;

@@ -34,6 +34,7 @@ Typical use:
   wireplan info model.obj --height 80          what was read, after placement
   wireplan plan model.obj --height 80 -o plan.json
   wireplan check plan.json                     re-simulate a plan independently
+  wireplan compare model.obj --height 80       against baselines and WirePrint slicing
   wireplan printer --default > my.toml         a profile to edit, then --printer my.toml";
 
 #[derive(Subcommand)]
@@ -85,6 +86,37 @@ enum Command {
         /// Print the report as JSON instead of text.
         #[arg(long)]
         json: bool,
+    },
+    /// Compare wireplan's plan with baselines (breadth-first, ascending height, a fixed
+    /// On-the-Fly-Print-style order, WirePrint-style slicing for a vertical nozzle, and
+    /// optionally CuraEngine WirePrint G-code): printed and unprintable edges, `check`'s
+    /// verdict, strips, rotation, depiction errors, wire length and estimated time.
+    Compare {
+        #[command(flatten)]
+        input: InputArgs,
+        /// Print JSON instead of a table.
+        #[arg(long, conflicts_with = "csv")]
+        json: bool,
+        /// Print CSV instead of a table.
+        #[arg(long)]
+        csv: bool,
+        /// Add a row for this WirePrint G-code (CuraEngine with wireframe_enabled=true),
+        /// sliced from the placed mesh that --write-stl writes.
+        #[arg(long, value_name = "FILE")]
+        wireprint_gcode: Option<PathBuf>,
+        /// WirePrint-style layer height, mm. Default: the height whose wire length matches
+        /// wireplan's plan.
+        #[arg(long, value_name = "MM")]
+        wireprint_layer: Option<f64>,
+        /// Height band of the fixed-order baseline, mm. Default: the median edge length.
+        #[arg(long, value_name = "MM")]
+        band: Option<f64>,
+        /// Samples on the surface and on the wires for the depiction measures.
+        #[arg(long, value_name = "N", default_value_t = 6000)]
+        samples: usize,
+        /// Also write the placed mesh as binary STL (for CuraEngine), then compare.
+        #[arg(long, value_name = "FILE")]
+        write_stl: Option<PathBuf>,
     },
     /// Print a printer profile (TOML).
     Printer {
@@ -330,6 +362,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Check { plan, json } => check_cmd(&plan, json),
+        Command::Compare { input, json, csv, wireprint_gcode, wireprint_layer, band, samples, write_stl } => {
+            compare_cmd(&input, json, csv, wireprint_gcode.as_deref(), wireprint_layer, band, samples, write_stl.as_deref())
+        }
         Command::Printer { default: _, check } => {
             let p = match check {
                 Some(path) => {
@@ -393,6 +428,46 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, no_
         }
     }
     Ok(if sched.status == wireplan::Status::Complete { ExitCode::SUCCESS } else { ExitCode::from(3) })
+}
+
+/// `wireplan compare`: the comparison table (or JSON/CSV) on stdout.
+#[allow(clippy::too_many_arguments)]
+fn compare_cmd(input: &InputArgs, as_json: bool, as_csv: bool, gcode: Option<&Path>, layer: Option<f64>, band: Option<f64>, samples: usize, write_stl: Option<&Path>) -> Result<ExitCode> {
+    use wireplan::compare::{self, CompareOptions, WireprintLayer};
+    let l = load(input)?;
+    if let Some(path) = write_stl {
+        io::write_atomic(path, &io::stl_write::stl_bytes(&l.mesh))?;
+    }
+    let cura = match gcode {
+        Some(path) => {
+            let limits = ReadLimits { max_file_bytes: input.max_file_mb << 20, ..ReadLimits::default() };
+            let bytes = io::read_bytes(path, &limits)?;
+            let text = String::from_utf8_lossy(&bytes);
+            Some(io::gcode_read::read_gcode(&text, 50_000_000).with_context(|| format!("{}: not readable G-code", path.display()))?)
+        }
+        None => None,
+    };
+    let opts = CompareOptions {
+        wireprint_layer: layer.map_or(WireprintLayer::MatchWireplan, WireprintLayer::Fixed),
+        fixed_band_mm: band,
+        depict: wireplan::depict::DepictOptions { surface_samples: samples.max(1), wire_samples: samples.max(1) },
+        ..CompareOptions::default()
+    };
+    let c = compare::compare(&l.mesh, &l.printer, cura.as_ref(), &opts).with_context(|| format!("{}: cannot compare", l.name))?;
+    if as_json {
+        let mut v = serde_json::to_value(&c)?;
+        v["file"] = json!(l.name);
+        if let Some(g) = &cura {
+            v["wireprint_gcode"] = serde_json::to_value(g)?;
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else if as_csv {
+        print!("{}", compare::csv(&c));
+    } else {
+        println!("{}: {} edges, {} faces, {} orientations", l.name, c.edges, c.faces, c.orientations);
+        print!("{}", compare::table(&c));
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Peak resident memory of this process (Linux `VmHWM`), bytes.

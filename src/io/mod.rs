@@ -1,5 +1,6 @@
 //! Everything that touches the filesystem: one reader per mesh format, the schedule
-//! readers and writers, and atomic file output. Plans nothing.
+//! readers and writers, the G-code reader and STL writer used by `compare`, and atomic
+//! file output. Plans nothing.
 //!
 //! **Invariant:** readers never panic on any input; every error names the file and,
 //! where there is one, the line or XML element.
@@ -10,9 +11,11 @@ use std::path::{Path, PathBuf};
 use crate::mesh::RawMesh;
 
 mod frame;
+pub mod gcode_read;
 mod gltf;
 mod obj;
 mod stl;
+pub mod stl_write;
 mod threemf;
 
 pub use self::gltf::read_gltf;

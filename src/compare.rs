@@ -1,0 +1,304 @@
+//! Assembles the comparison table of `wireplan compare`: wireplan's plan, the breadth-first,
+//! ascending-height and fixed-order baselines, WirePrint-style slicing for a vertical
+//! nozzle, and optionally real WirePrint G-code read by `io::gcode_read`, each judged by
+//! `check` where it is a schedule and measured by `depict` against the same surface. Also
+//! formats the table as text and CSV. Reads and writes no files and runs no slicer.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::baseline::{self, wireprint};
+use crate::check::check_schedule;
+use crate::collide::{collide, CollideError, CollideOptions};
+use crate::depict::{self, DepictOptions, Depiction};
+use crate::io::gcode_read::GcodeWires;
+use crate::mesh::WireMesh;
+use crate::plan::{plan, PlanOptions};
+use crate::printer::Printer;
+use crate::schedule::Schedule;
+
+/// How the WirePrint-style layer height is chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WireprintLayer {
+    /// This many millimetres (segments as long as a layer).
+    Fixed(f64),
+    /// The height whose wireframe has about as much wire as wireplan's plan
+    /// ([`wireprint::matching_length`]), so that depiction is compared at equal material.
+    MatchWireplan,
+}
+
+/// Options for [`compare`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompareOptions {
+    /// WirePrint-style layer height.
+    pub wireprint_layer: WireprintLayer,
+    /// Band height of the fixed-order baseline (`None`: its default).
+    pub fixed_band_mm: Option<f64>,
+    /// Samples for the depiction measures.
+    pub depict: DepictOptions,
+    /// Options of wireplan's planner.
+    pub plan: PlanOptions,
+}
+
+impl Default for CompareOptions {
+    fn default() -> CompareOptions {
+        CompareOptions { wireprint_layer: WireprintLayer::MatchWireplan, fixed_band_mm: None, depict: DepictOptions::default(), plan: PlanOptions::default() }
+    }
+}
+
+/// Why the comparison was not made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CompareError {
+    /// A collision graph could not be built.
+    #[error("collision graph: {0}")]
+    Collide(#[from] CollideError),
+    /// The WirePrint-style wireframe could not be built.
+    #[error("wireprint-style slicing: {0}")]
+    Wireprint(#[from] wireprint::WireprintError),
+}
+
+/// `check`'s verdict on a row's schedule.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CheckSummary {
+    /// No violation.
+    pub valid: bool,
+    /// Valid and every edge printed.
+    pub complete: bool,
+    /// Number of violations.
+    pub violations: usize,
+}
+
+/// One line of the table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    /// `wireplan`, `bfs`, `height`, `fixed`, `wireprint-style` or `cura-wireprint`.
+    pub method: String,
+    /// What the method is, for a person.
+    pub description: String,
+    /// Edges in the structure the method prints (its own for the WirePrint rows).
+    pub edges: usize,
+    /// Edges printed (strands, for G-code).
+    pub printed: usize,
+    /// Edges left unprinted; `None` for G-code (nothing to compare against).
+    pub unprinted: Option<usize>,
+    /// Unprinted edges by reason (the reason text up to its first colon).
+    pub unprinted_reasons: BTreeMap<String, usize>,
+    /// `check`'s verdict; `None` for G-code (a 3-axis program, not a schedule).
+    pub check: Option<CheckSummary>,
+    /// Strips (runs of strands joined end to start).
+    pub strips: usize,
+    /// Sum of angles between consecutive orientations, degrees; `None` for G-code.
+    pub total_rotation_deg: Option<f64>,
+    /// Depiction measures of the printed strands against the input surface.
+    pub depiction: Depiction,
+    /// Filament fed according to the G-code's E axis, mm; `None` for schedules (their
+    /// material is the wire length in `depiction`).
+    pub gcode_filament_mm: Option<f64>,
+    /// Estimated print time, seconds: schedules from the profile's wire feed, travel feed,
+    /// lift and dwell ([`depict::estimate_time_s`]); G-code from its own feeds and dwells.
+    pub time_s: f64,
+    /// The schedule, for schedule rows.
+    #[serde(skip)]
+    pub schedule: Option<Schedule>,
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    /// Edges of the input mesh.
+    pub edges: usize,
+    /// Faces of the input mesh.
+    pub faces: usize,
+    /// Orientations in D.
+    pub orientations: usize,
+    /// The WirePrint-style layer height used, mm.
+    pub wireprint_layer_mm: f64,
+    /// How it was chosen.
+    pub wireprint_layer_rule: String,
+    /// The rows, wireplan first.
+    pub rows: Vec<Row>,
+}
+
+impl Comparison {
+    /// The row of a method.
+    pub fn row(&self, method: &str) -> Option<&Row> {
+        self.rows.iter().find(|r| r.method == method)
+    }
+}
+
+/// Compares wireplan with the baselines on `mesh` (placed) for `printer`, adding a row
+/// for `cura` (real WirePrint G-code of the same placed mesh) when given.
+///
+/// # Errors
+/// A collision graph that could not be built, or a WirePrint-style slicing that failed
+/// (for example a mesh without faces).
+pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, opts: &CompareOptions) -> Result<Comparison, CompareError> {
+    let dirs = printer.orientations();
+    let graph = collide(mesh, printer, &dirs, &CollideOptions::default())?;
+    let surface: Vec<glam::DVec3> = mesh.vertices().to_vec();
+    let faces = mesh.faces();
+    let row = |method: &str, description: &str, s: Schedule| -> Row {
+        let report = check_schedule(&s);
+        let wires = depict::schedule_wires(&s);
+        let mut unprinted_reasons = BTreeMap::new();
+        for u in &s.unprinted {
+            let key = u.reason.split(':').next().unwrap_or("").trim().to_string();
+            *unprinted_reasons.entry(key).or_insert(0) += 1;
+        }
+        Row {
+            method: method.to_string(),
+            description: description.to_string(),
+            edges: s.edges.len(),
+            printed: s.steps.len(),
+            unprinted: Some(s.edges.len().saturating_sub(report.printed)),
+            unprinted_reasons,
+            check: Some(CheckSummary { valid: report.valid, complete: report.complete, violations: report.violations.len() }),
+            strips: report.strips,
+            total_rotation_deg: Some(report.total_rotation_deg),
+            depiction: depict::depict(&surface, faces, &wires, &opts.depict),
+            gcode_filament_mm: None,
+            time_s: depict::estimate_time_s(&wires, &s.printer.gcode),
+            schedule: Some(s),
+        }
+    };
+    let planned = plan(mesh, printer, &dirs, &graph, &opts.plan);
+    let mut rows = vec![row("wireplan", "peeling, pruning, contour order, min-rotation orientations (the paper)", planned)];
+    rows.push(row("bfs", "breadth-first order from the platform, best free orientation per edge (Fig. 4 top)", baseline::bfs::bfs(mesh, printer, &dirs, &graph)));
+    rows.push(row("height", "ascending-height order, best free orientation per edge (Fig. 4 bottom)", baseline::height::height(mesh, printer, &dirs, &graph)));
+    rows.push(row("fixed", "On-the-Fly-Print-style fixed order: per height band, rising sticks then rings", baseline::fixed::fixed(mesh, printer, &dirs, &graph, opts.fixed_band_mm)));
+
+    let wire_target = rows[0].depiction.wire_length_mm;
+    let tol = printer.platform_tolerance_mm;
+    let (wf, rule) = match opts.wireprint_layer {
+        WireprintLayer::Fixed(mm) => (wireprint::wireframe(mesh, tol, &wireprint::WireprintOptions::with_layer(mm))?, "given".to_string()),
+        WireprintLayer::MatchWireplan if wire_target > 0.0 => (
+            wireprint::matching_length(mesh, tol, wire_target, 0.5, 80.0)?,
+            format!("bisection to wireplan's wire length ({wire_target:.0} mm)"),
+        ),
+        WireprintLayer::MatchWireplan => (wireprint::wireframe(mesh, tol, &wireprint::WireprintOptions::with_layer(5.0))?, "5 mm (wireplan printed nothing to match)".to_string()),
+    };
+    let vertical = wireprint::vertical_printer(printer);
+    let vdirs = vertical.orientations();
+    let vgraph = collide(&wf.mesh, &vertical, &vdirs, &CollideOptions::default())?;
+    let layer = wf.options.layer_mm;
+    let mut wp = row(
+        "wireprint-style",
+        &format!("horizontal slices every {layer:.2} mm with zigzags, vertical nozzle only (Fig. 12)"),
+        wireprint::schedule(&wf, &vertical, &vdirs, &vgraph),
+    );
+    // Its surface is the input mesh, not its own wires: depict measured against `mesh` above.
+    wp.edges = wf.mesh.edges().len();
+    rows.push(wp);
+
+    if let Some(g) = cura {
+        rows.push(Row {
+            method: "cura-wireprint".to_string(),
+            description: "CuraEngine WirePrint G-code (extruding moves as strands)".to_string(),
+            edges: g.segments.len(),
+            printed: g.segments.len(),
+            unprinted: None,
+            unprinted_reasons: BTreeMap::new(),
+            check: None,
+            strips: g.runs,
+            total_rotation_deg: None,
+            depiction: depict::depict(&surface, faces, &g.segments, &opts.depict),
+            gcode_filament_mm: Some(g.filament_mm),
+            time_s: g.time_s,
+            schedule: None,
+        });
+    }
+    Ok(Comparison {
+        edges: mesh.edges().len(),
+        faces: faces.len(),
+        orientations: dirs.len(),
+        wireprint_layer_mm: layer,
+        wireprint_layer_rule: rule,
+        rows,
+    })
+}
+
+fn opt(x: Option<f64>, prec: usize) -> String {
+    x.map_or_else(|| "-".to_string(), |v| format!("{v:.prec$}"))
+}
+
+fn check_text(r: &Row) -> String {
+    match &r.check {
+        None => "n/a".to_string(),
+        Some(c) if c.valid => "valid".to_string(),
+        Some(c) => format!("{} violations", c.violations),
+    }
+}
+
+/// The comparison as an aligned text table with a legend.
+pub fn table(c: &Comparison) -> String {
+    let head = ["method", "edges", "printed", "unprinted", "check", "strips", "rotation°", "s→w mean", "s→w p95", "s→w max", "w→s mean", "w→s p95", "wire mm", "time min"];
+    let mut lines: Vec<Vec<String>> = vec![head.iter().map(|s| s.to_string()).collect()];
+    for r in &c.rows {
+        let s = r.depiction.surface_to_wire;
+        let w = r.depiction.wire_to_surface;
+        lines.push(vec![
+            r.method.clone(),
+            r.edges.to_string(),
+            r.printed.to_string(),
+            r.unprinted.map_or_else(|| "-".to_string(), |u| u.to_string()),
+            check_text(r),
+            r.strips.to_string(),
+            opt(r.total_rotation_deg, 0),
+            opt(s.map(|d| d.mean_mm), 2),
+            opt(s.map(|d| d.p95_mm), 2),
+            opt(s.map(|d| d.max_mm), 2),
+            opt(w.map(|d| d.mean_mm), 2),
+            opt(w.map(|d| d.p95_mm), 2),
+            format!("{:.0}", r.depiction.wire_length_mm),
+            format!("{:.1}", r.time_s / 60.0),
+        ]);
+    }
+    let widths: Vec<usize> = (0..head.len()).map(|k| lines.iter().map(|l| l[k].chars().count()).max().unwrap_or(0)).collect();
+    let mut out = String::new();
+    for l in &lines {
+        let cells: Vec<String> = l.iter().zip(&widths).enumerate().map(|(k, (s, w))| if k == 0 { format!("{s:<w$}") } else { format!("{s:>w$}") }).collect();
+        out.push_str(cells.join("  ").trim_end());
+        out.push('\n');
+    }
+    out.push_str(&format!(
+        "\ns→w: surface samples to the nearest printed strand, w→s: strand samples to the surface (mm).\nwireprint-style layer {:.2} mm ({}).\n",
+        c.wireprint_layer_mm, c.wireprint_layer_rule
+    ));
+    for r in &c.rows {
+        out.push_str(&format!("{}: {}\n", r.method, r.description));
+    }
+    out
+}
+
+/// The comparison as CSV, one row per method, with a header line.
+pub fn csv(c: &Comparison) -> String {
+    let mut out = String::from("method,edges,printed,unprinted,check_valid,violations,strips,total_rotation_deg,surface_to_wire_mean_mm,surface_to_wire_p95_mm,surface_to_wire_max_mm,wire_to_surface_mean_mm,wire_to_surface_p95_mm,wire_to_surface_max_mm,wire_length_mm,gcode_filament_mm,time_s\n");
+    let f = |x: Option<f64>| x.map_or_else(String::new, |v| format!("{v:.4}"));
+    for r in &c.rows {
+        let s = r.depiction.surface_to_wire;
+        let w = r.depiction.wire_to_surface;
+        out.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{:.1}\n",
+            r.method,
+            r.edges,
+            r.printed,
+            r.unprinted.map_or_else(String::new, |u| u.to_string()),
+            r.check.as_ref().map_or_else(String::new, |c| c.valid.to_string()),
+            r.check.as_ref().map_or_else(String::new, |c| c.violations.to_string()),
+            r.strips,
+            f(r.total_rotation_deg),
+            f(s.map(|d| d.mean_mm)),
+            f(s.map(|d| d.p95_mm)),
+            f(s.map(|d| d.max_mm)),
+            f(w.map(|d| d.mean_mm)),
+            f(w.map(|d| d.p95_mm)),
+            f(w.map(|d| d.max_mm)),
+            r.depiction.wire_length_mm,
+            f(r.gcode_filament_mm),
+            r.time_s
+        ));
+    }
+    out
+}
