@@ -93,8 +93,8 @@ pub struct Row {
     pub total_rotation_deg: Option<f64>,
     /// Depiction measures of the printed strands against the input surface.
     pub depiction: Depiction,
-    /// Filament fed according to the G-code's E axis, mm; `None` for schedules (their
-    /// material is the wire length in `depiction`).
+    /// Filament fed according to the G-code's E axis (skirt included), mm; `None` for
+    /// schedules (their material is the wire length in `depiction`).
     pub gcode_filament_mm: Option<f64>,
     /// Estimated print time, seconds: schedules from the profile's wire feed, travel feed,
     /// lift and dwell ([`depict::estimate_time_s`]); G-code from its own feeds and dwells.
@@ -193,17 +193,18 @@ pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, op
     rows.push(wp);
 
     if let Some(g) = cura {
+        let model = g.model_segments();
         rows.push(Row {
             method: "cura-wireprint".to_string(),
-            description: "CuraEngine WirePrint G-code (extruding moves as strands)".to_string(),
-            edges: g.segments.len(),
-            printed: g.segments.len(),
+            description: format!("CuraEngine WirePrint G-code: extruding moves as strands ({} before the first layer, Cura's skirt, not measured)", g.preamble),
+            edges: model.len(),
+            printed: model.len(),
             unprinted: None,
             unprinted_reasons: BTreeMap::new(),
             check: None,
-            strips: g.runs,
+            strips: (0..model.len()).filter(|&i| i == 0 || model[i][0] != model[i - 1][1]).count(),
             total_rotation_deg: None,
-            depiction: depict::depict(&surface, faces, &g.segments, &opts.depict),
+            depiction: depict::depict(&surface, faces, model, &opts.depict),
             gcode_filament_mm: Some(g.filament_mm),
             time_s: g.time_s,
             schedule: None,

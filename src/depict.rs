@@ -381,7 +381,7 @@ mod tests {
         let s = d.surface_to_wire.unwrap();
         assert!((s.mean_mm - 10.0 / 6.0).abs() < 0.02, "{s:?}");
         assert!(s.max_mm <= 5.0 + 1e-9 && s.max_mm > 4.8);
-        assert_eq!(d.wire_to_surface.unwrap().max_mm, 0.0);
+        assert!(d.wire_to_surface.unwrap().max_mm < 1e-12);
         assert_eq!(d.wire_length_mm, 40.0);
         assert_eq!(d.segments, 4);
         // Nothing to measure: no panic, no numbers.

@@ -1,13 +1,20 @@
 //! wireplan's integration tests, built as one binary. Modules:
 //! - `cli`: the command line on the bundled and shared meshes.
+//! - `compare`: baselines, WirePrint-style slicing, CuraEngine WirePrint G-code (needs
+//!   CuraEngine and fdmprinter.def.json; see `WIREPLAN_SKIP_CURA`) and `wireplan compare`.
 //! - `check`: `wireplan check` on hand-made schedules, one per rule, and the cross-check
 //!   with tests/contract/check_plan.py (needs Python 3 with numpy; see `WIREPLAN_PYTHON`).
 //! - `plan`: the planner on the paper's figures and every shared mesh, with the contract check.
+//! - `properties`: property tests on random grids, lattices and polygon tubes: complete
+//!   plans pass `check`, corrupted ones (swap across a collision arc, a step removed, an
+//!   orientation moved into the blocked set) fail it.
 //! - `readers`: every mesh reader on generated glTF/GLB, 3MF and STL exports of the quad
 //!   bunny, on the frame JSON samples, and on the bad inputs in tests/data/bad/ (library
 //!   errors and `wireplan info` exit codes); a mutation fuzz that no reader panics.
 
 mod check;
 mod cli;
+mod compare;
 mod plan;
+mod properties;
 mod readers;

@@ -13,6 +13,10 @@ pub struct GcodeWires {
     /// Extruding moves as (start, end), machine coordinates, mm.
     #[serde(skip)]
     pub segments: Vec<[DVec3; 2]>,
+    /// Extruding moves before the first `;LAYER:` comment (CuraEngine's WirePrint skirt,
+    /// drawn 5 mm around the footprint, and any prime line): `segments[..preamble]`. Zero
+    /// when the text has no `;LAYER:` comment.
+    pub preamble: usize,
     /// Maximal runs of extruding moves, each starting where the previous one ended.
     pub runs: usize,
     /// Filament fed by the extruding moves (sum of their E increases), mm.
@@ -69,11 +73,15 @@ pub fn read_gcode(text: &str, max_segments: usize) -> Result<GcodeWires, GcodeEr
     let mut feed = 1500.0f64; // mm/min until the first F
     let mut relative = false;
     let mut relative_e = false;
-    let mut out = GcodeWires { segments: Vec::new(), runs: 0, filament_mm: 0.0, wire_length_mm: 0.0, time_s: 0.0, declared_time_s: None, lines: 0, moves: 0 };
+    let mut out = GcodeWires { segments: Vec::new(), preamble: 0, runs: 0, filament_mm: 0.0, wire_length_mm: 0.0, time_s: 0.0, declared_time_s: None, lines: 0, moves: 0 };
     let mut last_end: Option<DVec3> = None;
+    let mut first_layer: Option<usize> = None;
     for (i, raw) in text.lines().enumerate() {
         let line_no = i + 1;
         out.lines = line_no;
+        if first_layer.is_none() && raw.trim_start().starts_with(";LAYER:") {
+            first_layer = Some(out.segments.len());
+        }
         if out.declared_time_s.is_none() {
             if let Some(t) = raw.trim().strip_prefix(";TIME:") {
                 out.declared_time_s = t.trim().parse::<f64>().ok().filter(|x| x.is_finite());
@@ -167,7 +175,15 @@ pub fn read_gcode(text: &str, max_segments: usize) -> Result<GcodeWires, GcodeEr
             _ => {}
         }
     }
+    out.preamble = first_layer.unwrap_or(0);
     Ok(out)
+}
+
+impl GcodeWires {
+    /// The extruding moves after the preamble: the model's strands.
+    pub fn model_segments(&self) -> &[[DVec3; 2]] {
+        &self.segments[self.preamble.min(self.segments.len())..]
+    }
 }
 
 fn starts_with_g(raw: &str) -> bool {
@@ -245,6 +261,7 @@ G0 F6000 X0 Y0 Z1
 G1 F600 X10 Y0 Z1 E1
 G1 X10 Y10 E2
 G1 F1500 E-4 ; retract
+;LAYER:0
 G0 X20 Y20
 G1 F1500 E2 ; unretract
 G1 F600 X20 Y20 Z6 E2.5
@@ -266,6 +283,8 @@ G1 X40 Y20 Z6 ; no extrusion: travel
         // Runs: (0,0,1)→(10,10,1); after the travel, (20,20,1) up and along to (30,20,6);
         // after the travel to X40, the last one (absolute E again after G90: 3.5 → 9).
         assert_eq!(w.runs, 3);
+        assert_eq!(w.preamble, 2);
+        assert_eq!(w.model_segments().len(), 4);
         assert!((w.filament_mm - (1.0 + 1.0 + 0.5 + 0.5 + 0.5 + 5.5)).abs() < 1e-12, "{}", w.filament_mm);
         assert!((w.wire_length_mm - (10.0 + 10.0 + 5.0 + 5.0 + 5.0 + 10.0)).abs() < 1e-12);
         assert!(w.time_s > 0.25);
