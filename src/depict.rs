@@ -128,7 +128,7 @@ fn sample_triangles(tris: &[[DVec3; 3]], n: usize) -> Vec<DVec3> {
         total += 0.5 * (*b - *a).cross(*c - *a).length();
         cum.push(total);
     }
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return tris.iter().map(|[a, b, c]| (*a + *b + *c) / 3.0).collect();
     }
     const G: f64 = 1.324_717_957_244_746;
@@ -154,7 +154,7 @@ fn sample_segments(segs: &[[DVec3; 2]], n: usize) -> Vec<DVec3> {
         total += a.distance(*b);
         cum.push(total);
     }
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return segs.iter().map(|[a, _]| *a).collect();
     }
     (0..n)

@@ -9,6 +9,9 @@
 //!                                                          check (independent) ◀┘
 //! ```
 //!
+//! `compare` sets the plan beside the `baseline`s (breadth-first, ascending height, a
+//! fixed On-the-Fly-Print-style order, WirePrint-style slicing) with `depict`'s measures.
+//!
 //! ```
 //! use wireplan::{Printer, WireMesh, RawMesh};
 //! use glam::DVec3;

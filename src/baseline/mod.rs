@@ -78,8 +78,8 @@ pub fn execute(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &
             queue.push_back((*t, false));
         }
     }
-    for e in 0..n {
-        if !queued[e] {
+    for (e, q) in queued.iter().enumerate() {
+        if !q {
             queue.push_back((Turn::any(e), false));
         }
     }

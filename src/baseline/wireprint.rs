@@ -124,7 +124,7 @@ pub fn wireframe(surface: &WireMesh, platform_tolerance_mm: f64, opts: &Wireprin
     let (lo, hi) = surface.bbox();
     let top = hi.z;
     let tol = if platform_tolerance_mm.is_finite() && platform_tolerance_mm > 0.0 { platform_tolerance_mm } else { 0.1 };
-    if !(top / opts.layer_mm < MAX_LAYERS as f64) {
+    if (top / opts.layer_mm).is_nan() || top / opts.layer_mm >= MAX_LAYERS as f64 {
         return Err(WireprintError::TooLarge { limit: MAX_VERTICES });
     }
     let first = (0.5 * tol).min(0.25 * opts.layer_mm).max(lo.z + 1e-9);
@@ -141,7 +141,7 @@ pub fn wireframe(surface: &WireMesh, platform_tolerance_mm: f64, opts: &Wireprin
     // Estimated vertex count before doing the work: perimeter is bounded by the surface.
     let area: f64 = surface.faces().iter().map(|f| fan(f).map(|[a, b, c]| tri_area(surface, a, b, c)).sum::<f64>()).sum();
     let estimate = heights.len() as f64 + area / (opts.layer_mm * opts.segment_mm) * 4.0;
-    if !(estimate < MAX_VERTICES as f64) {
+    if estimate.is_nan() || estimate >= MAX_VERTICES as f64 {
         return Err(WireprintError::TooLarge { limit: MAX_VERTICES });
     }
 

@@ -95,10 +95,12 @@ pub fn read_gcode(text: &str, max_segments: usize) -> Result<GcodeWires, GcodeEr
             Err(message) => return Err(GcodeError::Syntax { line: line_no, message }),
         };
         let Some(&(letter, code)) = words.first() else { continue };
+        // Whole command numbers only (G1, M83); sub-codes such as G29.1 are not read.
+        let code = (code.fract() == 0.0 && (0.0..1e6).contains(&code)).then_some(code as u32);
         let get = |c: char| words.iter().skip(1).find(|(l, _)| *l == c).map(|(_, v)| *v);
         let syntax = |message: String| GcodeError::Syntax { line: line_no, message };
         match (letter, code) {
-            ('G', c) if c == 0.0 || c == 1.0 => {
+            ('G', Some(0 | 1)) => {
                 out.moves += 1;
                 if let Some(f) = get('F') {
                     if f > 0.0 {
@@ -136,22 +138,22 @@ pub fn read_gcode(text: &str, max_segments: usize) -> Result<GcodeWires, GcodeEr
                 pos = next;
                 e = next_e;
             }
-            ('G', c) if c == 2.0 || c == 3.0 => return Err(syntax(format!("arc move G{c} is not read (only straight G0/G1 moves)"))),
-            ('G', c) if c == 4.0 => {
+            ('G', Some(c @ (2 | 3))) => return Err(syntax(format!("arc move G{c} is not read (only straight G0/G1 moves)"))),
+            ('G', Some(4)) => {
                 let ms = get('P').unwrap_or(0.0) + get('S').unwrap_or(0.0) * 1000.0;
                 out.time_s += ms.max(0.0) / 1000.0;
             }
-            ('G', c) if c == 90.0 => {
+            ('G', Some(90)) => {
                 relative = false;
                 relative_e = false;
             }
-            ('G', c) if c == 91.0 => {
+            ('G', Some(91)) => {
                 relative = true;
                 relative_e = true;
             }
-            ('M', c) if c == 82.0 => relative_e = false,
-            ('M', c) if c == 83.0 => relative_e = true,
-            ('G', c) if c == 92.0 => {
+            ('M', Some(82)) => relative_e = false,
+            ('M', Some(83)) => relative_e = true,
+            ('G', Some(92)) => {
                 let any = ['X', 'Y', 'Z', 'E'].iter().any(|&c| get(c).is_some());
                 for (k, c) in ['X', 'Y', 'Z'].into_iter().enumerate() {
                     if let Some(v) = get(c) {
@@ -163,7 +165,7 @@ pub fn read_gcode(text: &str, max_segments: usize) -> Result<GcodeWires, GcodeEr
                 e = get('E').unwrap_or(if any { e } else { 0.0 });
                 last_end = None;
             }
-            ('G', c) if c == 28.0 => {
+            ('G', Some(28)) => {
                 let any = ['X', 'Y', 'Z'].iter().any(|&c| words.iter().skip(1).any(|(l, _)| *l == c));
                 for (k, c) in ['X', 'Y', 'Z'].into_iter().enumerate() {
                     if !any || words.iter().skip(1).any(|(l, _)| *l == c) {
