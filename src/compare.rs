@@ -171,26 +171,26 @@ pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, op
 
     let wire_target = rows[0].depiction.wire_length_mm;
     let tol = printer.platform_tolerance_mm;
+    let bridge_mm = printer.gcode.max_strand_mm;
+    let with_layer = |mm: f64| wireprint::WireprintOptions { bridge_mm, ..wireprint::WireprintOptions::with_layer(mm) };
     let (wf, rule) = match opts.wireprint_layer {
-        WireprintLayer::Fixed(mm) => (wireprint::wireframe(mesh, tol, &wireprint::WireprintOptions::with_layer(mm))?, "given".to_string()),
+        WireprintLayer::Fixed(mm) => (wireprint::wireframe(mesh, tol, &with_layer(mm))?, "given".to_string()),
         WireprintLayer::MatchWireplan if wire_target > 0.0 => (
-            wireprint::matching_length(mesh, tol, wire_target, 0.5, 80.0)?,
+            wireprint::matching_length(mesh, tol, wire_target, 0.5, 80.0, bridge_mm)?,
             format!("bisection to wireplan's wire length ({wire_target:.0} mm)"),
         ),
-        WireprintLayer::MatchWireplan => (wireprint::wireframe(mesh, tol, &wireprint::WireprintOptions::with_layer(5.0))?, "5 mm (wireplan printed nothing to match)".to_string()),
+        WireprintLayer::MatchWireplan => (wireprint::wireframe(mesh, tol, &with_layer(5.0))?, "5 mm (wireplan printed nothing to match)".to_string()),
     };
     let vertical = wireprint::vertical_printer(printer);
     let vdirs = vertical.orientations();
     let vgraph = collide(&wf.mesh, &vertical, &vdirs, &CollideOptions::default())?;
     let layer = wf.options.layer_mm;
-    let mut wp = row(
+    // Its own vertices and edges; depicted against the input surface like every row.
+    rows.push(row(
         "wireprint-style",
         &format!("horizontal slices every {layer:.2} mm with zigzags, vertical nozzle only (Fig. 12)"),
         wireprint::schedule(&wf, &vertical, &vdirs, &vgraph),
-    );
-    // Its surface is the input mesh, not its own wires: depict measured against `mesh` above.
-    wp.edges = wf.mesh.edges().len();
-    rows.push(wp);
+    ));
 
     if let Some(g) = cura {
         let model = g.model_segments();

@@ -1,7 +1,8 @@
 //! WirePrint-style wireframe (Mueller et al. 2014, as the paper's Figure 12 compares): the
 //! mesh surface sliced by horizontal planes every `layer_mm`, each slice polyline resampled
 //! into segments of about `segment_mm`, and a zigzag between consecutive slices (up from
-//! each lower point to the nearest upper point, down to the next lower point), printed
+//! each lower point to the nearest upper point, down to the next lower point; a polyline
+//! no zigzag reaches gets one bridge from the nearest lower point), printed
 //! layer by layer with a vertical nozzle only. Builds a new vertex/edge set and its print
 //! order; the schedule comes from the shared executor ([`super::execute`]) with a
 //! vertical-only printer ([`vertical_printer`]), so a strand the vertical nozzle cannot
@@ -36,12 +37,17 @@ pub struct WireprintOptions {
     /// Longest zigzag strand, as a multiple of `layer_mm`: a lower point with no upper
     /// point within reach gets no strand (the top of a closed region).
     pub reach_layers: f64,
+    /// Longest strand that joins a slice polyline no zigzag reached (a new island, or a
+    /// ring much wider than the one below, as above a sphere's bottom) to the nearest
+    /// point of the slice below, mm; beyond it the polyline stays unsupported.
+    pub bridge_mm: f64,
 }
 
 impl WireprintOptions {
-    /// Layers of `layer_mm`, segments as long as a layer, reach of three layers.
+    /// Layers of `layer_mm`, segments as long as a layer, reach of three layers, bridges
+    /// up to 30 mm (the default profile's longest reliable strand).
     pub fn with_layer(layer_mm: f64) -> WireprintOptions {
-        WireprintOptions { layer_mm, segment_mm: layer_mm, reach_layers: 3.0 }
+        WireprintOptions { layer_mm, segment_mm: layer_mm, reach_layers: 3.0, bridge_mm: 30.0 }
     }
 }
 
@@ -113,7 +119,7 @@ struct Polyline {
 /// Non-positive options, a mesh without faces, a wireframe over [`MAX_VERTICES`], or
 /// slices that give no strand.
 pub fn wireframe(surface: &WireMesh, platform_tolerance_mm: f64, opts: &WireprintOptions) -> Result<Wireframe, WireprintError> {
-    for (name, value) in [("layer_mm", opts.layer_mm), ("segment_mm", opts.segment_mm), ("reach_layers", opts.reach_layers)] {
+    for (name, value) in [("layer_mm", opts.layer_mm), ("segment_mm", opts.segment_mm), ("reach_layers", opts.reach_layers), ("bridge_mm", opts.bridge_mm)] {
         if !(value.is_finite() && value > 0.0) {
             return Err(WireprintError::BadOption { name, value });
         }
@@ -212,6 +218,23 @@ pub fn wireframe(surface: &WireMesh, platform_tolerance_mm: f64, opts: &Wireprin
                 }
             }
         }
+        // Upper polylines that no zigzag reached: one bridge from the nearest lower point.
+        let lower: Vec<usize> = ids[k].iter().flatten().copied().collect();
+        for l in &ids[k + 1] {
+            if l.iter().any(|&q| connected[q]) {
+                continue;
+            }
+            let best = l
+                .iter()
+                .flat_map(|&q| lower.iter().map(move |&p| (p, q)))
+                .map(|(p, q)| (verts[p].distance(verts[q]), p, q))
+                .filter(|(d, _, _)| *d <= opts.bridge_mm)
+                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+            if let Some((_, p, q)) = best {
+                strands.push((p, q));
+                connected[q] = true;
+            }
+        }
         ring_edges(k + 1, &connected, &mut strands);
     }
 
@@ -254,17 +277,27 @@ pub fn schedule(wf: &Wireframe, printer: &Printer, dirs: &Orientations, graph: &
 }
 
 /// Finds the layer height (segments as long as a layer) whose wireframe is closest to
-/// `target_mm` of wire, by bisection on a log scale between `lo_mm` and `hi_mm`; returns
-/// that wireframe.
+/// `target_mm` of wire, by bisection on a log scale between `lo_mm` and `hi_mm` (16 steps
+/// at most, stopping within 1 %); returns that wireframe. Heights too fine to build count
+/// as too much wire.
 ///
 /// # Errors
 /// As [`wireframe`], for the last height tried.
-pub fn matching_length(surface: &WireMesh, platform_tolerance_mm: f64, target_mm: f64, lo_mm: f64, hi_mm: f64) -> Result<Wireframe, WireprintError> {
+pub fn matching_length(surface: &WireMesh, platform_tolerance_mm: f64, target_mm: f64, lo_mm: f64, hi_mm: f64, bridge_mm: f64) -> Result<Wireframe, WireprintError> {
+    let with_layer = |mm: f64| WireprintOptions { bridge_mm, ..WireprintOptions::with_layer(mm) };
     let (mut lo, mut hi) = (lo_mm.ln(), hi_mm.ln());
     let mut best: Option<(f64, Wireframe)> = None;
     for _ in 0..16 {
         let mid = 0.5 * (lo + hi);
-        let wf = wireframe(surface, platform_tolerance_mm, &WireprintOptions::with_layer(mid.exp()))?;
+        let wf = match wireframe(surface, platform_tolerance_mm, &with_layer(mid.exp())) {
+            Ok(wf) => wf,
+            // Too fine to build: thicker layers.
+            Err(WireprintError::TooLarge { .. }) => {
+                lo = mid;
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
         let len = wf.wire_length_mm();
         let err = (len / target_mm).ln().abs();
         // Longer wire than wanted: thicker layers.
@@ -282,7 +315,7 @@ pub fn matching_length(surface: &WireMesh, platform_tolerance_mm: f64, target_mm
     }
     match best {
         Some((_, wf)) => Ok(wf),
-        None => wireframe(surface, platform_tolerance_mm, &WireprintOptions::with_layer(hi_mm)),
+        None => wireframe(surface, platform_tolerance_mm, &with_layer(hi_mm)),
     }
 }
 
@@ -533,9 +566,26 @@ mod tests {
     }
 
     #[test]
+    fn a_sphere_on_its_pole_is_bridged_from_the_footprint() {
+        // The slice just above the pole is a point; the ring above it is far wider than a
+        // zigzag reaches, so only a bridge lets the rest be supported.
+        let m = super::super::tests::placed(generate::quad_sphere(6, 20.0));
+        let wf = wireframe(&m, 0.1, &WireprintOptions::with_layer(2.5)).unwrap();
+        let p = vertical_printer(&Printer::default());
+        let d = p.orientations();
+        let g = collide(&wf.mesh, &p, &d, &CollideOptions::default()).unwrap();
+        let s = schedule(&wf, &p, &d, &g);
+        assert!(crate::check::check_schedule(&s).valid);
+        assert!(s.steps.len() * 10 >= wf.mesh.edges().len() * 9, "{} of {}", s.steps.len(), wf.mesh.edges().len());
+        let no_bridge = wireframe(&m, 0.1, &WireprintOptions { bridge_mm: 1.0, ..WireprintOptions::with_layer(2.5) }).unwrap();
+        let g = collide(&no_bridge.mesh, &p, &d, &CollideOptions::default()).unwrap();
+        assert!(schedule(&no_bridge, &p, &d, &g).steps.len() * 10 < no_bridge.mesh.edges().len());
+    }
+
+    #[test]
     fn matching_length_lands_near_the_target_and_bad_options_are_refused() {
         let m = cube();
-        let wf = matching_length(&m, 0.1, 600.0, 0.5, 40.0).unwrap();
+        let wf = matching_length(&m, 0.1, 600.0, 0.5, 40.0, 30.0).unwrap();
         let len = wf.wire_length_mm();
         assert!((len / 600.0 - 1.0).abs() < 0.3, "{len}");
         assert!(matches!(wireframe(&m, 0.1, &WireprintOptions::with_layer(0.0)), Err(WireprintError::BadOption { .. })));
