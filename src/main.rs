@@ -34,7 +34,6 @@ Typical use:
   wireplan info model.obj --height 80          what was read, after placement
   wireplan plan model.obj --height 80 -o plan.json
   wireplan check plan.json                     re-simulate a plan independently
-  wireplan compare model.obj --height 80       against baselines and WirePrint slicing
   wireplan printer --default > my.toml         a profile to edit, then --printer my.toml";
 
 #[derive(Subcommand)]

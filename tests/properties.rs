@@ -9,11 +9,13 @@
 //! - a step's orientation replaced by one in that step's blocked set (platform, self, or
 //!   an arc to an edge printed before it).
 //!
-//! The corruptions are chosen from the collision graph of a *shrunk* nozzle (0.5° and
-//! 0.4–0.5 mm smaller on every side, even after the planner's own safety margin), which
-//! lies strictly inside the nozzle that `check` tests, so each chosen collision is a real
-//! penetration that `check` must see, not a graze it forgives. Cases:
-//! WIREPLAN_PROP_CASES per family (default 100).
+//! The corruptions are chosen from the collision graph of a *shrunk* nozzle (cone 0.5°
+//! narrower, head 0.5 mm thinner and 0.6 mm shorter, tip clearance 0.2 mm larger, cone
+//! 0.2 mm longer so that the head starts above the checked head's bottom face): grown by
+//! the planner's 0.1 mm / 0.1° margin it still lies strictly inside the nozzle `check`
+//! tests, so each chosen collision is a real penetration that `check` must see, not a
+//! graze it forgives. Cases: WIREPLAN_PROP_CASES per family (default 100, about 6 s in
+//! all on two cores; 600 per family passed too).
 
 use glam::{DMat3, DVec3};
 use proptest::prelude::*;
