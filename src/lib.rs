@@ -9,6 +9,9 @@
 //!                                                          check (independent) ◀┘
 //! ```
 //!
+//! `compare` sets the plan beside the `baseline`s (breadth-first, ascending height, a
+//! fixed On-the-Fly-Print-style order, WirePrint-style slicing) with `depict`'s measures.
+//!
 //! ```
 //! use wireplan::{Printer, WireMesh, RawMesh};
 //! use glam::DVec3;
@@ -26,8 +29,11 @@
 
 #![warn(missing_docs)]
 
+pub mod baseline;
 pub mod check;
 pub mod collide;
+pub mod compare;
+pub mod depict;
 mod error;
 pub mod generate;
 pub mod geom;
