@@ -562,6 +562,14 @@ fn plan_cmd(
             st.get("arcs_after_pruning").unwrap_or(&json!(0)),
             out.display()
         );
+        if let Some(long) = st.get("strands_over_max_strand").and_then(|v| v.as_array()).filter(|a| !a.is_empty()) {
+            eprintln!(
+                "wireplan: warning: {} strands are longer than the profile's max_strand_mm ({} mm), e.g. step {}",
+                long.len(),
+                sched.printer.gcode.max_strand_mm,
+                long[0]
+            );
+        }
         for u in sched.unprinted.iter().take(10) {
             eprintln!("  unprinted edge {}: {}", u.edge, u.reason);
         }

@@ -308,6 +308,24 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         unprinted.push(Unprinted { edge: e, reason });
     }
 
+    // Physical sanity per step: the cantilever span (length of a strand whose far end
+    // joins nothing yet) and the strand's angle to gravity (0° vertical, 90° level).
+    let mut held = platform.clone();
+    let mut physics = Vec::with_capacity(state.steps.len());
+    let (mut max_span, mut long) = (0.0f64, Vec::new());
+    for (i, st) in state.steps.iter().enumerate() {
+        let (p, q) = (mesh.vertices()[st.from], mesh.vertices()[st.to]);
+        let len = p.distance(q);
+        let span = if held[st.to] { 0.0 } else { len };
+        let gravity = ((q - p).z.abs() / len.max(1e-12)).clamp(0.0, 1.0).acos().to_degrees();
+        max_span = max_span.max(span);
+        if len > printer.gcode.max_strand_mm {
+            long.push(i);
+        }
+        held[st.from] = true;
+        held[st.to] = true;
+        physics.push(json!([round3(span), round3(gravity)]));
+    }
     // Steps with orientations and platform angles.
     let mut steps = Vec::with_capacity(state.steps.len());
     let mut c_prev = 0.0;
@@ -353,6 +371,8 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     stats.insert("algorithm2_fallbacks".into(), json!(state.fallbacks));
     stats.insert("total_rotation_deg".into(), json!(round3(total_rotation)));
     stats.insert("printed".into(), json!(sched.steps.len()));
+    stats.insert("max_cantilever_mm".into(), json!(round3(max_span)));
+    stats.insert("strands_over_max_strand".into(), json!(long));
     stats.insert("unprinted".into(), json!(sched.unprinted.len()));
     if opts.timings {
         stats.insert(
@@ -370,6 +390,8 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     sched.stats = stats;
     let levels: Vec<Value> = peeled.level_of.iter().map(|l| l.map_or(Value::Null, |x| json!(x))).collect();
     sched.extra.insert("peel_levels".into(), Value::Array(levels));
+    // Per step: [cantilever span mm, angle to gravity deg].
+    sched.extra.insert("step_physics".into(), Value::Array(physics));
     sched
 }
 

@@ -85,8 +85,10 @@ impl State<'_> {
                 self.supported[to] = true;
                 self.steps.push(RawStep { edge: e, from, to, strip, open });
                 printed += 1;
-                // Extend from `to`: prefer an edge whose far end has more to print.
-                let mut best: Option<(usize, f64, EdgeId, Vec<u16>)> = None;
+                // Extend from `to`: prefer an edge whose far end has more to print, then
+                // (physical sanity) one whose far end is already held, so the strand
+                // bridges rather than hangs, then the lowest field value.
+                let mut best: Option<((usize, u8), f64, EdgeId, Vec<u16>)> = None;
                 for &f in self.mesh.vertex_edges(to) {
                     if !in_set[f] || self.printed[f] || !self.ready(f) {
                         continue;
@@ -97,13 +99,14 @@ impl State<'_> {
                     }
                     let far = self.mesh.other_end(f, to);
                     let more = self.mesh.vertex_edges(far).iter().filter(|&&h| h != f && in_set[h] && !self.printed[h]).count();
-                    let key = (more.min(1), -self.edge_field[f]);
+                    let key = (more.min(1), self.supported[far] as u8);
+                    let fld = self.edge_field[f];
                     let better = match &best {
                         None => true,
-                        Some((m, fld, id, _)) => key.0 > *m || (key.0 == *m && (key.1 > -*fld || (key.1 == -*fld && f < *id))),
+                        Some((k, bf, id, _)) => key > *k || (key == *k && (fld < *bf || (fld == *bf && f < *id))),
                     };
                     if better {
-                        best = Some((key.0, self.edge_field[f], f, o));
+                        best = Some((key, fld, f, o));
                     }
                 }
                 match best {

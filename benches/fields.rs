@@ -1,0 +1,31 @@
+//! The guiding fields of the contour ordering compared on the shared meshes at 80 mm:
+//! status, strips (fewer is smoother printing), total rotation and contour iterations.
+//!
+//! `cargo bench --bench fields` prints a Markdown table; README.md keeps the figures.
+
+use glam::DMat3;
+use wireplan::collide::{collide, CollideOptions};
+use wireplan::plan::{plan, Field, PlanOptions};
+use wireplan::{place, PlaceOptions, Printer, UpAxis, WireMesh};
+
+fn main() {
+    let p = Printer::default();
+    let dirs = p.orientations();
+    let fields = [Field::Height, Field::Geodesic, Field::Direction([1.0, 0.0, 1.0])];
+    println!("| mesh | field | status | strips | total rotation (deg) | contour iterations |");
+    println!("|---|---|---|---|---|---|");
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/meshes/");
+    for name in ["bunny_quad_im60", "blub_control_mesh", "bunny_tri_200f", "spot_control_mesh", "penguin_control_mesh", "fandisk_quad_im100", "bunny_tri_iso", "icosphere_642v"] {
+        let path = format!("{data}{name}.obj");
+        let (raw, _) = wireplan::io::read_mesh(std::path::Path::new(&path), &Default::default()).unwrap();
+        let (mesh, _) = WireMesh::try_new(raw).unwrap();
+        let opts = PlaceOptions { up: UpAxis::PosY, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: Some(80.0) };
+        let (mesh, _) = place(&mesh, &opts).unwrap();
+        let g = collide(&mesh, &p, &dirs, &CollideOptions::default()).unwrap();
+        for f in fields {
+            let s = plan(&mesh, &p, &dirs, &g, &PlanOptions { field: f, ..PlanOptions::default() });
+            assert!(wireplan::check::check_schedule(&s).valid || s.status != wireplan::Status::Complete);
+            println!("| {name} | {} | {} | {} | {} | {} |", f.name(), s.status, s.stats["strips"], s.stats["total_rotation_deg"], s.stats["contour_iterations"]);
+        }
+    }
+}
