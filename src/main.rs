@@ -213,6 +213,27 @@ struct InputArgs {
     /// Refuse meshes with more vertices than this.
     #[arg(long, value_name = "N", default_value_t = 5_000_000)]
     max_vertices: usize,
+    /// Refuse meshes with more edges than this (after welding).
+    #[arg(long, value_name = "N", default_value_t = 15_000_000)]
+    max_edges: usize,
+    /// Refuse 3MF zip entries that decompress to more than this, MiB.
+    #[arg(long, value_name = "MIB", default_value_t = 1024)]
+    max_entry_mb: u64,
+    /// Refuse XML nested deeper than this many elements (3MF).
+    #[arg(long, value_name = "N", default_value_t = 64)]
+    max_xml_depth: usize,
+}
+
+impl InputArgs {
+    fn limits(&self) -> ReadLimits {
+        ReadLimits {
+            max_file_bytes: self.max_file_mb.saturating_mul(1 << 20),
+            max_entry_bytes: self.max_entry_mb.saturating_mul(1 << 20),
+            max_vertices: self.max_vertices,
+            max_edges: self.max_edges,
+            max_xml_depth: self.max_xml_depth,
+        }
+    }
 }
 
 /// The 3MF outputs, shared by `plan` and `export`.
@@ -318,7 +339,7 @@ fn load(input: &InputArgs) -> Result<Loaded> {
         }
         None => Printer::default(),
     };
-    let limits = ReadLimits { max_file_bytes: input.max_file_mb << 20, max_vertices: input.max_vertices, ..ReadLimits::default() };
+    let limits = input.limits();
     let (name, raw, format, default_height) = match &input.file {
         Some(path) => {
             let (raw, format) = io::read_mesh(path, &limits)?;
@@ -331,6 +352,7 @@ fn load(input: &InputArgs) -> Result<Loaded> {
     };
     let unit_mm = raw.unit_mm.unwrap_or(1.0);
     let (mesh, warnings) = WireMesh::try_new(raw).with_context(|| format!("{name}: invalid mesh"))?;
+    limits.check_edges(mesh.edges().len(), Path::new(&name))?;
     let opts = PlaceOptions {
         up: input.up.unwrap_or(format.default_up()),
         extra_rotation: DMat3::IDENTITY,
@@ -426,9 +448,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let dirs = l.printer.orientations();
             let progress = Progress::new("collision graph", input.quiet);
             let update = |d: usize, t: usize| progress.update(d, t);
-            let opts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: None };
-            let g = wireplan::collide::collide(&l.mesh, &l.printer, &dirs, &opts)?;
+            let opts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: Some(&INTERRUPTED) };
+            let g = wireplan::collide::collide(&l.mesh, &l.printer, &dirs, &opts);
             progress.finish();
+            let g = g?;
             let st = g.stats();
             if json {
                 let mut v = serde_json::to_value(st)?;
@@ -537,11 +560,16 @@ fn plan_cmd(
     }
     let progress = Progress::new("collision graph", input.quiet);
     let update = |d: usize, t: usize| progress.update(d, t);
-    let opts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: None };
+    let opts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: Some(&INTERRUPTED) };
     let popts = wireplan::plan::PlanOptions { min_cut: !no_min_cut, field, timings, ..Default::default() };
     let ropts = wireplan::recover::RecoverOptions { enabled: !recovery.no_recovery, orient_auto: recovery.orient == "auto", ..Default::default() };
-    let rec = wireplan::recover::plan_recovering(&l.unplaced, &l.place_opts, &l.printer, &popts, &ropts, &opts)?;
+    let rec = wireplan::recover::plan_recovering(&l.unplaced, &l.place_opts, &l.printer, &popts, &ropts, &opts);
     progress.finish();
+    let rec = rec?;
+    // Interrupted after the last check inside planning: write nothing.
+    if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
+        return Err(wireplan::collide::CollideError::Interrupted.into());
+    }
     let mut sched = rec.schedule;
     sched.extra.insert("source".into(), json!(l.name));
     sched.extra.insert("placement".into(), serde_json::to_value(&rec.placement)?);
@@ -671,7 +699,7 @@ fn compare_cmd(input: &InputArgs, as_json: bool, as_csv: bool, gcode: Option<&Pa
     }
     let cura = match gcode {
         Some(path) => {
-            let limits = ReadLimits { max_file_bytes: input.max_file_mb << 20, ..ReadLimits::default() };
+            let limits = input.limits();
             let bytes = io::read_bytes(path, &limits)?;
             let text = String::from_utf8_lossy(&bytes);
             Some(io::gcode_read::read_gcode(&text, 50_000_000).with_context(|| format!("{}: not readable G-code", path.display()))?)
@@ -709,9 +737,25 @@ fn peak_memory_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// Raised by the first Ctrl-C (SIGINT): the collision graph and the planner stop at their
+/// next check, nothing is written, and the exit code is 130. A second Ctrl-C exits at once.
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match run(cli) {
+    // Only the commands that check the flag catch Ctrl-C; the others keep the default
+    // (their outputs are written atomically). The shutdown goes first: it is armed once
+    // the first signal has set the flag.
+    if matches!(cli.command, Command::Plan { .. } | Command::Collide { .. }) {
+        let _ = signal_hook::flag::register_conditional_shutdown(signal_hook::consts::SIGINT, 130, &INTERRUPTED);
+        let _ = signal_hook::flag::register(signal_hook::consts::SIGINT, &INTERRUPTED);
+    }
+    let result = run(cli);
+    if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
+        eprintln!("wireplan: interrupted");
+        return ExitCode::from(130);
+    }
+    match result {
         Ok(code) => code,
         Err(err) => {
             if err.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)) {

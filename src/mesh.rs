@@ -2,7 +2,7 @@
 //! adjacency, built once from what a reader produced and trusted by every later stage.
 //! Knows no file formats and no printing frame (see `place` for that).
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use glam::DVec3;
 use serde::Serialize;
@@ -53,6 +53,9 @@ pub enum MeshError {
     /// A coordinate is NaN or infinite.
     #[error("vertex {vertex} has a non-finite coordinate")]
     NonFinite { vertex: usize },
+    /// The coordinates are finite but so far apart that distances overflow.
+    #[error("the mesh is too large to measure: its bounding-box diagonal overflows (coordinates beyond about 1e150)")]
+    Extent,
     /// A face or line names a vertex that does not exist.
     #[error("{what} {index} refers to vertex {vertex}, but there are only {count} vertices")]
     IndexOutOfRange { what: &'static str, index: usize, vertex: usize, count: usize },
@@ -80,7 +83,10 @@ impl WireMesh {
     ///
     /// Positions closer than [`tolerance::WELD_RELATIVE`] × the bounding-box diagonal are
     /// merged. Edges whose endpoints weld together and faces with fewer than three
-    /// distinct vertices or (near) zero area are dropped with a [`Warning`].
+    /// distinct vertices or (near) zero area are dropped with a [`Warning`]. Faces over
+    /// the same vertices as an earlier face (a triangle listed twice, or back to back) and
+    /// vertices lying inside an edge (T-junctions: the strands would overlap) are kept and
+    /// reported with a warning.
     ///
     /// # Errors
     /// Non-finite coordinates, out-of-range indices, and meshes with no edge left.
@@ -106,6 +112,9 @@ impl WireMesh {
         }
         if let Some(&v) = raw.grounded.iter().find(|&&v| v >= n) {
             return Err(MeshError::IndexOutOfRange { what: "grounded node", index: 0, vertex: v, count: n });
+        }
+        if !bbox_diagonal(&raw.positions).is_finite() {
+            return Err(MeshError::Extent);
         }
         let mut warnings = Vec::new();
         let (remap, vertices) = weld(&raw.positions);
@@ -146,6 +155,23 @@ impl WireMesh {
             warnings.push(Warning {
                 kind: "degenerate-face",
                 message: format!("{dropped_faces} degenerate faces dropped (repeated vertices or zero area)"),
+            });
+        }
+        // Faces over the vertex set of an earlier face (listed twice, or back to back as
+        // a folded quad pair triangulates): kept, as their edges are the same, and reported.
+        let mut seen: HashSet<Vec<VertexId>> = HashSet::with_capacity(faces.len());
+        let repeated = faces
+            .iter()
+            .filter(|f| {
+                let mut key = f.to_vec();
+                key.sort_unstable();
+                !seen.insert(key)
+            })
+            .count();
+        if repeated > 0 {
+            warnings.push(Warning {
+                kind: "duplicate-face",
+                message: format!("{repeated} faces repeat the vertices of an earlier face (listed twice or back to back); their edges are printed once"),
             });
         }
 
@@ -204,6 +230,17 @@ impl WireMesh {
             for v in f.iter_mut() {
                 *v = compact[*v];
             }
+        }
+        let t = t_junctions(&kept, &edges);
+        if t > 0 {
+            warnings.push(Warning {
+                kind: "t-junction",
+                message: if t == 1 {
+                    "1 vertex lies inside an edge (a T-junction): the strands there overlap".to_string()
+                } else {
+                    format!("{t} vertices lie inside edges (T-junctions): the strands there overlap")
+                },
+            });
         }
         let mut grounded = vec![false; kept.len()];
         for &g in &raw.grounded {
@@ -383,6 +420,103 @@ fn polygon_area(v: &[DVec3], f: &[VertexId]) -> f64 {
     0.5 * s.length()
 }
 
+/// How many vertices lie within [`tolerance::T_JUNCTION_RELATIVE`] × the diagonal of the
+/// inside of an edge they are not an end of. A grid of cells the mean edge length wide
+/// holds each vertex in every cell it is that close to; each edge visits the cells it
+/// passes through.
+fn t_junctions(vertices: &[DVec3], edges: &[[VertexId; 2]]) -> usize {
+    if edges.is_empty() {
+        return 0;
+    }
+    let eps = tolerance::T_JUNCTION_RELATIVE * bbox_diagonal(vertices);
+    let mean = edges.iter().map(|&[a, b]| vertices[a].distance(vertices[b])).sum::<f64>() / edges.len() as f64;
+    let cell = mean.max(4.0 * eps);
+    if !(cell.is_finite() && cell > 0.0 && eps.is_finite()) {
+        return 0;
+    }
+    let key = |p: DVec3| [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64];
+    let mut grid: HashMap<[i64; 3], Vec<VertexId>> = HashMap::new();
+    for (i, p) in vertices.iter().enumerate() {
+        // The vertex's cell, and across each face of it that is within eps.
+        let lo = key(*p - DVec3::splat(eps));
+        let hi = key(*p + DVec3::splat(eps));
+        for x in lo[0]..=hi[0].max(lo[0]).min(lo[0].saturating_add(1)) {
+            for y in lo[1]..=hi[1].max(lo[1]).min(lo[1].saturating_add(1)) {
+                for z in lo[2]..=hi[2].max(lo[2]).min(lo[2].saturating_add(1)) {
+                    grid.entry([x, y, z]).or_default().push(i);
+                }
+            }
+        }
+    }
+    let mut inside = vec![false; vertices.len()];
+    let mut cells: Vec<[i64; 3]> = Vec::new();
+    for &[a, b] in edges {
+        let (p, q) = (vertices[a], vertices[b]);
+        let d = q - p;
+        let len2 = d.length_squared();
+        if !(len2 > 0.0 && len2.is_finite()) {
+            continue;
+        }
+        cells_on_segment(p, q, cell, &key, &mut cells);
+        for c in &cells {
+            for &v in grid.get(c).map(Vec::as_slice).unwrap_or(&[]) {
+                if v == a || v == b || inside[v] {
+                    continue;
+                }
+                let t = (vertices[v] - p).dot(d) / len2;
+                if t > 0.0 && t < 1.0 && (p + d * t).distance(vertices[v]) <= eps {
+                    inside[v] = true;
+                }
+            }
+        }
+    }
+    inside.iter().filter(|x| **x).count()
+}
+
+/// The grid cells segment `p`-`q` passes through, in order (Amanatides and Woo), at most
+/// a few thousand.
+fn cells_on_segment(p: DVec3, q: DVec3, cell: f64, key: &impl Fn(DVec3) -> [i64; 3], out: &mut Vec<[i64; 3]>) {
+    const MAX_CELLS: usize = 4096;
+    out.clear();
+    let mut c = key(p);
+    let end = key(q);
+    let d = (q - p).to_array();
+    let p = p.to_array();
+    let mut step = [0i64; 3];
+    let mut t_max = [f64::INFINITY; 3];
+    let mut t_delta = [f64::INFINITY; 3];
+    for k in 0..3 {
+        if d[k] > 0.0 {
+            step[k] = 1;
+            t_max[k] = ((c[k] as f64 + 1.0) * cell - p[k]) / d[k];
+            t_delta[k] = cell / d[k];
+        } else if d[k] < 0.0 {
+            step[k] = -1;
+            t_max[k] = (c[k] as f64 * cell - p[k]) / d[k];
+            t_delta[k] = -cell / d[k];
+        }
+    }
+    out.push(c);
+    while c != end && out.len() < MAX_CELLS {
+        let k = if t_max[0] <= t_max[1] && t_max[0] <= t_max[2] {
+            0
+        } else if t_max[1] <= t_max[2] {
+            1
+        } else {
+            2
+        };
+        if !(t_max[k] <= 1.0) {
+            break;
+        }
+        c[k] = c[k].saturating_add(step[k]);
+        t_max[k] += t_delta[k];
+        out.push(c);
+    }
+    if *out.last().unwrap_or(&end) != end {
+        out.push(end);
+    }
+}
+
 /// Welds positions closer than the relative tolerance. Returns the old→new index map and
 /// the new positions (the first position of each cluster, in first-seen order).
 fn weld(points: &[DVec3]) -> (Vec<usize>, Vec<DVec3>) {
@@ -401,7 +535,7 @@ fn weld(points: &[DVec3]) -> (Vec<usize>, Vec<DVec3>) {
         'search: for dx in -1..=1 {
             for dy in -1..=1 {
                 for dz in -1..=1 {
-                    if let Some(list) = grid.get(&(k.0 + dx, k.1 + dy, k.2 + dz)) {
+                    if let Some(list) = grid.get(&(k.0.saturating_add(dx), k.1.saturating_add(dy), k.2.saturating_add(dz))) {
                         for &j in list {
                             if out[j].distance(*p) <= eps {
                                 found = Some(j);

@@ -119,12 +119,16 @@ pub enum PlaceError {
     /// The requested height is not a positive number.
     #[error("height {0} mm is not a positive number")]
     BadHeight(f64),
+    /// The placed model is larger than any print (or its size overflows).
+    #[error("the placed model measures {} x {} x {} mm, more than {max} mm along an axis: are the units right? (--height rescales it)", size[0], size[1], size[2])]
+    TooLarge { size: [f64; 3], max: f64 },
 }
 
 /// Places `mesh` into the printing frame.
 ///
 /// # Errors
-/// A height for a flat model, or a non-positive height.
+/// A height for a flat model, a non-positive height, a placed model larger than
+/// [`crate::tolerance::MAX_EXTENT_MM`].
 pub fn place(mesh: &WireMesh, opts: &PlaceOptions) -> Result<(WireMesh, Placement), PlaceError> {
     let rot = opts.extra_rotation * opts.up.rotation();
     let rotated: Vec<DVec3> = mesh.vertices().iter().map(|p| rot * *p).collect();
@@ -152,6 +156,10 @@ pub fn place(mesh: &WireMesh, opts: &PlaceOptions) -> Result<(WireMesh, Placemen
         q
     });
     let size = (hi - lo) * scale;
+    let max = crate::tolerance::MAX_EXTENT_MM;
+    if !(size.is_finite() && size.max_element() <= max && scale.is_finite()) {
+        return Err(PlaceError::TooLarge { size: size.to_array(), max });
+    }
     let r = rot.transpose().to_cols_array_2d(); // rows of rot
     Ok((placed, Placement { up: opts.up, rotation: r, scale, translation: t.to_array(), size_mm: size.to_array() }))
 }

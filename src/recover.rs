@@ -75,12 +75,16 @@ pub enum RecoverError {
     /// A split mesh failed validation (a bug: splitting keeps meshes valid).
     #[error("split mesh: {0}")]
     Mesh(#[from] MeshError),
+    /// No planning attempt ran (a bug: the mesh as placed is always planned).
+    #[error("no planning attempt ran")]
+    NoAttempt,
 }
 
-/// Places `mesh`, plans it, and recovers as `ropts` allows.
+/// Places `mesh`, plans it, and recovers as `ropts` allows. The cancel flag of `copts`
+/// is checked by the collision graph and before every planning attempt.
 ///
 /// # Errors
-/// Placement errors and interruption.
+/// Placement errors and interruption ([`CollideError::Interrupted`]).
 pub fn plan_recovering(
     mesh: &WireMesh,
     place_opts: &PlaceOptions,
@@ -90,6 +94,7 @@ pub fn plan_recovering(
     copts: &CollideOptions<'_>,
 ) -> Result<Recovered, RecoverError> {
     let dirs = printer.orientations();
+    let cancelled = || copts.cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed));
     let mut attempts = Vec::new();
     let mut best: Option<Recovered> = None;
     let rotations: Vec<(String, DMat3)> = if ropts.orient_auto {
@@ -106,14 +111,17 @@ pub fn plan_recovering(
         let opts = PlaceOptions { extra_rotation: *rot * place_opts.extra_rotation, ..place_opts.clone() };
         let (placed, placement) = place(mesh, &opts)?;
         let graph = collide(&placed, printer, &dirs, copts)?;
-        let try_mesh = |m: &WireMesh, g: &CollisionGraph, label: &str, attempts: &mut Vec<Attempt>, best: &mut Option<Recovered>| -> Option<Schedule> {
+        let try_mesh = |m: &WireMesh, g: &CollisionGraph, label: &str, attempts: &mut Vec<Attempt>, best: &mut Option<Recovered>| -> Result<Option<Schedule>, CollideError> {
             for c in &strategies {
+                if cancelled() {
+                    return Err(CollideError::Interrupted);
+                }
                 let s = plan(m, printer, &dirs, g, &PlanOptions { constraints: *c, ..popts.clone() });
                 let strategy = if label.is_empty() { c.name() } else { format!("{label}+{}", c.name()) };
                 attempts.push(Attempt { orientation: name.clone(), strategy, status: s.status, printed: s.steps.len(), edges: s.edges.len() });
                 let better = best.as_ref().is_none_or(|b| s.steps.len() * b.schedule.edges.len().max(1) > b.schedule.steps.len() * s.edges.len().max(1));
                 if s.status == Status::Complete {
-                    return Some(s);
+                    return Ok(Some(s));
                 }
                 if better {
                     *best = Some(Recovered { schedule: s.clone(), mesh: m.clone(), placement: placement.clone(), attempts: Vec::new() });
@@ -124,9 +132,9 @@ pub fn plan_recovering(
                     break;
                 }
             }
-            None
+            Ok(None)
         };
-        if let Some(s) = try_mesh(&placed, &graph, "", &mut attempts, &mut best) {
+        if let Some(s) = try_mesh(&placed, &graph, "", &mut attempts, &mut best)? {
             return Ok(finish(s, placed, placement, attempts));
         }
         // Split the cyclic core of R, as many rounds as it keeps shrinking.
@@ -135,6 +143,9 @@ pub fn plan_recovering(
             let mut current_graph = graph;
             let mut split_vertices: Vec<usize> = Vec::new();
             for round in 1..=3 {
+                if cancelled() {
+                    return Err(CollideError::Interrupted.into());
+                }
                 let s = plan(&current, printer, &dirs, &current_graph, popts);
                 let core = core_of(&s);
                 if s.status != Status::Infeasible || core.is_empty() {
@@ -144,14 +155,16 @@ pub fn plan_recovering(
                 split_vertices.extend(added);
                 current_graph = collide(&next, printer, &dirs, copts)?;
                 current = next;
-                if let Some(mut s) = try_mesh(&current, &current_graph, &format!("split-{round}"), &mut attempts, &mut best) {
+                if let Some(mut s) = try_mesh(&current, &current_graph, &format!("split-{round}"), &mut attempts, &mut best)? {
                     s.extra.insert("split_vertices".into(), json!(split_vertices));
                     return Ok(finish(s, current, placement, attempts));
                 }
             }
         }
     }
-    let b = best.expect("at least one attempt ran");
+    // Every rotation plans at least once and keeps its first incomplete plan, so `best`
+    // is set; were it not (a bug), that is an error rather than a panic.
+    let b = best.ok_or(RecoverError::NoAttempt)?;
     Ok(finish(b.schedule, b.mesh, b.placement, attempts))
 }
 

@@ -112,7 +112,7 @@ pub enum ScheduleError {
     Json(String),
     /// `format` or `version` is not this contract's.
     #[error("not a wireplan-schedule version {VERSION} document (format {format:?}, version {version})")]
-    WrongFormat { format: String, version: u32 },
+    WrongFormat { format: String, version: u64 },
     /// An index points past the end of its array.
     #[error("{what} {index} refers to {target} {value}, but there are only {count}")]
     OutOfRange { what: &'static str, index: usize, target: &'static str, value: usize, count: usize },
@@ -148,8 +148,9 @@ impl Schedule {
     pub fn from_json(text: &str) -> Result<Schedule, ScheduleError> {
         let head: Value = serde_json::from_str(text).map_err(|e| ScheduleError::Json(e.to_string()))?;
         let format = head.get("format").and_then(Value::as_str).unwrap_or("").to_string();
-        let version = head.get("version").and_then(Value::as_u64).unwrap_or(0) as u32;
-        if format != FORMAT || version != VERSION {
+        // Read as u64: a version past u32 must not wrap around to one this crate knows.
+        let version = head.get("version").and_then(Value::as_u64).unwrap_or(0);
+        if format != FORMAT || version != u64::from(VERSION) {
             return Err(ScheduleError::WrongFormat { format, version });
         }
         let s: Schedule = serde_json::from_value(head).map_err(|e| ScheduleError::Json(e.to_string()))?;

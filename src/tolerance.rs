@@ -10,6 +10,14 @@
 /// bounding-box diagonal become one vertex.
 pub const WELD_RELATIVE: f64 = 1e-7;
 
+/// Largest placed model, mm, along any axis: beyond it the input's units are surely wrong
+/// and the single-precision broad phase of the collision graph would lose all precision.
+pub const MAX_EXTENT_MM: f64 = 1e6;
+
+/// A vertex closer than this times the bounding-box diagonal to the inside of an edge it
+/// is not an end of is a T-junction (reported, not changed).
+pub const T_JUNCTION_RELATIVE: f64 = 1e-6;
+
 /// Faces whose area is below this times the squared bounding-box diagonal are degenerate.
 pub const DEGENERATE_AREA_RELATIVE: f64 = 1e-12;
 

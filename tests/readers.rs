@@ -3,6 +3,8 @@
 //! and the bad inputs in tests/data/bad/, which `bad_files()` below generates.
 //! Regenerate them with
 //! `WIREPLAN_WRITE_BAD=1 cargo test --test integration readers::bad_files_match_generator`.
+//! The fuzz seeds in tests/data/seeds/ come from `seed_files()` the same way
+//! (`WIREPLAN_WRITE_SEEDS=1`, `readers::seed_files_match_generator`).
 
 use std::io::{Cursor, Write};
 use std::path::{Path, PathBuf};
@@ -11,21 +13,22 @@ use std::process::Command;
 use glam::{DMat4, DQuat, DVec3};
 use serde_json::{json, Value};
 use wireplan::io::{self, Format, ReadErrorKind, ReadLimits};
-use wireplan::WireMesh;
+use wireplan::schedule::platform_angles;
+use wireplan::{Printer, Schedule, Status, Step, WireMesh};
 
-fn data(name: &str) -> PathBuf {
+pub(crate) fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
 }
 
 /// A fresh directory for one test.
-fn temp_dir(tag: &str) -> PathBuf {
+pub(crate) fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("wireplan-readers-{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
 
-fn wireplan() -> Command {
+pub(crate) fn wireplan() -> Command {
     Command::new(env!("CARGO_BIN_EXE_wireplan"))
 }
 
@@ -51,7 +54,7 @@ fn unshared(positions: &[DVec3], tris: &[[usize; 3]]) -> Vec<[f32; 3]> {
 }
 
 /// A GLB container.
-fn glb(doc: &Value, bin: Option<&[u8]>) -> Vec<u8> {
+pub(crate) fn glb(doc: &Value, bin: Option<&[u8]>) -> Vec<u8> {
     let mut j = serde_json::to_vec(doc).unwrap();
     while j.len() % 4 != 0 {
         j.push(b' ');
@@ -142,7 +145,7 @@ fn bunny_glb() -> Vec<u8> {
 }
 
 /// A 3MF package: content types, the start-part relationship, and these entries.
-fn package(entries: &[(&str, &[u8])], method: zip::CompressionMethod) -> Vec<u8> {
+pub(crate) fn package(entries: &[(&str, &[u8])], method: zip::CompressionMethod) -> Vec<u8> {
     let mut w = zip::ZipWriter::new(Cursor::new(Vec::new()));
     let opts = zip::write::SimpleFileOptions::default()
         .compression_method(method)
@@ -160,19 +163,19 @@ const CONTENT_TYPES: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 const RELS: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 <Relationships xmlns="http://schemas.openxmlformats.org/package/2006/relationships"><Relationship Target="/3D/3dmodel.model" Id="rel0" Type="http://schemas.microsoft.com/3dmanufacturing/2013/01/3dmodel"/></Relationships>"#;
 
-fn threemf(model: &str) -> Vec<u8> {
+pub(crate) fn threemf(model: &str) -> Vec<u8> {
     threemf_bytes(model.as_bytes())
 }
 
-fn threemf_bytes(model: &[u8]) -> Vec<u8> {
+pub(crate) fn threemf_bytes(model: &[u8]) -> Vec<u8> {
     package(&[("[Content_Types].xml", CONTENT_TYPES.as_bytes()), ("_rels/.rels", RELS.as_bytes()), ("3D/3dmodel.model", model)], zip::CompressionMethod::Stored)
 }
 
-const MODEL_OPEN: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+pub(crate) const MODEL_OPEN: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 <model unit="millimeter" xml:lang="en-US" xmlns="http://schemas.microsoft.com/3dmanufacturing/core/2015/02" xmlns:b="http://schemas.microsoft.com/3dmanufacturing/beamlattice/2017/02" xmlns:wp="https://wireplan.invalid/2024/annotations">
 "#;
 
-fn mesh_xml(positions: &[DVec3], tris: &[[usize; 3]], beams: &[[usize; 2]]) -> String {
+pub(crate) fn mesh_xml(positions: &[DVec3], tris: &[[usize; 3]], beams: &[[usize; 2]]) -> String {
     let mut s = String::from("<mesh><vertices>");
     for p in positions {
         s += &format!(r#"<vertex x="{}" y="{}" z="{}"/>"#, p.x, p.y, p.z);
@@ -206,7 +209,7 @@ fn bunny_3mf() -> Vec<u8> {
     threemf(&model)
 }
 
-fn stl_binary(points: &[[f32; 3]]) -> Vec<u8> {
+pub(crate) fn stl_binary(points: &[[f32; 3]]) -> Vec<u8> {
     let mut b = b"solid (binary despite the word) written by wireplan tests".to_vec();
     b.resize(80, b' ');
     b.extend(((points.len() / 3) as u32).to_le_bytes());
@@ -222,7 +225,7 @@ fn stl_binary(points: &[[f32; 3]]) -> Vec<u8> {
     b
 }
 
-fn stl_ascii(points: &[[f32; 3]]) -> String {
+pub(crate) fn stl_ascii(points: &[[f32; 3]]) -> String {
     let mut s = String::from("solid bunny\n");
     for t in points.chunks_exact(3) {
         s += "  facet normal 0 0 0\n    outer loop\n";
@@ -439,16 +442,28 @@ fn cli_info_reports_236_vertices_for_glb_3mf_and_stl() {
 // ---------------------------------------------------------------------------------
 // Bad files.
 
-/// A committed bad input: its name under tests/data/bad/, its bytes, and what its error
-/// must say besides the file name.
-struct Bad {
-    name: &'static str,
-    bytes: Vec<u8>,
-    want: &'static [&'static str],
+/// Which stage refuses a bad file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Refused {
+    /// The mesh reader (`io::read_mesh`).
+    Reader,
+    /// `WireMesh::try_new`, after the file read.
+    Mesh,
+    /// The schedule reader (`io::read_schedule`); the file may be a valid mesh.
+    Schedule,
+}
+
+/// A committed bad input: its name under tests/data/bad/, its bytes, what its error
+/// must say besides the file name, and which stage refuses it.
+pub(crate) struct Bad {
+    pub(crate) name: &'static str,
+    pub(crate) bytes: Vec<u8>,
+    pub(crate) want: &'static [&'static str],
+    pub(crate) by: Refused,
 }
 
 /// Deterministic noise (xorshift), never starting with `solid` or `glTF`.
-fn noise(n: usize, mut s: u64) -> Vec<u8> {
+pub(crate) fn noise(n: usize, mut s: u64) -> Vec<u8> {
     let mut v = Vec::with_capacity(n);
     while v.len() < n {
         s ^= s << 13;
@@ -462,7 +477,7 @@ fn noise(n: usize, mut s: u64) -> Vec<u8> {
 }
 
 /// A small valid GLB: a unit square as two triangles, u16 indices.
-fn square_glb(index_past_end: bool, with_bin: bool) -> Vec<u8> {
+pub(crate) fn square_glb(index_past_end: bool, with_bin: bool) -> Vec<u8> {
     let mut bin = Vec::new();
     for p in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]] {
         for c in p {
@@ -476,7 +491,7 @@ fn square_glb(index_past_end: bool, with_bin: bool) -> Vec<u8> {
     glb(&doc, with_bin.then_some(&bin[..]))
 }
 
-fn square_gltf_doc(uri: Option<&str>) -> Value {
+pub(crate) fn square_gltf_doc(uri: Option<&str>) -> Value {
     let mut buffer = json!({"byteLength": 60});
     if let Some(u) = uri {
         buffer["uri"] = json!(u);
@@ -495,7 +510,7 @@ fn square_gltf_doc(uri: Option<&str>) -> Value {
     })
 }
 
-const TETRA: &str = r#"<vertices><vertex x="0" y="0" z="0"/><vertex x="1" y="0" z="0"/><vertex x="0" y="1" z="0"/></vertices>"#;
+pub(crate) const TETRA: &str = r#"<vertices><vertex x="0" y="0" z="0"/><vertex x="1" y="0" z="0"/><vertex x="0" y="1" z="0"/></vertices>"#;
 
 /// Sets the uncompressed size of the model entry in its local and central headers.
 fn patch_uncompressed_size(zip: &mut [u8], size: u32) {
@@ -516,9 +531,9 @@ fn patch_uncompressed_size(zip: &mut [u8], size: u32) {
     assert_eq!(patched, 2, "local and central header of {}", String::from_utf8_lossy(name));
 }
 
-fn bad_files() -> Vec<Bad> {
+pub(crate) fn bad_files() -> Vec<Bad> {
     let mut v = Vec::new();
-    let mut add = |name: &'static str, bytes: Vec<u8>, want: &'static [&'static str]| v.push(Bad { name, bytes, want });
+    let mut add = |name: &'static str, bytes: Vec<u8>, want: &'static [&'static str]| v.push(Bad { name, bytes, want, by: Refused::Reader });
 
     // STL.
     let tri: Vec<[f32; 3]> = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
@@ -614,7 +629,210 @@ fn bad_files() -> Vec<Bad> {
     for (k, name) in ["random.obj", "random.stl", "random.3mf", "random.glb", "random.gltf", "random.json"].into_iter().enumerate() {
         add(name, noise(512, 7 + k as u64), &[]);
     }
+
+    // More reader errors: a cut 3MF package, a data URI shorter than its buffer.
+    let whole = threemf(&model(&format!(r#"<resources><object id="1"><mesh>{TETRA}<triangles><triangle v1="0" v2="1" v3="2"/></triangles></mesh></object></resources><build><item objectid="1"/></build>"#)));
+    add("3mf_truncated_zip.3mf", whole[..whole.len() * 2 / 3].to_vec(), &["zip"]);
+    let mut short = square_gltf_doc(Some(&format!("data:application/octet-stream;base64,{}", base64_encode(&[0u8; 30]))));
+    short["buffers"][0]["byteLength"] = json!(60);
+    add("gltf_buffer_too_short.gltf", serde_json::to_vec_pretty(&short).unwrap(), &["buffer 0", "declares 60 bytes but has 30"]);
+
+    // Read, then refused by WireMesh::try_new.
+    let mut add_mesh = |name: &'static str, bytes: &[u8], want: &'static [&'static str]| v.push(Bad { name, bytes: bytes.to_vec(), want, by: Refused::Mesh });
+    add_mesh("obj_nan_vertex.obj", b"v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", &["vertex 0 has a non-finite coordinate"]);
+    add_mesh("obj_overflowing_vertex.obj", b"v 0 0 0\nv 1e400 0 0\nv 0 1 0\nf 1 2 3\n", &["vertex 1 has a non-finite coordinate"]);
+    add_mesh("obj_only_degenerate_faces.obj", b"v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 0 0\nf 1 2 3\nf 1 4 2\n", &["the mesh is empty: no edges"]);
+    let point = [[1.0f32, 2.0, 3.0]; 3];
+    add_mesh("stl_facet_at_one_point.stl", &stl_binary(&point), &["the mesh is empty"]);
+
+    // Schedules: JSON.
+    let good = tetra_schedule().to_json();
+    let mut add_sched = |name: &'static str, bytes: Vec<u8>, want: &'static [&'static str]| v.push(Bad { name, bytes, want, by: Refused::Schedule });
+    let edit = |from: &str, to: &str| -> Vec<u8> {
+        assert!(good.contains(from), "{from}");
+        good.replacen(from, to, 1).into_bytes()
+    };
+    add_sched("sched_wrong_version.json", edit("\"version\": 1", "\"version\": 2"), &["not a wireplan-schedule version 1 document", "version 2"]);
+    add_sched("sched_version_past_u32.json", edit("\"version\": 1", "\"version\": 4294967297"), &["version 4294967297"]);
+    add_sched("sched_wrong_format.json", edit("\"wireplan-schedule\"", "\"wireplan-schedul\""), &["format \"wireplan-schedul\""]);
+    add_sched("sched_step_edge_out_of_range.json", edit("\"edge\": 5", "\"edge\": 9"), &["step 5 refers to edge 9, but there are only 6"]);
+    add_sched("sched_step_vertex_out_of_range.json", edit("\"to\": 3", "\"to\": 40"), &["refers to vertex 40, but there are only 4"]);
+    add_sched("sched_edge_vertex_out_of_range.json", edit("[\n    [\n      0,\n      1\n    ]", "[\n    [\n      0,\n      7\n    ]"), &["edge 0 refers to vertex 7"]);
+    add_sched("sched_face_vertex_out_of_range.json", edit("\"faces\": [\n    [\n      0", "\"faces\": [\n    [\n      12"), &["face 0 refers to vertex 12"]);
+    add_sched("sched_unprinted_out_of_range.json", edit("\"unprinted\": []", "\"unprinted\": [{\"edge\": 6, \"reason\": \"none\"}]"), &["unprinted entry 0 refers to edge 6"]);
+    add_sched("sched_nan_orientation.json", edit("\"orientation\": [\n        0.0,", "\"orientation\": [\n        \"NaN\","), &["not a schedule", "invalid type: string \"NaN\""]);
+    add_sched("sched_infinite_vertex.json", edit("\"vertices\": [\n    [\n      0.0", "\"vertices\": [\n    [\n      1e999"), &["not a schedule", "number out of range"]);
+    add_sched("sched_negative_index.json", edit("\"edge\": 5", "\"edge\": -1"), &["not a schedule", "invalid value: integer `-1`"]);
+    add_sched("sched_bad_status.json", edit("\"status\": \"complete\"", "\"status\": \"done\""), &["not a schedule", "unknown variant `done`"]);
+    add_sched("sched_missing_printer.json", edit("\"printer\": {", "\"not_the_printer\": {"), &["not a schedule", "missing field `printer`"]);
+    add_sched("sched_truncated.json", good.as_bytes()[..good.len() / 2].to_vec(), &["not a schedule", "EOF while parsing"]);
+    add_sched("sched_not_an_object.json", b"[\"wireplan-schedule\", 1]\n".to_vec(), &["format \"\", version 0"]);
+    let deep = format!("{}{}", "[".repeat(300), "]".repeat(300));
+    add_sched("sched_deep_nesting.json", edit("\"units\": \"mm\"", &format!("\"units\": \"mm\", \"deep\": {deep}")), &["not a schedule", "recursion limit exceeded"]);
+    let mut latin1 = good.clone().into_bytes();
+    latin1.splice(2..2, [0xe9u8, 0xff]);
+    add_sched("sched_not_utf8.json", latin1, &["neither UTF-8 JSON nor a 3MF package"]);
+
+    // Schedules: annotated 3MF (the lattice read back and compared with the embedded JSON).
+    let a3mf = io::write_annotated_3mf(&tetra_schedule()).unwrap();
+    let part = io::SCHEDULE_PART;
+    add_sched("a3mf_truncated.3mf", a3mf[..a3mf.len() / 2].to_vec(), &["zip"]);
+    let moved = repackage(&a3mf, |name, data| (name == part).then(|| String::from_utf8(data.to_vec()).unwrap().replacen("5.773502691896258", "6.5", 1).into_bytes()));
+    add_sched("a3mf_vertex_moved.3mf", moved, &["the beam lattice disagrees with the embedded schedule", "vertex 3"]);
+    let extra = repackage(&a3mf, |name, data| {
+        (name == "3D/3dmodel.model").then(|| String::from_utf8(data.to_vec()).unwrap().replacen("</b:beams>", r#"<b:beam v1="0" v2="3"/></b:beams>"#, 1).into_bytes())
+    });
+    add_sched("a3mf_extra_beam.3mf", extra, &["the beam lattice disagrees with the embedded schedule", "7 beams, the schedule has 6 edges"]);
+    let version = repackage(&a3mf, |name, data| (name == part).then(|| String::from_utf8(data.to_vec()).unwrap().replacen("\"version\": 1", "\"version\": 2", 1).into_bytes()));
+    add_sched("a3mf_schedule_wrong_version.3mf", version, &["zip entry Metadata/wireplan-schedule.json", "version 2"]);
+    let step = repackage(&a3mf, |name, data| (name == part).then(|| String::from_utf8(data.to_vec()).unwrap().replacen("\"edge\": 5", "\"edge\": 9", 1).into_bytes()));
+    add_sched("a3mf_schedule_step_out_of_range.3mf", step, &["zip entry Metadata/wireplan-schedule.json", "step 5 refers to edge 9"]);
+    let not_json = repackage(&a3mf, |name, _| (name == part).then(|| b"{\"format\": \"wireplan-schedule\", \"version\": 1,".to_vec()));
+    add_sched("a3mf_schedule_not_json.3mf", not_json, &["zip entry Metadata/wireplan-schedule.json", "not a schedule"]);
+    let not_utf8 = repackage(&a3mf, |name, _| (name == part).then(|| vec![0xff, 0xfe, b'{', b'}']));
+    add_sched("a3mf_schedule_not_utf8.3mf", not_utf8, &["zip entry Metadata/wireplan-schedule.json", "not UTF-8"]);
+    add_sched("a3mf_no_schedule.3mf", io::write_core_3mf(&tetra_schedule()).unwrap(), &["without an embedded wireplan schedule"]);
     v
+}
+
+/// Standard base64 (the crate's own dependency is not visible to tests).
+fn base64_encode(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::new();
+    for c in bytes.chunks(3) {
+        let n = (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
+        for k in 0..4 {
+            if k <= c.len() {
+                out.push(A[(n >> (18 - 6 * k)) as usize & 63] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+/// A tetrahedron standing on the platform, printed completely: base edges first, then
+/// the three edges up to the apex (not judged here; `check` may find collisions).
+pub(crate) fn tetra_schedule() -> Schedule {
+    let h = 3f64.sqrt();
+    let vertices = vec![[0.0, 0.0, 0.0], [20.0, 0.0, 0.0], [10.0, 10.0 * h, 0.0], [10.0, 10.0 / h, 20.0 * (2.0f64 / 3.0).sqrt()]];
+    let edges = vec![[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]];
+    let faces = vec![vec![0, 2, 1], vec![0, 1, 3], vec![1, 2, 3], vec![2, 0, 3]];
+    let mut s = Schedule::new(Status::Complete, Printer::default(), vertices, edges, faces);
+    let up = [0.0, 0.0, 1.0];
+    for (k, (edge, from, to, strip)) in [(0, 0, 1, 0), (3, 1, 2, 0), (1, 2, 0, 0), (2, 0, 3, 1), (4, 1, 3, 2), (5, 2, 3, 3)].into_iter().enumerate() {
+        let orientation = if k < 3 { up } else { [0.0, 0.6, 0.8] };
+        s.steps.push(Step { edge, from, to, orientation, strip, platform: platform_angles(orientation, 0.0) });
+    }
+    s.extra.insert("source".into(), json!("generated tetrahedron (tests/readers.rs)"));
+    s
+}
+
+/// A zip package with entries replaced by `edit(name, bytes)` where it returns `Some`.
+fn repackage(zip_bytes: &[u8], edit: impl Fn(&str, &[u8]) -> Option<Vec<u8>>) -> Vec<u8> {
+    use std::io::Read;
+    let mut z = zip::ZipArchive::new(Cursor::new(zip_bytes)).unwrap();
+    let mut entries: Vec<(String, Vec<u8>)> = Vec::new();
+    for i in 0..z.len() {
+        let mut f = z.by_index(i).unwrap();
+        let mut data = Vec::new();
+        f.read_to_end(&mut data).unwrap();
+        let name = f.name().to_string();
+        let data = edit(&name, &data).unwrap_or(data);
+        entries.push((name, data));
+    }
+    let refs: Vec<(&str, &[u8])> = entries.iter().map(|(n, d)| (n.as_str(), d.as_slice())).collect();
+    package(&refs, zip::CompressionMethod::Deflated)
+}
+
+/// The fuzz seeds in tests/data/seeds/: small good files of every format (fuzz/seed.sh
+/// copies them, with the other test data, into the corpus).
+pub(crate) fn seed_files() -> Vec<(&'static str, Vec<u8>)> {
+    let s = tetra_schedule();
+    let tris: Vec<[usize; 3]> = s.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
+    let positions: Vec<DVec3> = s.vertices.iter().map(|v| DVec3::from(*v)).collect();
+    let points = unshared(&positions, &tris);
+    let model = format!(
+        r#"{MODEL_OPEN}<resources><object id="1">{}</object><object id="2"><components><component objectid="1" transform="1 0 0 0 1 0 0 0 1 0 0 5"/></components></object></resources><build><item objectid="2" transform="2 0 0 0 2 0 0 0 2 0 0 0"/></build></model>"#,
+        mesh_xml(&positions, &tris, &[[0, 3]])
+    );
+    let uri = format!("data:application/octet-stream;base64,{}", base64_encode(&square_bin()));
+    let a3mf = io::write_annotated_3mf(&s).unwrap();
+    // The annotated target's split form: model XML, a NUL, the schedule JSON.
+    let mut split = Vec::new();
+    {
+        use std::io::Read;
+        let mut z = zip::ZipArchive::new(Cursor::new(&a3mf[..])).unwrap();
+        for name in ["3D/3dmodel.model", io::SCHEDULE_PART] {
+            z.by_name(name).unwrap().read_to_end(&mut split).unwrap();
+            split.push(0);
+        }
+        split.pop();
+    }
+    vec![
+        ("tetra.obj", b"# tetrahedron with a quad cap and a free line
+v 0 0 0
+v 20 0 0
+v 10 17.3 0
+v 10 5.8 16.3
+v 10 5.8 30
+f 1 3 2
+f 1 2 4
+f 2 3 4
+f 3 1 4
+l 4 5
+".to_vec()),
+        ("tetra.stl", stl_binary(&points)),
+        ("tetra_ascii.stl", stl_ascii(&points).into_bytes()),
+        ("square.glb", square_glb(false, true)),
+        ("square.gltf", serde_json::to_vec_pretty(&square_gltf_doc(Some(&uri))).unwrap()),
+        ("tetra.3mf", threemf(&model)),
+        ("tetra.model", model.into_bytes()),
+        ("tetra.plan.json", s.to_json().into_bytes()),
+        ("tetra.plan.3mf", a3mf),
+        ("tetra.plan.split", split),
+    ]
+}
+
+/// The square's buffer: four f32 positions and six u16 indices.
+fn square_bin() -> Vec<u8> {
+    let mut bin = Vec::new();
+    for p in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]] {
+        for c in p {
+            bin.extend(c.to_le_bytes());
+        }
+    }
+    for i in [0u16, 1, 2, 0, 2, 3] {
+        bin.extend(i.to_le_bytes());
+    }
+    bin
+}
+
+#[test]
+fn seed_files_match_generator() {
+    let dir = data("seeds");
+    let seeds = seed_files();
+    if std::env::var_os("WIREPLAN_WRITE_SEEDS").is_some() {
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, bytes) in &seeds {
+            std::fs::write(dir.join(name), bytes).unwrap();
+        }
+    }
+    for (name, bytes) in &seeds {
+        assert_eq!(&std::fs::read(dir.join(name)).unwrap_or_default(), bytes, "{name} differs from seed_files(); regenerate with WIREPLAN_WRITE_SEEDS=1");
+    }
+    // Every seed reads without error.
+    for (name, bytes) in &seeds {
+        let path = dir.join(name);
+        if name.ends_with(".plan.json") || name.ends_with(".plan.3mf") {
+            let s = io::read_schedule_bytes(bytes, &path, &ReadLimits::default()).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(s, tetra_schedule(), "{name}");
+        } else if !name.ends_with(".model") && !name.ends_with(".split") {
+            let (raw, _) = io::read_mesh_bytes(bytes, &path, &ReadLimits::default()).unwrap_or_else(|e| panic!("{e}"));
+            WireMesh::try_new(raw).unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+    }
 }
 
 #[test]
@@ -641,16 +859,30 @@ fn bad_files_match_generator() {
     }
 }
 
+/// The error a bad file gets from the stage that refuses it, with the file named as
+/// `wireplan` names it (`WireMesh::try_new` does not know the file).
+pub(crate) fn bad_error(b: &Bad) -> String {
+    let path = data("bad").join(b.name);
+    let r = std::panic::catch_unwind(|| match b.by {
+        Refused::Reader => io::read_mesh(&path, &ReadLimits::default()).err().map(|e| e.to_string()),
+        Refused::Mesh => {
+            let (raw, _) = io::read_mesh(&path, &ReadLimits::default()).unwrap_or_else(|e| panic!("{}: refused by the reader, not by the mesh: {e}", b.name));
+            WireMesh::try_new(raw).err().map(|e| format!("{}: invalid mesh: {e}", path.display()))
+        }
+        Refused::Schedule => io::read_schedule(&path).err().map(|e| e.to_string()),
+    });
+    match r {
+        Ok(Some(e)) => e,
+        Ok(None) => panic!("{}: accepted by the stage that must refuse it ({:?})", b.name, b.by),
+        Err(_) => panic!("{}: the {:?} stage panicked", b.name, b.by),
+    }
+}
+
 #[test]
 fn bad_files_are_errors_naming_file_and_place() {
     for b in bad_files() {
         let path = data("bad").join(b.name);
-        let r = std::panic::catch_unwind(|| io::read_mesh(&path, &ReadLimits::default()));
-        let e = match r {
-            Ok(Ok(_)) => panic!("{}: read without error", b.name),
-            Ok(Err(e)) => e.to_string(),
-            Err(_) => panic!("{}: the reader panicked", b.name),
-        };
+        let e = bad_error(&b);
         assert!(e.contains(&path.display().to_string()), "{}: {e}", b.name);
         for w in b.want {
             assert!(e.contains(w), "{}: wanted `{w}` in: {e}", b.name);
@@ -670,7 +902,7 @@ fn zip_bomb_is_stopped_by_the_entry_limit() {
 
 #[test]
 fn cli_info_fails_on_bad_files_naming_them() {
-    for b in bad_files() {
+    for b in bad_files().into_iter().filter(|b| b.by != Refused::Schedule) {
         let path = data("bad").join(b.name);
         let out = wireplan().arg("info").arg(&path).output().unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);

@@ -16,6 +16,11 @@
 //!   bunny, on the frame JSON samples, and on the bad inputs in tests/data/bad/ (library
 //!   errors and `wireplan info` exit codes); a mutation fuzz that no reader panics.
 //! - `recover`: recovery beyond the paper (alternative constraints, edge splitting, `--orient auto`).
+//! - `robust`: every bad file through every command (non-zero exit, the file named, no
+//!   output left), the resource limits and their flags, glTF buffers only beside the file,
+//!   Ctrl-C during the collision stage, and degenerate geometry (duplicate vertices,
+//!   zero-area and repeated faces, T-junctions, non-manifold edges, flipped faces,
+//!   components off the platform, vertices at the platform tolerance).
 //! - `schema`: `schema/schedule.v1.json`, against which every plan the tests write is validated.
 
 mod check;
@@ -26,4 +31,5 @@ mod plan;
 mod properties;
 mod readers;
 mod recover;
+mod robust;
 mod schema;

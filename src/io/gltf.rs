@@ -330,6 +330,12 @@ impl Data<'_> {
         let csize = ct.size();
         let elem = dims * csize;
         let count = usize::try_from(acc.count.0).unwrap_or(usize::MAX);
+        // Positions are vertices; indices make at most one face or edge each after the
+        // first two (strips) and three per face (lists).
+        let max_count = if want == Type::Vec3 { self.limits.max_vertices } else { self.limits.max_elements().saturating_mul(3).saturating_add(2) };
+        if count > max_count {
+            return Err(ReadError::at(self.path, loc, ReadErrorKind::TooLarge(format!("{count} elements, over the limit of {max_count} (raise it with --max-vertices)"))));
+        }
         let norm = acc.normalized;
         let mut out: Vec<f64>;
         match acc.buffer_view {

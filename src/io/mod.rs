@@ -22,7 +22,7 @@ mod threemf;
 
 pub use self::gltf::read_gltf;
 pub use frame::read_frame;
-pub use obj::{obj_text, read_obj};
+pub use obj::{obj_text, read_obj, read_obj_limited};
 pub use stl::read_stl;
 pub use annotated3mf::{read_annotated_3mf, write_annotated_3mf, write_core_3mf, ThreeMfWriteError, SCHEDULE_PART, SCHEDULE_REL, WP_NS};
 pub use gcode::{write_gcode, GcodeError};
@@ -75,6 +75,8 @@ pub struct ReadLimits {
     pub max_entry_bytes: u64,
     /// Most vertices a mesh may have.
     pub max_vertices: usize,
+    /// Most edges a mesh may have after welding (each is a node of the collision graph).
+    pub max_edges: usize,
     /// Deepest XML nesting accepted.
     pub max_xml_depth: usize,
 }
@@ -86,11 +88,22 @@ impl ReadLimits {
     pub fn max_elements(&self) -> usize {
         self.max_vertices.saturating_mul(8)
     }
+
+    /// Refuses a welded mesh of `edges` edges over `max_edges`, naming `path`.
+    ///
+    /// # Errors
+    /// [`ReadErrorKind::TooLarge`] over the limit.
+    pub fn check_edges(&self, edges: usize, path: &Path) -> Result<(), ReadError> {
+        if edges > self.max_edges {
+            return Err(ReadError::new(path, ReadErrorKind::TooLarge(format!("{edges} edges, over the limit of {} (raise it with --max-edges)", self.max_edges))));
+        }
+        Ok(())
+    }
 }
 
 impl Default for ReadLimits {
     fn default() -> ReadLimits {
-        ReadLimits { max_file_bytes: 512 << 20, max_entry_bytes: 1 << 30, max_vertices: 5_000_000, max_xml_depth: 64 }
+        ReadLimits { max_file_bytes: 512 << 20, max_entry_bytes: 1 << 30, max_vertices: 5_000_000, max_edges: 15_000_000, max_xml_depth: 64 }
     }
 }
 
@@ -222,7 +235,7 @@ pub fn read_mesh(path: &Path, limits: &ReadLimits) -> Result<(RawMesh, Format), 
 pub fn read_mesh_bytes(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result<(RawMesh, Format), ReadError> {
     let format = detect_format(path, bytes).ok_or_else(|| ReadError::new(path, ReadErrorKind::UnknownFormat))?;
     let raw = match format {
-        Format::Obj => read_obj(bytes, path)?,
+        Format::Obj => read_obj_limited(bytes, path, limits)?,
         Format::Gltf => read_gltf(bytes, path, limits)?,
         Format::ThreeMf => read_3mf(bytes, path, limits)?,
         Format::Stl => read_stl(bytes, path, limits)?,

@@ -6,19 +6,28 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use super::{ReadError, ReadErrorKind};
+use super::{ReadError, ReadErrorKind, ReadLimits};
 use crate::mesh::RawMesh;
+
+/// Reads an OBJ document from memory, within the default [`ReadLimits`].
+///
+/// # Errors
+/// As [`read_obj_limited`].
+pub fn read_obj(bytes: &[u8], path: &Path) -> Result<RawMesh, ReadError> {
+    read_obj_limited(bytes, path, &ReadLimits::default())
+}
 
 /// Reads an OBJ document from memory.
 ///
 /// # Errors
-/// Unparsable numbers, face or line indices past the end, nothing to read.
-pub fn read_obj(bytes: &[u8], path: &Path) -> Result<RawMesh, ReadError> {
+/// Unparsable numbers, face or line indices past the end, nothing to read, more vertices
+/// than `limits.max_vertices` or more faces and lines than `limits.max_elements()`.
+pub fn read_obj_limited(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result<RawMesh, ReadError> {
     let text = std::str::from_utf8(bytes)
         .map_err(|e| ReadError::new(path, ReadErrorKind::Syntax(format!("not UTF-8 text (byte {})", e.valid_up_to()))))?;
     // Our own pass first: it knows line numbers, which tobj does not report, and it
     // collects `l` elements, which tobj drops.
-    let scan = scan(text, path)?;
+    let scan = scan(text, path, limits)?;
     let opts = tobj::LoadOptions { triangulate: false, single_index: false, ignore_points: true, ignore_lines: true, ..Default::default() };
     let mut reader = BufReader::new(bytes);
     let (models, _) = tobj::load_obj_buf(&mut reader, &opts, |_| Ok(Default::default()))
@@ -56,7 +65,7 @@ struct Scan {
 }
 
 /// Checks `v`, `f` and `l` lines with their line numbers; returns vertices and segments.
-fn scan(text: &str, path: &Path) -> Result<Scan, ReadError> {
+fn scan(text: &str, path: &Path, limits: &ReadLimits) -> Result<Scan, ReadError> {
     let mut vertices = Vec::new();
     let mut lines = Vec::new();
     let mut pending: Vec<(usize, Vec<i64>, &'static str)> = Vec::new();
@@ -73,6 +82,13 @@ fn scan(text: &str, path: &Path) -> Result<Scan, ReadError> {
                     *slot = tok.parse().map_err(|_| at(format!("`{tok}` is not a number")))?;
                 }
                 vertices.push(DVec3::from(c));
+                if vertices.len() > limits.max_vertices {
+                    return Err(ReadError::at(
+                        path,
+                        format!("line {lineno}"),
+                        ReadErrorKind::TooLarge(format!("more than {} vertices (raise it with --max-vertices)", limits.max_vertices)),
+                    ));
+                }
             }
             Some(kind @ ("f" | "l")) => {
                 let mut idx = Vec::new();
@@ -91,6 +107,13 @@ fn scan(text: &str, path: &Path) -> Result<Scan, ReadError> {
                     return Err(at(format!("`{kind}` needs at least {need} vertices, has {}", idx.len())));
                 }
                 pending.push((lineno, idx, if kind == "f" { "face" } else { "line" }));
+                if pending.len() > limits.max_elements() {
+                    return Err(ReadError::at(
+                        path,
+                        format!("line {lineno}"),
+                        ReadErrorKind::TooLarge(format!("more than {} faces and lines (raise --max-vertices)", limits.max_elements())),
+                    ));
+                }
             }
             _ => {}
         }
