@@ -549,7 +549,6 @@ fn plan_cmd(
         Some(p) => p,
         None => {
             let stem = Path::new(l.name.trim_start_matches("bundled:")).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
-            std::fs::create_dir_all("out").context("cannot create the output folder out/")?;
             PathBuf::from("out").join(format!("{stem}.plan.json"))
         }
     };
@@ -574,6 +573,10 @@ fn plan_cmd(
     sched.extra.insert("source".into(), json!(l.name));
     sched.extra.insert("placement".into(), serde_json::to_value(&rec.placement)?);
     sched.extra.insert("warnings".into(), serde_json::to_value(&l.warnings)?);
+    if out.starts_with("out") {
+        // The default folder, made only now that there is something to write.
+        std::fs::create_dir_all("out").context("cannot create the output folder out/")?;
+    }
     io::write_atomic(&out, sched.to_json().as_bytes())?;
     write_outputs(&sched, outputs, input.quiet)?;
     if !input.quiet {

@@ -505,7 +505,7 @@ fn cells_on_segment(p: DVec3, q: DVec3, cell: f64, key: &impl Fn(DVec3) -> [i64;
         } else {
             2
         };
-        if !(t_max[k] <= 1.0) {
+        if t_max[k] > 1.0 || t_max[k].is_nan() {
             break;
         }
         c[k] = c[k].saturating_add(step[k]);

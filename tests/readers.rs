@@ -449,6 +449,8 @@ pub(crate) enum Refused {
     Reader,
     /// `WireMesh::try_new`, after the file read.
     Mesh,
+    /// Placement (`wireplan::place` as `wireplan` runs it, without `--height`).
+    Place,
     /// The schedule reader (`io::read_schedule`); the file may be a valid mesh.
     Schedule,
 }
@@ -615,6 +617,8 @@ pub(crate) fn bad_files() -> Vec<Bad> {
         )
         .into_bytes()
     };
+    v.push(Bad { name: "frame_extent_overflows.json", bytes: frame(r#"{"end_node_ids": [0, 1]}"#, "1e200"), want: &["too large to measure"], by: Refused::Mesh });
+    let mut add = |name: &'static str, bytes: Vec<u8>, want: &'static [&'static str]| v.push(Bad { name, bytes, want, by: Refused::Reader });
     add(
         "frame_missing_node.json",
         frame(r#"{"end_node_ids": [0, 1]}, {"end_node_ids": [1, 2]}, {"end_node_ids": [2, 17]}"#, "10"),
@@ -644,6 +648,12 @@ pub(crate) fn bad_files() -> Vec<Bad> {
     add_mesh("obj_only_degenerate_faces.obj", b"v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 0 0\nf 1 2 3\nf 1 4 2\n", &["the mesh is empty: no edges"]);
     let point = [[1.0f32, 2.0, 3.0]; 3];
     add_mesh("stl_facet_at_one_point.stl", &stl_binary(&point), &["the mesh is empty"]);
+    v.push(Bad {
+        name: "obj_kilometres_wide.obj",
+        bytes: b"v 0 0 0\nv 2e7 0 0\nv 0 1e7 0\nf 1 2 3\n".to_vec(),
+        want: &["the placed model measures 20000000 x 0 x 10000000 mm, more than 1000000 mm along an axis"],
+        by: Refused::Place,
+    });
 
     // Schedules: JSON.
     let good = tetra_schedule().to_json();
@@ -868,6 +878,13 @@ pub(crate) fn bad_error(b: &Bad) -> String {
         Refused::Mesh => {
             let (raw, _) = io::read_mesh(&path, &ReadLimits::default()).unwrap_or_else(|e| panic!("{}: refused by the reader, not by the mesh: {e}", b.name));
             WireMesh::try_new(raw).err().map(|e| format!("{}: invalid mesh: {e}", path.display()))
+        }
+        Refused::Place => {
+            let (raw, format) = io::read_mesh(&path, &ReadLimits::default()).unwrap_or_else(|e| panic!("{}: refused by the reader: {e}", b.name));
+            let unit_mm = raw.unit_mm.unwrap_or(1.0);
+            let (m, _) = WireMesh::try_new(raw).unwrap_or_else(|e| panic!("{}: refused by the mesh: {e}", b.name));
+            let opts = wireplan::PlaceOptions { up: format.default_up(), extra_rotation: glam::DMat3::IDENTITY, unit_mm, height_mm: None };
+            wireplan::place(&m, &opts).err().map(|e| format!("{}: cannot place the model: {e}", path.display()))
         }
         Refused::Schedule => io::read_schedule(&path).err().map(|e| e.to_string()),
     });

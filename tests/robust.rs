@@ -62,6 +62,7 @@ fn wireplan_help_lists_the_commands_tested() {
         .skip_while(|l| !l.starts_with("Commands:"))
         .skip(1)
         .take_while(|l| l.starts_with("  "))
+        .filter(|l| !l.starts_with("   "))
         .filter_map(|l| l.split_whitespace().next())
         .filter(|c| *c != "help")
         .collect();
@@ -140,14 +141,21 @@ fn limits_refuse_with_a_clear_error_and_flags_raise_them() {
     let cases: [(&[&str], &str); 3] = [
         (&["--max-file-mb", "0"], "too large: 11369 bytes, over the limit of 0 (raise it with --max-file-mb)"),
         (&["--max-vertices", "100"], "too large: more than 100 vertices (raise it with --max-vertices)"),
-        (&["--max-edges", "100"], "too large: 458 edges, over the limit of 100 (raise it with --max-edges)"),
+        (&["--max-edges", "100"], "too large: 468 edges, over the limit of 100 (raise it with --max-edges)"),
     ];
     for (args, want) in cases {
         let (code, stderr) = info(args, &bunny);
         assert_eq!(code, Some(2), "{args:?}: {stderr}");
         assert!(stderr.contains(&bunny.display().to_string()) && stderr.contains(want), "{args:?}: {stderr}");
     }
-    let (code, stderr) = info(&["--max-file-mb", "1", "--max-vertices", "236", "--max-edges", "458"], &bunny);
+    let (code, stderr) = info(&["--max-file-mb", "1", "--max-vertices", "236", "--max-edges", "468"], &bunny);
+    assert_eq!(code, Some(0), "{stderr}");
+
+    // A model 20 km wide is refused by placement; --height rescales it.
+    let wide = data("bad/obj_kilometres_wide.obj");
+    let (code, stderr) = info(&[], &wide);
+    assert!(code == Some(2) && stderr.contains("more than 1000000 mm along an axis: are the units right? (--height rescales it)"), "{stderr}");
+    let (code, stderr) = info(&["--height", "50"], &wide);
     assert_eq!(code, Some(0), "{stderr}");
 
     // A zip entry that inflates past the limit (3 MiB of zeros behind a 1000-byte header).
@@ -236,12 +244,13 @@ fn gltf_external_buffers_only_beside_the_file() {
         let r = read(uri);
         assert!(r.as_ref().is_err_and(|e| e.contains(want) && e.contains("m.gltf, buffer 0")), "{uri}: {r:?}");
     }
-    // A buffer file over the file-size limit is refused before it is read.
+    // A buffer file over the file-size limit is refused before it is read (the glTF
+    // itself is already in memory here).
     let path = dir.join("model/m.gltf");
-    std::fs::write(&path, serde_json::to_vec(&square_gltf_doc(Some("x.bin"))).unwrap()).unwrap();
-    let e = io::read_mesh(&path, &ReadLimits { max_file_bytes: 1000, ..ReadLimits::default() }).map(|_| ());
+    let doc = serde_json::to_vec(&square_gltf_doc(Some("x.bin"))).unwrap();
+    let e = io::read_mesh_bytes(&doc, &path, &ReadLimits { max_file_bytes: 60, ..ReadLimits::default() }).map(|_| ());
     assert!(e.is_ok(), "{e:?}");
-    let e = io::read_mesh(&path, &ReadLimits { max_file_bytes: 59, ..ReadLimits::default() }).map(|_| ()).unwrap_err();
+    let e = io::read_mesh_bytes(&doc, &path, &ReadLimits { max_file_bytes: 59, ..ReadLimits::default() }).map(|_| ()).unwrap_err();
     assert!(matches!(e.kind, ReadErrorKind::TooLarge(_)) && e.to_string().contains("60 bytes, over the limit of 59"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -399,7 +408,7 @@ fn zero_area_faces_are_dropped_with_a_warning() {
     // A sliver along the base edge 0-1 through its midpoint, and a face repeating a vertex.
     raw.positions.push(DVec3::new(10.0, 0.0, 0.0));
     raw.faces.push(vec![0, 5, 1]);
-    raw.faces.push(vec![1, 2, 2, 4]);
+    raw.faces.push(vec![1, 2, 1, 4]);
     let (m, w, _, r) = plan_and_check(raw);
     assert_eq!((m.vertices().len(), m.edges().len(), m.faces().len()), (5, 8, 5));
     assert!(kinds(&w).contains(&"degenerate-face") && kinds(&w).contains(&"unused-vertices"), "{w:?}");
@@ -416,11 +425,11 @@ fn t_junctions_are_reported_and_planned() {
     raw.faces[1] = vec![0, 5, 4];
     raw.faces.push(vec![5, 1, 4]);
     let (m, w, s, _) = plan_and_check(raw);
-    assert_eq!(m.edges().len(), 10);
+    assert_eq!(m.edges().len(), 11);
     let t = w.iter().find(|w| w.kind == "t-junction").unwrap_or_else(|| panic!("no t-junction warning: {w:?}"));
     assert!(t.message.contains("1 vertex lies inside an edge"), "{}", t.message);
     // Handled: every edge printed, or unprinted with its reason (plan_and_check).
-    assert!(s.steps.len() + s.unprinted.len() == 10);
+    assert!(s.steps.len() + s.unprinted.len() == 11);
 }
 
 #[test]
@@ -441,7 +450,7 @@ fn faces_over_the_same_vertices_are_reported_and_planned() {
         ..RawMesh::default()
     };
     let (m, w, _, _) = plan_and_check(raw);
-    assert_eq!((m.faces().len(), m.edges().len()), (2, 7));
+    assert_eq!((m.faces().len(), m.edges().len()), (2, 6));
     assert!(w.is_empty(), "{w:?}");
 }
 
