@@ -554,3 +554,40 @@ fn vertices_exactly_at_the_platform_tolerance() {
     assert!(r.violations.iter().any(|v| v.kind == wireplan::ViolationKind::Unsupported && v.edge == Some(off)), "{:?}", r.violations);
     assert_eq!(r.unsupported, 1);
 }
+
+mod soups {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        // More cases: WIREPLAN_SOUP_CASES=1000.
+        #![proptest_config(ProptestConfig {
+            cases: std::env::var("WIREPLAN_SOUP_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(40),
+            failure_persistence: None,
+            ..ProptestConfig::default()
+        })]
+
+        /// Polygon and line soups on a coarse integer grid (coincident, collinear and
+        /// T-junction points are common) either fail validation or plan, and `check`
+        /// accepts the plan with every edge printed or unprinted with a reason.
+        #[test]
+        fn random_soups_are_refused_or_planned_and_checked(
+            points in prop::collection::vec((0..5i32, 0..5i32, 0..4i32), 3..9),
+            faces in prop::collection::vec(prop::collection::vec(0usize..9, 3..5), 0..5),
+            lines in prop::collection::vec((0usize..9, 0usize..9), 0..5),
+        ) {
+            let n = points.len();
+            let raw = RawMesh {
+                positions: points.iter().map(|&(x, y, z)| DVec3::new(f64::from(x), f64::from(y), f64::from(z)) * 6.0).collect(),
+                faces: faces.iter().map(|f| f.iter().map(|&v| v % n).collect()).collect(),
+                lines: lines.iter().map(|&(a, b)| [a % n, b % n]).collect(),
+                ..RawMesh::default()
+            };
+            let Ok((m, _)) = WireMesh::try_new(raw) else { return Ok(()) };
+            let rec = plan_recovering(&m, &place_opts(), &Printer::default(), &PlanOptions::default(), &RecoverOptions::default(), &CollideOptions::default()).unwrap();
+            let report = check_schedule(&rec.schedule);
+            prop_assert!(report.valid, "{:?}", report.violations);
+            prop_assert!(rec.schedule.unprinted.iter().all(|u| !u.reason.is_empty()));
+        }
+    }
+}
