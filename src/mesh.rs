@@ -171,7 +171,11 @@ impl WireMesh {
         if repeated > 0 {
             warnings.push(Warning {
                 kind: "duplicate-face",
-                message: format!("{repeated} faces repeat the vertices of an earlier face (listed twice or back to back); their edges are printed once"),
+                message: if repeated == 1 {
+                    "1 face repeats the vertices of an earlier face (listed twice or back to back); their edges are printed once".to_string()
+                } else {
+                    format!("{repeated} faces repeat the vertices of an earlier face (listed twice or back to back); their edges are printed once")
+                },
             });
         }
 
