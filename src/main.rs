@@ -361,6 +361,17 @@ fn load(input: &InputArgs) -> Result<Loaded> {
     };
     let unplaced = mesh;
     let (mesh, placement) = place(&unplaced, &opts).with_context(|| format!("{name}: cannot place the model"))?;
+    let mut warnings = warnings;
+    let above = wireplan::place::grounded_above_platform(&mesh, printer.platform_tolerance_mm);
+    if let Some(&v) = above.first() {
+        let which = if above.len() == 1 { "1 vertex marked grounded lies".to_string() } else { format!("{} vertices marked grounded lie", above.len()) };
+        let message = format!(
+            "{which} more than {} mm above the platform once placed (vertex {v} at z = {:.3} mm): not treated as resting on it",
+            printer.platform_tolerance_mm,
+            mesh.vertices()[v].z
+        );
+        warnings.push(wireplan::Warning { kind: "grounded-above-platform", message });
+    }
     Ok(Loaded { name, format, unplaced, place_opts: opts, mesh, placement, printer, warnings })
 }
 

@@ -164,10 +164,18 @@ pub fn place(mesh: &WireMesh, opts: &PlaceOptions) -> Result<(WireMesh, Placemen
     Ok((placed, Placement { up: opts.up, rotation: r, scale, translation: t.to_array(), size_mm: size.to_array() }))
 }
 
-/// Vertices that rest on the platform: within `tolerance_mm` of z = 0, or grounded by
-/// the source.
+/// Vertices that rest on the platform: within `tolerance_mm` of z = 0 — the rule `check`
+/// applies. A vertex the source marks as grounded (frame JSON `is_grounded`) that the
+/// placement leaves higher does not rest on it: a strand from it would start in mid-air
+/// ([`grounded_above_platform`] lists those, for a warning).
 pub fn platform_vertices(mesh: &WireMesh, tolerance_mm: f64) -> Vec<bool> {
-    (0..mesh.vertices().len()).map(|v: VertexId| mesh.vertices()[v].z <= tolerance_mm || mesh.is_grounded(v)).collect()
+    mesh.vertices().iter().map(|p| p.z <= tolerance_mm).collect()
+}
+
+/// Vertices the source marks as grounded that lie more than `tolerance_mm` above the
+/// platform once placed.
+pub fn grounded_above_platform(mesh: &WireMesh, tolerance_mm: f64) -> Vec<VertexId> {
+    (0..mesh.vertices().len()).filter(|&v| mesh.is_grounded(v) && mesh.vertices()[v].z > tolerance_mm).collect()
 }
 
 #[cfg(test)]

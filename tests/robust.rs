@@ -591,3 +591,59 @@ mod soups {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------
+// Fuzz regressions (tests/data/fuzz/).
+
+#[test]
+fn fuzz_regressions_pass_their_target() {
+    let dir = data("fuzz");
+    let mut seen = 0;
+    for name in files_in(&dir).into_iter().filter(|n| n != "README.md") {
+        seen += 1;
+        let path = dir.join(&name);
+        assert!(name.starts_with("read_frame-") || name.starts_with("read_obj-") || name.starts_with("read_stl-") || name.starts_with("read_gltf-") || name.starts_with("read_3mf-"), "{name}: unknown target");
+        // As the mesh targets run it (fuzz/src/lib.rs).
+        let (raw, format) = io::read_mesh(&path, &ReadLimits::default()).unwrap();
+        let unit_mm = raw.unit_mm.unwrap_or(1.0);
+        let (m, _) = WireMesh::try_new(raw).unwrap();
+        let opts = PlaceOptions { up: format.default_up(), extra_rotation: DMat3::IDENTITY, unit_mm, height_mm: Some(40.0) };
+        let (placed, _) = wireplan::place(&m, &opts).unwrap();
+        let printer = Printer::default();
+        let dirs = printer.orientations();
+        let graph = wireplan::collide::collide(&placed, &printer, &dirs, &Default::default()).unwrap();
+        let s = wireplan::plan::plan(&placed, &printer, &dirs, &graph, &Default::default());
+        let report = check_schedule(&s);
+        assert!(report.valid, "{name}: {:?}", report.violations);
+        // And through the CLI.
+        let out = temp_dir(&format!("robust-fuzz-{seen}"));
+        let plan = out.join("p.json");
+        let r = wireplan().args(["plan", "-q", "--height", "40"]).arg(&path).arg("-o").arg(&plan).output().unwrap();
+        assert!(matches!(r.status.code(), Some(0 | 3)), "{name}: {}", String::from_utf8_lossy(&r.stderr));
+        let r = wireplan().arg("check").arg(&plan).output().unwrap();
+        assert_eq!(r.status.code(), Some(0), "{name}: {}", String::from_utf8_lossy(&r.stdout));
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    assert!(seen >= 1);
+}
+
+#[test]
+fn grounded_vertices_above_the_platform_are_not_platform_vertices() {
+    let path = data("fuzz/read_frame-grounded-above-platform.json");
+    let out = wireplan().args(["info", "--json", "--height", "40"]).arg(&path).output().unwrap();
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["platform_vertices"], 1, "{v}");
+    let w = v["warnings"].as_array().unwrap();
+    assert!(
+        w.iter().any(|w| w["kind"] == "grounded-above-platform" && w["message"].as_str().unwrap().starts_with("1 vertex marked grounded lies more than 0.1 mm above the platform")),
+        "{w:?}"
+    );
+    // The shared Klein bottle has a grounded node 0.101 mm up: its plan now passes check.
+    let dir = temp_dir("robust-klein");
+    let plan = dir.join("k.json");
+    let r = wireplan().args(["plan", "-q"]).arg(data("frames/klein_bottle.json")).arg("-o").arg(&plan).output().unwrap();
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    let r = wireplan().arg("check").arg(&plan).output().unwrap();
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stdout));
+    let _ = std::fs::remove_dir_all(&dir);
+}
