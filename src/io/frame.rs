@@ -1,5 +1,6 @@
 //! Reader for the spatial-extrusion frame JSON of Choreo and pb-construction: nodes
-//! become vertices, elements become free edges, `is_grounded` marks plate vertices. No
+//! become vertices, elements become free edges, `is_grounded` marks plate vertices (kept as
+//! read; a grounded node the placement leaves above the platform is only warned about). No
 //! faces; the robot base frame, materials and layers are not read.
 
 use std::collections::HashMap;
