@@ -184,3 +184,19 @@ fn same_input_gives_byte_identical_json() {
     assert_eq!(s.edges.len(), 468);
 }
 
+
+#[test]
+fn every_frame_plans_complete_at_its_own_size() {
+    let p = Printer::default();
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/frames");
+    let mut names: Vec<_> = std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json")).collect();
+    names.sort();
+    assert_eq!(names.len(), 6);
+    for path in names {
+        let (raw, format) = wireplan::io::read_mesh(&path, &Default::default()).unwrap();
+        assert_eq!(format, wireplan::io::Format::Frame);
+        let s = plan_raw(raw, UpAxis::PosZ, None, &p);
+        assert_eq!(s.status, Status::Complete, "{}: {:?}", path.display(), s.unprinted.first());
+        assert_sound(&s, &path.file_stem().unwrap().to_string_lossy());
+    }
+}
