@@ -339,6 +339,13 @@ fn load(input: &InputArgs) -> Result<Loaded> {
     };
     let unplaced = mesh;
     let (mesh, placement) = place(&unplaced, &opts).with_context(|| format!("{name}: cannot place the model"))?;
+    let mut warnings = warnings;
+    if placement.grounded_snapped.0 > 0 {
+        warnings.push(wireplan::Warning {
+            kind: "grounded-snapped",
+            message: format!("{} grounded vertices put onto the platform (lifted by up to {:.3} mm)", placement.grounded_snapped.0, placement.grounded_snapped.1),
+        });
+    }
     Ok(Loaded { name, format, unplaced, place_opts: opts, mesh, placement, printer, warnings })
 }
 

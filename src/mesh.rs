@@ -249,6 +249,15 @@ impl WireMesh {
         m
     }
 
+    /// The same connectivity with vertex `v` moved to `f(v, position)`.
+    pub fn map_vertices_indexed(&self, f: impl Fn(VertexId, DVec3) -> DVec3) -> WireMesh {
+        let mut m = self.clone();
+        for (v, p) in m.vertices.iter_mut().enumerate() {
+            *p = f(v, *p);
+        }
+        m
+    }
+
     /// Builds a mesh from parts that are already welded and valid (the schedule reader,
     /// generated meshes). Runs the same checks as [`WireMesh::try_new`].
     ///

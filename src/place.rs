@@ -106,6 +106,9 @@ pub struct Placement {
     pub translation: [f64; 3],
     /// Size of the placed model, mm.
     pub size_mm: [f64; 3],
+    /// Vertices the source marks as grounded that were lifted above the platform and were
+    /// put onto it (z = 0), and the largest such lift, mm.
+    pub grounded_snapped: (usize, f64),
 }
 
 /// Why a mesh could not be placed.
@@ -144,16 +147,22 @@ pub fn place(mesh: &WireMesh, opts: &PlaceOptions) -> Result<(WireMesh, Placemen
     };
     let centre = DVec3::new(0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y), lo.z) * scale;
     let t = -centre;
-    let placed = mesh.map_vertices(|p| {
+    let mut placed = mesh.map_vertices(|p| {
         let mut q = rot * p * scale + t;
         if q.z.abs() < 1e-12 {
             q.z = 0.0;
         }
         q
     });
+    // Grounded vertices rest on the build plate by the source's word: put them there.
+    let lifts: Vec<(usize, f64)> = (0..placed.vertices().len()).filter(|&v| placed.is_grounded(v) && placed.vertices()[v].z > 0.0).map(|v| (v, placed.vertices()[v].z)).collect();
+    let grounded_snapped = (lifts.len(), lifts.iter().map(|l| l.1).fold(0.0, f64::max));
+    if !lifts.is_empty() {
+        placed = placed.map_vertices_indexed(|v, p| if placed.is_grounded(v) { glam::DVec3::new(p.x, p.y, 0.0) } else { p });
+    }
     let size = (hi - lo) * scale;
     let r = rot.transpose().to_cols_array_2d(); // rows of rot
-    Ok((placed, Placement { up: opts.up, rotation: r, scale, translation: t.to_array(), size_mm: size.to_array() }))
+    Ok((placed, Placement { up: opts.up, rotation: r, scale, translation: t.to_array(), size_mm: size.to_array(), grounded_snapped }))
 }
 
 /// Vertices that rest on the platform: within `tolerance_mm` of z = 0, or grounded by
