@@ -195,7 +195,9 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
 
     struct NodeOut {
-        arcs: Vec<(u32, Vec<u64>)>,
+        /// Arc targets, ascending, and their R_c words back to back (no allocation per arc).
+        targets: Vec<u32>,
+        bits: Vec<u64>,
         self_bits: Vec<u64>,
         platform: Vec<u64>,
         pairs: u64,
@@ -210,7 +212,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                 return None;
             }
             let (a0, a1) = mesh.segment(a);
-            let mut out = NodeOut { arcs: Vec::new(), self_bits: vec![0; 2 * words], platform: vec![0; words], pairs: 0, tests: 0, kernels: 0 };
+            let mut out = NodeOut { targets: Vec::new(), bits: Vec::new(), self_bits: vec![0; 2 * words], platform: vec![0; words], pairs: 0, tests: 0, kernels: 0 };
             // Self and platform sets.
             let low = a0.z.min(a1.z);
             for (k, f) in frames.iter().enumerate() {
@@ -300,7 +302,8 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                                 index.within(cone.axis, limit).for_each(&mut test);
                             }
                             if any {
-                                out.arcs.push((b as u32, bits.clone()));
+                                out.targets.push(b as u32);
+                                out.bits.extend_from_slice(&bits);
                             }
                             continue;
                         }
@@ -347,7 +350,8 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                     }
                 }
                 if any {
-                    out.arcs.push((b as u32, bits.clone()));
+                    out.targets.push(b as u32);
+                    out.bits.extend_from_slice(&bits);
                 }
             }
             let c = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -365,7 +369,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     }
     let per_node: Vec<NodeOut> = per_node.into_iter().flatten().collect();
 
-    let total_arcs: usize = per_node.iter().map(|o| o.arcs.len()).sum();
+    let total_arcs: usize = per_node.iter().map(|o| o.targets.len()).sum();
     let mut out_start = Vec::with_capacity(n + 1);
     let mut arc_source = Vec::with_capacity(total_arcs);
     let mut arc_target = Vec::with_capacity(total_arcs);
@@ -375,11 +379,11 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     let (mut pairs, mut tests, mut kernels) = (0u64, 0u64, 0u64);
     out_start.push(0u32);
     for (a, o) in per_node.into_iter().enumerate() {
-        for (b, bits) in o.arcs {
-            arc_source.push(a as u32);
-            arc_target.push(b);
-            arc_bits.extend_from_slice(&bits);
-        }
+        // Consumed node by node, so the per-node buffers are freed as the flat arrays
+        // (sized exactly up front) fill.
+        arc_source.extend(std::iter::repeat_n(a as u32, o.targets.len()));
+        arc_target.extend_from_slice(&o.targets);
+        arc_bits.extend_from_slice(&o.bits);
         out_start.push(arc_target.len() as u32);
         self_bits.extend_from_slice(&o.self_bits);
         platform_bits.extend_from_slice(&o.platform);
