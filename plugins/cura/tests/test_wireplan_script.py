@@ -63,25 +63,17 @@ def cura_slice(stl, out, *settings):
 def cura_chunks(text):
     """The G-code as the list Cura's backend hands post-processing scripts: the header
     comments (;FLAVOR ... ;Generated with), the start G-code (up to ;LAYER:0), one chunk
-    per ;LAYER:, and the end G-code (after the last layer's ;TIME_ELAPSED:, or, in
-    WirePrint output, which has none, from the machine's end G-code on)."""
+    per ;LAYER:, and the end G-code (after the last layer's ;TIME_ELAPSED:)."""
     lines = text.splitlines(keepends=True)
     gen = next(i for i, l in enumerate(lines) if l.startswith(";Generated with"))
     header, rest = "".join(lines[:gen + 1]), "".join(lines[gen + 1:])
     parts = re.split(r"(?m)^(?=;LAYER:\d)", rest)
     start, layers = parts[0], parts[1:]
     last = layers[-1]
-    elapsed = [m.end() for m in re.finditer(r"(?m)^;TIME_ELAPSED:.*\n", last)]
-    cut = elapsed[-1] if elapsed else last.index(machine_end_gcode())
+    cut = [m.end() for m in re.finditer(r"(?m)^;TIME_ELAPSED:.*\n", last)][-1]
     layers[-1], end = last[:cut], last[cut:]
     assert header.startswith(";FLAVOR:") and "M109" in start and layers[-1] and end
     return [header, start] + layers + [end]
-
-
-def machine_end_gcode():
-    with open(fdmprinter()) as f:
-        settings = json.load(f)["settings"]["machine_settings"]["children"]
-    return settings["machine_end_gcode"]["default_value"]
 
 
 def words(line):
@@ -162,7 +154,12 @@ def cli_plan(wireplan, work, name, *args):
 # Tests.
 
 def test_cura_loads_the_script_and_its_settings(post_processing):
+    import sys
+    from PostProcessingPlugin.Script import Script
     assert SCRIPT_KEY in post_processing.loadedScriptList
+    module = sys.modules[SCRIPT_KEY]  # where loadScripts() registers it
+    assert module.__name__ == "PostProcessingPlugin.PostProcessingPlugin." + SCRIPT_KEY
+    assert issubclass(getattr(module, SCRIPT_KEY), Script)
     assert post_processing.getScriptLabelByKey(SCRIPT_KEY) == "Wireplan (5-axis wireframe)"
     while post_processing.scriptList:
         post_processing.removeScriptByIndex(0)
@@ -268,9 +265,40 @@ def test_replace_mode_plans_the_mesh_of_curas_scene(post_processing, cura_app, w
     assert any(l.startswith("G0 B") and " C" in l for l in body.splitlines())
 
 
-def test_append_mode_adds_wireplans_figures_beside_curas_wireprint(post_processing, cura_app, box, wireplan, work):
+@pytest.fixture(scope="session")
+def wireprint(box, work):
+    """CuraEngine's WirePrint G-code for the box (no ;LAYER_COUNT; one ;TIME_ELAPSED, at
+    the end of the last layer)."""
     stl, _ = box
-    data = cura_chunks(cura_slice(stl, work / "box-wireprint.gcode", "wireframe_enabled=true", "wireframe_height=6"))
+    return cura_chunks(cura_slice(stl, work / "box-wireprint.gcode", "wireframe_enabled=true", "wireframe_height=6"))
+
+
+def test_replace_mode_on_curas_wireprint_gcode(post_processing, cura_app, box, wireprint, wireplan):
+    stl, _ = box
+    data = wireprint
+    assert all(";LAYER_COUNT:" not in chunk for chunk in data)
+    out = run_script(post_processing, cura_app, data, wireplan_path=wireplan, model_path=str(stl))
+    assert ";WIREPLAN ERROR" not in "".join(out)
+    assert out[0] == data[0] + ";POSTPROCESSED\n"
+    assert out[1].startswith(data[1]) and out[-1].endswith(data[-1])
+    assert all(chunk.startswith(";LAYER:") for chunk in out[2:-1])
+    body = "".join(out[2:-1])
+    steps = int(re.search(r"; steps: (\d+)", out[1]).group(1))
+    assert len(extruding_moves(body)) == steps > 0
+    assert ";TYPE:" not in body
+
+
+def test_without_time_elapsed_the_end_is_the_chunk_after_the_last_layer(post_processing, cura_app, box, wireplan):
+    stl, data = box
+    data = [re.sub(r"(?m)^;TIME_ELAPSED:.*\n", "", chunk) for chunk in data]
+    out = run_script(post_processing, cura_app, data, wireplan_path=wireplan, model_path=str(stl))
+    assert ";WIREPLAN ERROR" not in "".join(out)
+    assert out[-1].endswith("\n" + data[-1]) and ";TYPE:" not in "".join(out)
+
+
+def test_append_mode_adds_wireplans_figures_beside_curas_wireprint(post_processing, cura_app, box, wireprint, wireplan, work):
+    stl, _ = box
+    data = wireprint
     out = run_script(post_processing, cura_app, data, wireplan_path=wireplan, model_path=str(stl), mode="append")
     assert out[0] == data[0] + ";POSTPROCESSED\n"
     assert out[1:-1] == data[1:-1]
@@ -316,6 +344,16 @@ def test_a_missing_wireplan_keeps_curas_gcode_and_says_so(post_processing, cura_
     assert out[0].endswith(data[0] + ";POSTPROCESSED\n") and out[1:] == data[1:]
 
 
+def test_the_error_block_stays_below_a_griffin_header(post_processing, cura_app, box):
+    """Ultimaker's Griffin flavour needs its header on the first lines."""
+    _, data = box
+    griffin = [";START_OF_HEADER\n;HEADER_VERSION:0.1\n;FLAVOR:Griffin\n;END_OF_HEADER\n;Generated with Cura_SteamEngine 4.13.0\n"] + data[1:]
+    out = run_script(post_processing, cura_app, griffin, wireplan_path="/nonexistent/wireplan")
+    head, rest = griffin[0].split(";Generated with", 1)
+    assert out[0].startswith(head + ";WIREPLAN ERROR\n;WIREPLAN ERROR: wireplan executable not found")
+    assert out[0].endswith(";Generated with" + rest + ";POSTPROCESSED\n") and out[1:] == data[1:]
+
+
 def test_the_clis_error_message_is_reported(post_processing, cura_app, box, wireplan, work):
     _, data = box
     bad = work / "not-a-mesh.stl"
@@ -326,6 +364,16 @@ def test_the_clis_error_message_is_reported(post_processing, cura_app, box, wire
     message = proc.stderr.decode().strip().splitlines()[0]
     assert ";WIREPLAN ERROR: wireplan plan failed (exit 2):\n;WIREPLAN ERROR: " + message in out[0]
     assert out[0].endswith(data[0] + ";POSTPROCESSED\n") and out[1:] == data[1:]
+
+
+def test_a_time_out_is_reported(post_processing, cura_app, box, wireplan):
+    """The 1281-edge bunny takes several seconds to plan; a limit of 1 s stops it."""
+    from conftest import REPO
+    _, data = box
+    bunny = os.path.join(REPO, "tests", "data", "meshes", "bunny_tri_iso.obj")
+    out = run_script(post_processing, cura_app, data, wireplan_path=wireplan, model_path=bunny, height_mm=80.0, timeout_s=1)
+    assert out[0].startswith(";WIREPLAN ERROR\n;WIREPLAN ERROR: wireplan plan did not finish within 1 s")
+    assert out[1:] == data[1:]
 
 
 def test_a_stuck_plan_is_an_error_unless_allowed(post_processing, cura_app, box, wireplan, work):
