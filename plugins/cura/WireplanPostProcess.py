@@ -365,7 +365,7 @@ def _incomplete(plan: dict) -> str:
     if more > 0:
         lines.append("... and {} more unprinted edges".format(more))
     lines.append("(switch on 'Allow an incomplete plan' to print it anyway, or try another "
-                 "up axis; 'wireplan render plan.json' shows the blocking cut)")
+                 "up axis; 'wireplan plan MODEL --html plan.html' shows the unprinted edges)")
     return "\n".join(lines)
 
 
