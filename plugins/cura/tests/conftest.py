@@ -13,7 +13,6 @@ the probe, Cura's `initialize()` exits). Of `CuraApplication.run()` (main window
 loop) only its `setActiveBuildPlate(0)` step is done.
 """
 
-import atexit
 import os
 import shutil
 import subprocess
@@ -29,7 +28,6 @@ SCRIPT = os.path.join(os.path.dirname(HERE), "WireplanPostProcess.py")
 REPO = os.path.abspath(os.path.join(HERE, "..", "..", ".."))
 
 _HOME = tempfile.mkdtemp(prefix="wireplan-cura-home-")
-atexit.register(shutil.rmtree, _HOME, True)
 os.environ["HOME"] = _HOME
 for _var in ("XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_CACHE_HOME"):
     os.environ.pop(_var, None)
@@ -39,6 +37,10 @@ if not os.path.isdir(PLUGIN_DIR):
     raise RuntimeError("Cura's PostProcessingPlugin is missing ({}): apt-get install cura".format(PLUGIN_DIR))
 if CURA_PLUGINS not in sys.path:
     sys.path.insert(0, CURA_PLUGINS)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    shutil.rmtree(_HOME, ignore_errors=True)
 
 
 def wireplan_bin() -> str:
