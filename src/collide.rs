@@ -205,9 +205,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         kernels: u64,
     }
 
-    let per_node: Vec<Option<NodeOut>> = (0..n)
-        .into_par_iter()
-        .map(|a| {
+    let node_out = |a: usize| -> Option<NodeOut> {
             if cancelled() {
                 return None;
             }
@@ -361,36 +359,42 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                 }
             }
             Some(out)
-        })
-        .collect();
+    };
 
-    if cancelled() || per_node.iter().any(Option::is_none) {
-        return Err(CollideError::Interrupted);
-    }
-    let per_node: Vec<NodeOut> = per_node.into_iter().flatten().collect();
-
-    let total_arcs: usize = per_node.iter().map(|o| o.targets.len()).sum();
+    // Nodes run in parallel blocks; each block's arcs go straight into the flat arrays,
+    // so only one block's buffers exist beside the graph (peak memory ≈ the graph).
     let mut out_start = Vec::with_capacity(n + 1);
-    let mut arc_source = Vec::with_capacity(total_arcs);
-    let mut arc_target = Vec::with_capacity(total_arcs);
-    let mut arc_bits = Vec::with_capacity(total_arcs * words);
+    let mut arc_source: Vec<u32> = Vec::new();
+    let mut arc_target: Vec<u32> = Vec::new();
+    let mut arc_bits: Vec<u64> = Vec::new();
     let mut self_bits = Vec::with_capacity(2 * n * words);
     let mut platform_bits = Vec::with_capacity(n * words);
     let (mut pairs, mut tests, mut kernels) = (0u64, 0u64, 0u64);
     out_start.push(0u32);
-    for (a, o) in per_node.into_iter().enumerate() {
-        // Consumed node by node, so the per-node buffers are freed as the flat arrays
-        // (sized exactly up front) fill.
-        arc_source.extend(std::iter::repeat_n(a as u32, o.targets.len()));
-        arc_target.extend_from_slice(&o.targets);
-        arc_bits.extend_from_slice(&o.bits);
-        out_start.push(arc_target.len() as u32);
-        self_bits.extend_from_slice(&o.self_bits);
-        platform_bits.extend_from_slice(&o.platform);
-        pairs += o.pairs;
-        tests += o.tests;
-        kernels += o.kernels;
+    let block = 256;
+    for start in (0..n).step_by(block) {
+        let outs: Vec<Option<NodeOut>> = (start..(start + block).min(n)).into_par_iter().map(node_out).collect();
+        if cancelled() || outs.iter().any(Option::is_none) {
+            return Err(CollideError::Interrupted);
+        }
+        let arcs_here: usize = outs.iter().flatten().map(|o| o.targets.len()).sum();
+        arc_source.reserve(arcs_here);
+        arc_target.reserve(arcs_here);
+        arc_bits.reserve(arcs_here * words);
+        for (k, o) in outs.into_iter().flatten().enumerate() {
+            let a = start + k;
+            arc_source.extend(std::iter::repeat_n(a as u32, o.targets.len()));
+            arc_target.extend_from_slice(&o.targets);
+            arc_bits.extend_from_slice(&o.bits);
+            out_start.push(arc_target.len() as u32);
+            self_bits.extend_from_slice(&o.self_bits);
+            platform_bits.extend_from_slice(&o.platform);
+            pairs += o.pairs;
+            tests += o.tests;
+            kernels += o.kernels;
+        }
     }
+    let total_arcs = arc_target.len();
     // Incoming arcs, grouped by target, sources ascending (arc ids ascend with source).
     let mut in_count = vec![0u32; n + 1];
     for &b in &arc_target {
