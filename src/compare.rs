@@ -57,6 +57,9 @@ pub enum CompareError {
     /// The WirePrint-style wireframe could not be built.
     #[error("wireprint-style slicing: {0}")]
     Wireprint(#[from] wireprint::WireprintError),
+    /// Recovery after an incomplete plan failed.
+    #[error("recovery: {0}")]
+    Recover(String),
 }
 
 /// `check`'s verdict on a row's schedule.
@@ -164,7 +167,21 @@ pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, op
         }
     };
     let planned = plan(mesh, printer, &dirs, &graph, &opts.plan);
-    let mut rows = vec![row("wireplan", "peeling, pruning, contour order, min-rotation orientations (the paper)", planned)];
+    let mut rows = Vec::new();
+    if planned.status == crate::schedule::Status::Complete {
+        rows.push(row("wireplan", "peeling, pruning, contour order, min-rotation orientations (the paper)", planned));
+    } else {
+        // The paper's method did not finish: wireplan recovers (alternative constraints,
+        // edge splitting) on the mesh as placed, and the paper's row stays for reference.
+        let place = crate::place::PlaceOptions { up: crate::place::UpAxis::PosZ, extra_rotation: glam::DMat3::IDENTITY, unit_mm: 1.0, height_mm: None };
+        let rec = crate::recover::plan_recovering(mesh, &place, printer, &opts.plan, &crate::recover::RecoverOptions::default(), &CollideOptions::default())
+            .map_err(|e| match e {
+                crate::recover::RecoverError::Collide(c) => CompareError::from(c),
+                other => CompareError::Recover(other.to_string()),
+            })?;
+        rows.push(row("wireplan", "the paper's method, then recovery: alternative constraints and edge splitting", rec.schedule));
+        rows.push(row("paper", "peeling, pruning, contour order, min-rotation orientations (no recovery)", planned));
+    }
     rows.push(row("bfs", "breadth-first order from the platform, best free orientation per edge (Fig. 4 top)", baseline::bfs::bfs(mesh, printer, &dirs, &graph)));
     rows.push(row("height", "ascending-height order, best free orientation per edge (Fig. 4 bottom)", baseline::height::height(mesh, printer, &dirs, &graph)));
     rows.push(row("fixed", "On-the-Fly-Print-style fixed order: per height band, rising sticks then rings", baseline::fixed::fixed(mesh, printer, &dirs, &graph, opts.fixed_band_mm)));
