@@ -1,0 +1,475 @@
+"""Object ▸ Plan wireframe print, run headless on generated quad meshes with the real
+wireplan CLI (and, where the installed CLI lacks a feature, a stub that wraps it)."""
+
+import json
+import math
+import os
+import stat
+import sys
+import tempfile
+
+import bpy
+import numpy as np
+import pytest
+
+import wpmesh
+from conftest import MODULE, datablocks, reports
+
+
+def plan(**kw):
+    return bpy.ops.object.plan_wireframe_print(**kw)
+
+
+def mod(name):
+    return sys.modules[f"{MODULE}.{name}"]
+
+
+def edge_attr(mesh, name):
+    attr = mesh.attributes[name]
+    assert attr.domain == "EDGE", name
+    if attr.data_type == "FLOAT_COLOR":
+        out = np.zeros(len(mesh.edges) * 4, dtype=np.float32)
+        attr.data.foreach_get("color", out)
+        return out.reshape(-1, 4)
+    out = np.zeros(len(mesh.edges), dtype=bool if attr.data_type == "BOOLEAN" else np.int64)
+    if attr.data_type == "BOOLEAN":
+        attr.data.foreach_get("value", out)
+    else:
+        tmp = [0] * len(mesh.edges)
+        attr.data.foreach_get("value", tmp)
+        out = np.array(tmp)
+    return out
+
+
+def world_points(obj, evaluated=False):
+    if evaluated:
+        dg = bpy.context.evaluated_depsgraph_get()
+        ev = obj.evaluated_get(dg)
+        me = ev.to_mesh()
+        pts = np.array([tuple(obj.matrix_world @ v.co) for v in me.vertices])
+        ev.to_mesh_clear()
+        return pts
+    return np.array([tuple(obj.matrix_world @ v.co) for v in obj.data.vertices])
+
+
+def same_point_sets(a, b, tol):
+    """Every point of a has one of b within tol, and the other way round."""
+    assert len(a) == len(b)
+    d = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+    return bool((d.min(axis=1) < tol).all() and (d.min(axis=0) < tol).all())
+
+
+def visible_edges(obj, frame):
+    sc = bpy.context.scene
+    sc.frame_set(frame)
+    dg = bpy.context.evaluated_depsgraph_get()
+    ev = obj.evaluated_get(dg)
+    me = ev.to_mesh()
+    n_edges, n_faces = len(me.edges), len(me.polygons)
+    ev.to_mesh_clear()
+    return n_edges, n_faces
+
+
+def read_plan(out_dir, name):
+    with open(os.path.join(out_dir, f"{name}.plan.json"), encoding="utf-8") as f:
+        return json.load(f)
+
+
+def selected_edges(obj):
+    return sorted(e.index for e in obj.data.edges if e.select)
+
+
+@pytest.fixture
+def transformed_cube(scene):
+    """A cut cube moved, turned about Z and stretched, with a Simple subdivision modifier
+    (so the exported mesh has 4x the quads of the object's own mesh)."""
+    obj = wpmesh.cube("cube", cuts=1)
+    obj.location = (3.0, -1.0, 2.0)
+    obj.rotation_euler = (0.0, 0.0, 0.5)
+    obj.scale = (1.5, 1.0, 1.0)
+    sub = obj.modifiers.new("subdiv", "SUBSURF")
+    sub.subdivision_type = "SIMPLE"
+    sub.levels = 1
+    return obj
+
+
+def test_menu_entry_and_operator_registered(addon):
+    draw_funcs = bpy.types.VIEW3D_MT_object._dyn_ui_initialize()
+    assert mod("panel").menu_func in draw_funcs
+    rna = bpy.ops.object.plan_wireframe_print.get_rna_type()
+    assert rna.name == "Plan wireframe print"
+    props = {p.identifier for p in rna.properties}
+    assert {"printer", "height", "up_axis", "remesh", "remesh_faces", "write_gcode", "write_3mf", "write_json", "output_dir", "compare_wireprint"} <= props
+    assert hasattr(bpy.types, "VIEW3D_PT_wireplan")
+
+
+def test_complete_plan_builds_the_ordered_wireframe(transformed_cube, tmp_path):
+    src = transformed_cube
+    src_edges_before = len(src.data.edges)
+    out = tmp_path / "out"
+    assert plan(height=40.0, up_axis="+z", write_json=True, output_dir=str(out)) == {"FINISHED"}
+    s = read_plan(out, "cube")
+    assert s["status"] == "complete"
+
+    res = bpy.data.objects["cube.wireplan"]
+    me = res.data
+    # The plan's edges, one mesh edge each, in the plan's edge order.
+    assert len(me.edges) == len(s["edges"]) == 192  # 96 quads after the modifier, not triangulated
+    assert len(me.vertices) == len(s["vertices"])
+    assert [sorted(e.vertices) for e in me.edges] == [sorted(e) for e in s["edges"]]
+    assert len(me.polygons) == 0
+
+    order = edge_attr(me, "print_order")
+    assert sorted(order.tolist()) == list(range(len(s["edges"])))  # a permutation of 0..n-1
+    for k, step in enumerate(s["steps"]):
+        assert order[step["edge"]] == k
+    strip = edge_attr(me, "strip")
+    assert all(strip[st["edge"]] == st["strip"] for st in s["steps"])
+    assert not edge_attr(me, "unprinted").any()
+    colours = edge_attr(me, "order_color")
+    first, last = colours[s["steps"][0]["edge"]], colours[s["steps"][-1]["edge"]]
+    assert np.abs(first - last).max() > 0.3, "the ramp runs from the first edge to the last"
+    assert not (np.abs(colours - np.array(mod("build").UNPRINTED_COLOUR)).max(axis=1) < 1e-6).any()
+    assert selected_edges(res) == []
+
+    # Back over the source: the wireframe's world points are the evaluated source's.
+    size = max(src.dimensions)
+    assert same_point_sets(world_points(res), world_points(src, evaluated=True), 1e-4 * size)
+    assert len(src.data.edges) == src_edges_before, "the source is not changed"
+    assert bpy.context.view_layer.objects.active == res and res.select_get() and not src.select_get()
+
+    # A material coloured by the order and the reveal modifier.
+    assert me.materials[0].node_tree.nodes.get("Attribute").attribute_name == "order_color"
+    assert res.modifiers["wireplan reveal"].node_group.name == "wireplan reveal"
+
+    # The report area: status and the figures from stats.
+    st = s["stats"]
+    kinds = [k for k, _ in reports()]
+    text = reports()[0][1]
+    assert kinds[0] == "INFO" and "ERROR" not in kinds
+    assert f"complete: 192/192 edges printed in {st['strips']} strips" in text
+    assert f"total rotation {st['total_rotation_deg']:.1f}" in text
+    assert res["wireplan_status"] == "complete" and res["wireplan_strips"] == st["strips"]
+    assert any(k == "INFO" and "cube.plan.json" in m for k, m in reports())
+
+
+def expected_visible(order, frame, start, rate, show_unprinted=True):
+    """What the reveal shows, computed as Geometry Nodes does (float32)."""
+    limit = np.float32(np.float32(np.float32(frame) - np.float32(start)) + np.float32(1.0)) * np.float32(rate)
+    printed = int(((order >= 0) & (order.astype(np.float32) < limit)).sum())
+    return printed + (int((order < 0).sum()) if show_unprinted else 0)
+
+
+def test_reveal_plays_the_print_with_the_timeline(transformed_cube):
+    assert plan(height=40.0) == {"FINISHED"}
+    res = bpy.data.objects["cube.wireplan"]
+    order = edge_attr(res.data, "print_order")
+    sc = bpy.context.scene
+    rate = len(order) / (sc.frame_end - sc.frame_start + 1)
+    counts = {}
+    for frame in (1, 37, 100):
+        counts[frame] = visible_edges(res, frame)[0]
+        assert counts[frame] == expected_visible(order, frame, sc.frame_start, rate), frame
+    assert counts[1] < counts[37] < counts[100] == len(order)
+
+    # Tubes for rendering: faces appear, and still fewer early than late.
+    m = res.modifiers["wireplan reveal"]
+    mod("build").set_modifier_input(m, "Tubes", True)
+    res.update_tag()
+    early, late = visible_edges(res, 1)[1], visible_edges(res, 100)[1]
+    assert 0 < early < late
+
+
+def test_stuck_plan_selects_the_blocking_edges(scene, tmp_path):
+    wpmesh.cube_with_blind_hole("hole")
+    out = tmp_path / "out"
+    assert plan(height=40.0, write_json=True, output_dir=str(out)) == {"FINISHED"}
+    s = read_plan(out, "hole")
+    assert s["status"] == "stuck"
+    cut = s["stats"]["blocking_cut"]
+    assert cut, "a stuck plan names its blocking cut"
+
+    res = bpy.data.objects["hole.wireplan"]
+    me = res.data
+    assert len(me.edges) == len(s["edges"])
+    assert selected_edges(res) == sorted(set(cut) | set(s["stats"]["cyclic_core"]))
+    unprinted = {u["edge"] for u in s["unprinted"]}
+    flags = edge_attr(me, "unprinted")
+    assert set(np.flatnonzero(flags).tolist()) == unprinted
+    order = edge_attr(me, "print_order")
+    assert all(order[e] == -1 for e in unprinted)
+    assert sorted(o for o in order.tolist() if o >= 0) == list(range(len(s["steps"])))
+    colours = edge_attr(me, "order_color")
+    red = np.array(mod("build").UNPRINTED_COLOUR)
+    assert all(np.allclose(colours[e], red) for e in unprinted)
+    assert res["wireplan_blocking_edges"] == len(cut)
+
+    kind, text = reports()[0]
+    assert kind == "WARNING"
+    assert f"stuck: {len(s['steps'])}/{len(s['edges'])} edges printed" in text
+    assert f"{len(cut)} blocking edges selected in hole.wireplan" in text
+
+    # Unprinted edges show from the first frame; hidden on request.
+    sc = bpy.context.scene
+    rate = len(s["steps"]) / (sc.frame_end - sc.frame_start + 1)
+    assert visible_edges(res, 1)[0] == expected_visible(order, 1, 1, rate) > len(unprinted)
+    mod("build").set_modifier_input(res.modifiers["wireplan reveal"], "Show Unprinted", False)
+    res.update_tag()
+    assert visible_edges(res, 1)[0] == expected_visible(order, 1, 1, rate, show_unprinted=False)
+
+
+def test_printer_profile_is_passed_to_the_cli(scene, wireplan, tmp_path):
+    import subprocess
+
+    default = subprocess.run([wireplan, "printer", "--default"], capture_output=True, text=True, check=True).stdout
+    profile = tmp_path / "vertical.toml"
+    profile.write_text(default.replace("max_tilt_deg = 90.0", "max_tilt_deg = 0.0").replace("orientation_count = 305", "orientation_count = 1"))
+    wpmesh.cube_with_blind_hole("hole")
+    out = tmp_path / "out"
+    assert plan(height=40.0, printer=str(profile), write_json=True, output_dir=str(out)) == {"FINISHED"}
+    s = read_plan(out, "hole")
+    assert s["printer"]["max_tilt_deg"] == 0.0 and s["printer"]["orientation_count"] == 1
+    assert all(st["orientation"] == [0.0, 0.0, 1.0] for st in s["steps"])
+    assert s["status"] != "complete"
+    assert selected_edges(bpy.data.objects["hole.wireplan"]) == sorted(set(s["stats"]["blocking_cut"]) | set(s["stats"]["cyclic_core"]))
+
+
+def test_up_axis_and_placement_are_inverted(scene, tmp_path):
+    obj = wpmesh.dome("dome", n=4)
+    obj.location = (-2.0, 5.0, 1.0)
+    obj.rotation_euler = (0.2, -0.4, 1.0)
+    out = tmp_path / "out"
+    assert plan(height=25.0, up_axis="+y", write_json=True, output_dir=str(out)) == {"FINISHED"}
+    s = read_plan(out, "dome")
+    assert s["placement"]["up"] == "+y" and abs(s["placement"]["size_mm"][2] - 25.0) < 1e-6
+    res = bpy.data.objects["dome.wireplan"]
+    assert same_point_sets(world_points(res), world_points(obj), 1e-5)
+
+
+def test_bad_executable_reports_and_builds_nothing(scene, prefs, tmp_path, monkeypatch):
+    wpmesh.cube("cube")
+    before = datablocks()
+    prefs.executable = str(tmp_path / "no" / "wireplan")
+    with pytest.raises(RuntimeError, match="wireplan executable not found"):
+        plan(height=40.0)
+    assert datablocks() == before
+    assert reports()[-1][0] == "ERROR"
+
+    not_runnable = tmp_path / "wireplan"
+    not_runnable.write_text("not a program")
+    not_runnable.chmod(0o644)
+    prefs.executable = str(not_runnable)
+    with pytest.raises(RuntimeError, match="wireplan executable"):
+        plan(height=40.0)
+    assert datablocks() == before
+
+    prefs.executable = ""
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    with pytest.raises(RuntimeError, match="not found on PATH"):
+        plan(height=40.0)
+    assert datablocks() == before
+
+
+def test_executable_found_on_path_when_preference_is_empty(scene, prefs, wireplan, monkeypatch):
+    wpmesh.cube("cube", cuts=0)
+    prefs.executable = ""
+    monkeypatch.setenv("PATH", os.path.dirname(wireplan) + os.pathsep + os.environ.get("PATH", ""))
+    assert plan(height=40.0) == {"FINISHED"}
+    assert len(bpy.data.objects["cube.wireplan"].data.edges) == 12
+
+
+def test_cli_failure_shows_its_stderr(scene, tmp_path):
+    wpmesh.cube("cube")
+    before = datablocks()
+    with pytest.raises(RuntimeError, match=r"wireplan plan failed \(exit 2\): wireplan: error: cannot read printer profile"):
+        plan(height=40.0, printer=str(tmp_path / "missing.toml"))
+    assert datablocks() == before
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text("max_tilt_deg = 'steep'\n")
+    with pytest.raises(RuntimeError, match=r"exit 2.*printer profile"):
+        plan(height=40.0, printer=str(bad))
+    assert datablocks() == before
+
+
+def test_failure_midway_removes_everything_made(scene, monkeypatch, tmp_path):
+    wpmesh.cube("cube")
+    before = datablocks()
+    temp_root = tmp_path / "temp"
+    temp_root.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp_root))
+
+    def boom(*a, **k):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(mod("build"), "reveal_modifier", boom)
+    with pytest.raises(RuntimeError, match="RuntimeError: boom"):
+        plan(height=40.0)
+    assert datablocks() == before, "the half-built mesh, object and material are removed"
+    assert list(temp_root.iterdir()) == [], "the temporary folder is removed"
+    assert bpy.context.view_layer.objects.active.name == "cube"
+
+
+def test_outputs_need_a_folder_when_the_blend_is_unsaved(scene):
+    wpmesh.cube("cube")
+    before = datablocks()
+    with pytest.raises(RuntimeError, match="save the .blend file"):
+        plan(height=40.0, write_json=True, output_dir="//")
+    assert datablocks() == before
+
+
+def test_gcode_and_3mf_with_the_installed_cli(scene, wireplan, tmp_path):
+    """Passed through when `wireplan plan --help` lists the flags, else reported as missing;
+    the plan is built either way."""
+    caps = mod("cli").capabilities(wireplan)
+    wpmesh.cube("cube")
+    out = tmp_path / "out"
+    assert plan(height=40.0, write_gcode=True, write_3mf=True, output_dir=str(out)) == {"FINISHED"}
+    assert "cube.wireplan" in bpy.data.objects
+    notes = [m for k, m in reports() if k == "WARNING"]
+    gcode, threemf = out / "cube.gcode", out / "cube.3mf"
+    if caps.gcode:
+        assert gcode.stat().st_size > 0 and "G1" in gcode.read_text()
+    else:
+        assert not gcode.exists()
+        assert any("G-code not written: this wireplan has no --gcode" in n for n in notes)
+    if caps.threemf:
+        assert threemf.read_bytes()[:2] == b"PK"
+    else:
+        assert not threemf.exists()
+        assert any("annotated 3MF not written: this wireplan has no --3mf" in n for n in notes)
+
+
+def test_wireprint_comparison_with_the_installed_cli(scene, wireplan):
+    caps = mod("cli").capabilities(wireplan)
+    wpmesh.cube("cube")
+    assert plan(height=40.0, compare_wireprint=True) == {"FINISHED"}
+    assert "cube.wireplan" in bpy.data.objects
+    notes = " | ".join(m for k, m in reports() if k == "WARNING")
+    if not caps.compare:
+        assert "WirePrint comparison unavailable: this wireplan has no `compare` command" in notes
+    elif "cube.wireprint" not in bpy.data.objects:
+        assert "WirePrint comparison unavailable" in notes or "WirePrint comparison failed" in notes
+
+
+STUB = r'''#!{python}
+"""A wireplan that advertises --gcode, --3mf and compare, planning with the real CLI."""
+import json, os, subprocess, sys
+REAL, LOG = {real!r}, {log!r}
+args = sys.argv[1:]
+with open(LOG, "a") as f:
+    f.write(json.dumps(args) + "\n")
+if args[:2] == ["plan", "--help"]:
+    help = subprocess.run([REAL, "plan", "--help"], capture_output=True, text=True).stdout
+    print(help + "      --gcode <FILE>\n          Also write the G-code here\n      --3mf <FILE>\n          Write the annotated 3MF here")
+    sys.exit(0)
+if args[:2] == ["compare", "--help"]:
+    print("Usage: wireplan compare [OPTIONS] [FILE]\n      --json  Print JSON instead of a table")
+    sys.exit(0)
+if args and args[0] == "plan":
+    rest, extra, i = [], {{}}, 0
+    while i < len(args):
+        if args[i] in ("--gcode", "--3mf"):
+            extra[args[i]] = args[i + 1]
+            i += 2
+        else:
+            rest.append(args[i])
+            i += 1
+    rc = subprocess.run([REAL] + rest).returncode
+    for flag, path in extra.items():
+        with open(path, "w") as f:
+            f.write("stub " + flag + "\n")
+    sys.exit(rc)
+if args and args[0] == "compare":
+    mode = os.environ.get("WIREPLAN_STUB_COMPARE", "schedule")
+    if mode == "fail":
+        print("wireplan: error: compare exploded", file=sys.stderr)
+        sys.exit(2)
+    if mode == "none":
+        print(json.dumps({{"rows": [{{"method": "wireplan"}}, {{"method": "wireprint-style"}}]}}))
+        sys.exit(0)
+    # Stands in for a WirePrint-style wireframe: the plan of the same file.
+    rest = [a for a in args[1:] if a != "--json"]
+    tmp = LOG + ".compare.json"
+    subprocess.run([REAL, "plan", *rest, "-o", tmp, "-q"])
+    with open(tmp) as f:
+        s = json.load(f)
+    if mode == "bad":
+        s["edges"].append([0, 10 ** 6])
+    print(json.dumps({{"rows": [{{"method": "wireplan"}}, {{"method": "wireprint-style", "schedule": s}}]}}))
+    sys.exit(0)
+os.execv(REAL, [REAL] + args)
+'''
+
+
+@pytest.fixture
+def stub(prefs, wireplan, tmp_path):
+    log = tmp_path / "stub.log"
+    path = tmp_path / "wireplan-stub"
+    path.write_text(STUB.format(python=sys.executable, real=wireplan, log=str(log)))
+    path.chmod(path.stat().st_mode | stat.S_IXUSR)
+    prefs.executable = str(path)
+    return log
+
+
+def calls(log, sub):
+    return [json.loads(l) for l in log.read_text().splitlines() if json.loads(l)[:1] == [sub] and "--help" not in json.loads(l)]
+
+
+def test_outputs_and_comparison_are_passed_through(scene, stub, tmp_path):
+    obj = wpmesh.cube("cube")
+    obj.location = (1.0, 2.0, 0.5)
+    out = tmp_path / "out"
+    assert plan(height=40.0, write_gcode=True, write_3mf=True, write_json=True, output_dir=str(out), compare_wireprint=True) == {"FINISHED"}
+    (args,) = calls(stub, "plan")
+    assert args[args.index("--up") + 1] == "+z" and float(args[args.index("--height") + 1]) == 40.0
+    assert args[args.index("--gcode") + 1].endswith("cube.gcode") and args[args.index("--3mf") + 1].endswith("cube.3mf")
+    assert (out / "cube.gcode").read_text() == "stub --gcode\n"
+    assert (out / "cube.3mf").read_text() == "stub --3mf\n"
+    assert read_plan(out, "cube")["status"] == "complete"
+    (cmp_args,) = calls(stub, "compare")
+    assert "--json" in cmp_args and cmp_args[1].endswith("cube.obj")
+    assert not [m for k, m in reports() if k == "WARNING"], reports()
+
+    res, wp = bpy.data.objects["cube.wireplan"], bpy.data.objects["cube.wireprint"]
+    assert wp["wireplan_role"] == "wireprint" and len(wp.data.edges) == len(res.data.edges)
+    width = 2.0
+    shifted = world_points(res) + np.array([width * 1.2, 0.0, 0.0])
+    assert same_point_sets(world_points(wp), shifted, 1e-5)
+    assert "wireplan reveal" in wp.modifiers
+
+
+@pytest.mark.parametrize("mode, note", [
+    ("none", "carries no WirePrint-style wireframe"),
+    ("fail", "WirePrint comparison failed: wireplan-stub compare failed (exit 2): wireplan: error: compare exploded"),
+    ("bad", "WirePrint comparison failed: the WirePrint-style wireframe has an edge with a bad vertex index"),
+])
+def test_comparison_problems_are_reported_and_the_plan_stands(scene, stub, monkeypatch, mode, note):
+    monkeypatch.setenv("WIREPLAN_STUB_COMPARE", mode)
+    wpmesh.cube("cube")
+    assert plan(height=40.0, compare_wireprint=True) == {"FINISHED"}
+    assert "cube.wireplan" in bpy.data.objects and "cube.wireprint" not in bpy.data.objects
+    assert not [m for m in bpy.data.meshes if m.name.startswith("cube.wireprint")]
+    assert any(k == "WARNING" and note in m for k, m in reports()), reports()
+
+
+def test_remesh_to_quads_first(scene, tmp_path):
+    import bmesh
+
+    bm = bmesh.new()
+    bmesh.ops.create_uvsphere(bm, u_segments=12, v_segments=8, radius=1.0)
+    src = wpmesh.link("ball", bm)
+    verts_before = len(src.data.vertices)
+    out = tmp_path / "out"
+    assert plan(height=30.0, remesh=True, remesh_faces=80, write_json=True, output_dir=str(out)) == {"FINISHED"}, reports()
+    s = read_plan(out, "ball")
+    assert s["faces"] and all(len(f) == 4 for f in s["faces"]), "QuadriFlow gave quads"
+    assert len(s["faces"]) != len(src.data.polygons)
+    res = bpy.data.objects["ball.wireplan"]
+    assert len(res.data.edges) == len(s["edges"])
+    assert len(src.data.vertices) == verts_before, "the source is not remeshed"
+    assert not [o for o in bpy.data.objects if "remesh" in o.name]
+    assert sorted(m.name for m in bpy.data.meshes) == ["ball", "ball.wireplan"]
+    # Back over the source: every wireframe point lies on the unit sphere around it.
+    r = np.linalg.norm(world_points(res) - np.array(src.location), axis=1)
+    assert np.allclose(r, 1.0, atol=0.1)

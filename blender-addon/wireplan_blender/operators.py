@@ -1,0 +1,364 @@
+"""The operator Object ▸ Plan wireframe print: exports the active object, runs the
+wireplan CLI on it and builds the result object. Plans nothing itself; its layout is
+drawn by panel.py.
+"""
+
+import os
+import re
+import shutil
+import tempfile
+import traceback
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+from mathutils import Vector
+
+from . import build, cli
+
+UP_AXIS_ITEMS = [
+    ("+z", "+Z", "Blender's up axis (the OBJ is exported with Z up)"),
+    ("-z", "-Z", ""),
+    ("+y", "+Y", ""),
+    ("-y", "-Y", ""),
+    ("+x", "+X", ""),
+    ("-x", "-X", ""),
+]
+
+
+#: The reports of the last run, (type, message), newest last: what the report area
+#: showed, kept for the sidebar and for tests (the report area itself is not readable).
+LAST_REPORTS = []
+
+
+class AddonError(Exception):
+    """A failure to show the user as it is."""
+
+
+def addon_preferences(context):
+    """The add-on's preferences, or None when it was registered without being enabled."""
+    addon = context.preferences.addons.get(__package__)
+    return addon.preferences if addon else None
+
+
+def configured_executable(context):
+    prefs = addon_preferences(context)
+    return prefs.executable if prefs else ""
+
+
+def safe_name(name):
+    return re.sub(r"[^\w.-]+", "_", name).strip("._") or "model"
+
+
+def world_width_x(obj):
+    xs = [(obj.matrix_world @ Vector(corner)).x for corner in obj.bound_box]
+    return max(xs) - min(xs)
+
+
+def export_obj(context, obj, path):
+    """Writes `obj` alone to `path` as OBJ: modifiers applied, world space, quads kept,
+    Blender's Z up and Y forward (so the file's axes are Blender's), no UVs or normals."""
+    view_layer = context.view_layer
+    prev_active = view_layer.objects.active
+    prev_selected = [o for o in view_layer.objects if o.select_get()]
+    try:
+        for o in prev_selected:
+            o.select_set(False)
+        obj.select_set(True)
+        view_layer.objects.active = obj
+        result = bpy.ops.wm.obj_export(
+            filepath=path,
+            check_existing=False,
+            export_selected_objects=True,
+            export_triangulated_mesh=False,
+            apply_modifiers=True,
+            apply_transform=True,
+            export_eval_mode="DAG_EVAL_VIEWPORT",
+            forward_axis="Y",
+            up_axis="Z",
+            global_scale=1.0,
+            export_uv=False,
+            export_normals=False,
+            export_colors=False,
+            export_materials=False,
+            export_vertex_groups=False,
+            export_animation=False,
+        )
+    finally:
+        obj.select_set(False)
+        for o in prev_selected:
+            try:
+                o.select_set(True)
+            except (ReferenceError, RuntimeError):
+                pass
+        view_layer.objects.active = prev_active
+    if "FINISHED" not in result or not os.path.isfile(path):
+        raise AddonError(f"could not export {obj.name} as OBJ")
+
+
+def remeshed_copy(context, src, target_faces):
+    """A temporary object with `src`'s evaluated mesh remeshed to quads by QuadriFlow.
+
+    The caller removes it (object and mesh). `src` is not changed.
+    """
+    depsgraph = context.evaluated_depsgraph_get()
+    mesh = bpy.data.meshes.new_from_object(src.evaluated_get(depsgraph), depsgraph=depsgraph)
+    tmp = bpy.data.objects.new(f"{src.name} (wireplan remesh)", mesh)
+    tmp.matrix_world = src.matrix_world
+    context.scene.collection.objects.link(tmp)
+    try:
+        before = len(mesh.polygons)
+        with context.temp_override(active_object=tmp, object=tmp, selected_objects=[tmp], selected_editable_objects=[tmp]):
+            result = bpy.ops.object.quadriflow_remesh(mode="FACES", target_faces=target_faces, use_mesh_symmetry=False)
+        if "FINISHED" not in result:
+            raise AddonError("QuadriFlow remesh did not finish")
+        new_mesh = tmp.data
+        if new_mesh is mesh and len(new_mesh.polygons) == before:
+            raise AddonError("QuadriFlow remesh left the mesh unchanged")
+        if len(tmp.data.polygons) == 0:
+            raise AddonError("QuadriFlow remesh produced no faces")
+    except RuntimeError as e:
+        remove_object(tmp)
+        raise AddonError(f"QuadriFlow remesh failed: {str(e).strip()}") from e
+    except Exception:
+        remove_object(tmp)
+        raise
+    return tmp
+
+
+def remove_object(obj):
+    meshes = {obj.data} if obj.type == "MESH" else set()
+    bpy.data.objects.remove(obj)
+    for m in meshes:
+        if m.users == 0:
+            bpy.data.meshes.remove(m)
+    bpy.context.view_layer.update()
+
+
+#: '//' paths are resolved by the operator (bpy.path.abspath); Blender 4.5+ wants to be told.
+PATH_OPTIONS = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (4, 5, 0) else set()
+
+
+class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
+    """Plan a wireframe print of the active object with wireplan and show the print order"""
+
+    bl_idname = "object.plan_wireframe_print"
+    bl_label = "Plan wireframe print"
+    bl_options = {"REGISTER", "UNDO"}
+
+    printer: StringProperty(
+        name="Printer profile",
+        description="wireplan printer profile (TOML); empty for the built-in profile",
+        subtype="FILE_PATH",
+        default="",
+        options=PATH_OPTIONS,
+    )
+    height: FloatProperty(
+        name="Target height (mm)",
+        description="Scale the model to this height in mm; 0 keeps its size (1 unit = 1 mm)",
+        default=80.0,
+        min=0.0,
+        soft_max=500.0,
+    )
+    up_axis: EnumProperty(name="Up axis", items=UP_AXIS_ITEMS, default="+z", description="Which axis of the object points up when printed")
+    remesh: BoolProperty(name="Remesh to quads first", description="Run QuadriFlow on a copy before planning (the object is not changed)", default=False)
+    remesh_faces: IntProperty(name="Target faces", description="QuadriFlow's target face count", default=500, min=8, soft_max=20000)
+    write_gcode: BoolProperty(name="G-code", description="Write the 5-axis G-code (needs a wireplan with --gcode)", default=False)
+    write_3mf: BoolProperty(name="Annotated 3MF", description="Write the annotated 3MF (needs a wireplan with --3mf)", default=False)
+    write_json: BoolProperty(name="Schedule JSON", description="Write the schedule JSON", default=False)
+    output_dir: StringProperty(
+        name="Output folder",
+        description="Where the chosen outputs go ('//' is the .blend file's folder)",
+        subtype="DIR_PATH",
+        default="//",
+        options=PATH_OPTIONS,
+    )
+    compare_wireprint: BoolProperty(
+        name="Compare with WirePrint",
+        description="Also import a WirePrint-style wireframe from `wireplan compare`, beside the object",
+        default=False,
+    )
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "MESH"
+
+    def invoke(self, context, event):
+        return context.window_manager.invoke_props_dialog(self, width=420)
+
+    def draw(self, context):
+        from . import panel
+
+        panel.draw_plan_options(self.layout, self)
+
+    def tell(self, kind, message):
+        LAST_REPORTS.append((kind, message))
+        self.report({kind}, message)
+
+    def execute(self, context):
+        LAST_REPORTS.clear()
+        try:
+            return self.plan(context)
+        except (AddonError, cli.CliError) as e:
+            self.tell("ERROR", str(e))
+            return {"CANCELLED"}
+        except Exception as e:  # noqa: BLE001 - every failure reaches the user
+            traceback.print_exc()
+            self.tell("ERROR", f"wireplan add-on failed: {type(e).__name__}: {e}")
+            return {"CANCELLED"}
+
+    def output_folder(self):
+        if not (self.write_gcode or self.write_3mf or self.write_json):
+            return None
+        raw = self.output_dir.strip() or "//"
+        if raw.startswith("//") and not bpy.data.filepath:
+            raise AddonError("choose an output folder, or save the .blend file first ('//' is its folder)")
+        return os.path.abspath(bpy.path.abspath(raw))
+
+    def plan(self, context):
+        src = context.active_object
+        if src is None or src.type != "MESH":
+            raise AddonError("select a mesh object to plan")
+        if not src.visible_get():
+            raise AddonError(f"{src.name} is hidden; make it visible to plan it")
+        exe = cli.find_executable(configured_executable(context))
+        out_dir = self.output_folder()
+        printer = bpy.path.abspath(self.printer).strip() if self.printer.strip() else None
+        height = self.height if self.height > 0 else None
+        caps = cli.capabilities(exe)
+        notes = []
+        if self.write_gcode and not caps.gcode:
+            notes.append("G-code not written: this wireplan has no --gcode (update the CLI)")
+        if self.write_3mf and not caps.threemf:
+            notes.append("annotated 3MF not written: this wireplan has no --3mf (update the CLI)")
+        if self.compare_wireprint and not caps.compare:
+            notes.append("WirePrint comparison unavailable: this wireplan has no `compare` command")
+
+        if context.mode != "OBJECT":
+            bpy.ops.object.mode_set(mode="OBJECT")
+        base = safe_name(src.name)
+        created = build.Created()
+        try:
+            with tempfile.TemporaryDirectory(prefix="wireplan-") as tmp:
+                mesh_path = os.path.join(tmp, f"{base}.obj")
+                if self.remesh:
+                    remeshed = remeshed_copy(context, src, self.remesh_faces)
+                    try:
+                        export_obj(context, remeshed, mesh_path)
+                    finally:
+                        remove_object(remeshed)
+                else:
+                    export_obj(context, src, mesh_path)
+
+                plan = cli.run_plan(
+                    exe,
+                    mesh_path,
+                    os.path.join(tmp, f"{base}.plan.json"),
+                    height_mm=height,
+                    up=self.up_axis,
+                    printer=printer,
+                    gcode=os.path.join(tmp, f"{base}.gcode") if self.write_gcode and caps.gcode else None,
+                    threemf=os.path.join(tmp, f"{base}.3mf") if self.write_3mf and caps.threemf else None,
+                )
+                schedule = plan.schedule
+                collection = src.users_collection[0] if src.users_collection else context.scene.collection
+                result, build_notes = build.build_result(context, f"{src.name}.wireplan", schedule, src, collection, created)
+                notes += build_notes
+
+                blocking = []
+                if not plan.complete:
+                    blocking = cli.blocking_edges(schedule)
+                    build.select_edges(result, blocking)
+                    result["wireplan_blocking_edges"] = len(blocking)
+                else:
+                    build.select_edges(result, [])
+
+                wireprint = None
+                if self.compare_wireprint and caps.compare:
+                    wireprint, more = self.import_wireprint(context, exe, mesh_path, height, printer, src, collection, schedule, created)
+                    notes += more
+
+                written = []
+                if out_dir is not None:
+                    written, more = self.copy_outputs(plan, out_dir, base)
+                    notes += more
+        except Exception:
+            created.discard()
+            raise
+
+        for o in context.selected_objects:
+            o.select_set(False)
+        result.select_set(True)
+        if wireprint is not None:
+            wireprint.select_set(True)
+        context.view_layer.objects.active = result
+
+        text = cli.summary_text(schedule)
+        if plan.complete:
+            self.tell("INFO", text)
+        else:
+            first = next(iter(schedule.get("unprinted") or []), None)
+            why = f" (edge {first['edge']}: {first['reason']})" if first else ""
+            self.tell(
+                "WARNING",
+                f"{text}; {len(schedule.get('unprinted') or [])} edges unprinted, "
+                f"{len(blocking)} blocking edges selected in {result.name}{why}",
+            )
+        if written:
+            self.tell("INFO", "wrote " + ", ".join(written))
+        for note in notes:
+            self.tell("WARNING", note)
+        result["wireplan_summary"] = "\n".join(m for _, m in LAST_REPORTS)
+        return {"FINISHED"}
+
+    def import_wireprint(self, context, exe, mesh_path, height, printer, src, collection, schedule, created):
+        """The WirePrint-style wireframe from `wireplan compare`, beside `src`; failures
+        here are notes, and whatever this step made is removed again."""
+        own = build.Created()
+        try:
+            comparison = cli.run_compare(exe, mesh_path, height_mm=height, up=self.up_axis, printer=printer)
+            wf = cli.wireprint_wireframe(comparison)
+            if wf is None:
+                return None, ["WirePrint comparison unavailable: this wireplan's `compare --json` carries no WirePrint-style wireframe"]
+            notes = []
+            if not wf["steps"]:
+                wf["steps"] = [{"edge": i, "strip": 0} for i in range(len(wf["edges"]))]
+                notes.append("the WirePrint-style wireframe has no print order; it is revealed in the listed edge order")
+            wf["placement"] = wf.get("placement") or schedule.get("placement")
+            wf.setdefault("status", None)
+            wf.setdefault("stats", {})
+            offset = Vector((world_width_x(src) * 1.2, 0.0, 0.0))
+            obj, build_notes = build.build_result(context, f"{src.name}.wireprint", wf, src, collection, own, world_offset=offset)
+            obj["wireplan_role"] = "wireprint"
+            created.items.extend(own.items)
+            return obj, notes + build_notes
+        except Exception as e:  # noqa: BLE001 - the plan itself stands
+            own.discard()
+            if not isinstance(e, (cli.CliError, AddonError)):
+                traceback.print_exc()
+            return None, [f"WirePrint comparison failed: {e}"]
+
+    def copy_outputs(self, plan, out_dir, base):
+        """Copies the outputs asked for from the temporary folder to `out_dir`; returns
+        (paths written, notes)."""
+        os.makedirs(out_dir, exist_ok=True)
+        wanted = []
+        if self.write_json:
+            wanted.append(("json", f"{base}.plan.json"))
+        if self.write_gcode and "gcode" in plan.written:
+            wanted.append(("gcode", f"{base}.gcode"))
+        if self.write_3mf and "3mf" in plan.written:
+            wanted.append(("3mf", f"{base}.3mf"))
+        notes, written = [], []
+        for key, name in wanted:
+            src_path = plan.written[key]
+            if not os.path.isfile(src_path):
+                notes.append(f"wireplan did not write the {key} output")
+                continue
+            dest = os.path.join(out_dir, name)
+            shutil.copyfile(src_path, dest)
+            written.append(dest)
+        return written, notes
+
+
+classes = (OBJECT_OT_plan_wireframe_print,)

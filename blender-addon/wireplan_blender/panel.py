@@ -1,0 +1,107 @@
+"""The add-on's UI: the Object menu entry, the sidebar panel, the operator's dialog layout
+and the preferences. Draws only; the work is in operators.py.
+"""
+
+import shutil
+
+import bpy
+from bpy.props import StringProperty
+
+from . import operators
+
+
+class WireplanPreferences(bpy.types.AddonPreferences):
+    bl_idname = __package__
+
+    executable: StringProperty(
+        name="wireplan executable",
+        description="Path to the wireplan command line tool; empty to find `wireplan` on PATH",
+        subtype="FILE_PATH",
+        default="",
+    )
+
+    def draw(self, context):
+        layout = self.layout
+        layout.prop(self, "executable")
+        if not self.executable.strip():
+            found = shutil.which("wireplan")
+            if found:
+                layout.label(text=f"Using wireplan on PATH: {found}", icon="CHECKMARK")
+            else:
+                layout.label(text="wireplan is not on PATH: set its path above", icon="ERROR")
+
+
+def draw_plan_options(layout, op):
+    """The operator's dialog and redo panel."""
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    col = layout.column()
+    col.prop(op, "printer")
+    col.prop(op, "height")
+    col.prop(op, "up_axis")
+    col.separator()
+    col.prop(op, "remesh")
+    sub = col.column()
+    sub.active = op.remesh
+    sub.prop(op, "remesh_faces")
+    col.separator()
+    heading = col.column(heading="Write")
+    heading.prop(op, "write_gcode")
+    heading.prop(op, "write_3mf")
+    heading.prop(op, "write_json")
+    sub = col.column()
+    sub.active = op.write_gcode or op.write_3mf or op.write_json
+    sub.prop(op, "output_dir")
+    col.separator()
+    col.prop(op, "compare_wireprint")
+
+
+def menu_func(self, context):
+    self.layout.separator()
+    self.layout.operator(operators.OBJECT_OT_plan_wireframe_print.bl_idname, text="Plan wireframe print", icon="MOD_WIREFRAME")
+
+
+class VIEW3D_PT_wireplan(bpy.types.Panel):
+    """Sidebar ▸ wireplan: the button and the figures of the active result object."""
+
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "wireplan"
+    bl_label = "Wireframe print"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.operator(operators.OBJECT_OT_plan_wireframe_print.bl_idname, icon="MOD_WIREFRAME")
+        obj = context.active_object
+        if obj is None or "wireplan_status" not in obj:
+            return
+        box = layout.box()
+        if obj.get("wireplan_role") == "wireprint":
+            box.label(text=f"WirePrint-style wireframe of {obj.get('wireplan_source', '?')}")
+        else:
+            status = obj["wireplan_status"]
+            box.label(text=f"Status: {status}", icon="CHECKMARK" if status == "complete" else "ERROR")
+            box.label(text=f"Printed: {obj.get('wireplan_printed', 0)} / {obj.get('wireplan_edges', 0)} edges")
+            box.label(text=f"Strips: {obj.get('wireplan_strips', 0)}")
+            box.label(text=f"Total rotation: {obj.get('wireplan_total_rotation_deg', 0.0):.1f}\u00b0")
+            if obj.get("wireplan_blocking_edges"):
+                box.label(text=f"Blocking edges (selected): {obj['wireplan_blocking_edges']}")
+        mod = obj.modifiers.get("wireplan reveal")
+        if mod is not None:
+            box.label(text="Scrub the timeline to play the print")
+            box.prop(mod, "show_viewport", text="Reveal")
+
+
+classes = (WireplanPreferences, VIEW3D_PT_wireplan)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    bpy.types.VIEW3D_MT_object.append(menu_func)
+
+
+def unregister():
+    bpy.types.VIEW3D_MT_object.remove(menu_func)
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)
