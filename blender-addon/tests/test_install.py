@@ -95,7 +95,9 @@ menu_gone = addon.panel.menu_func not in bpy.types.VIEW3D_MT_object._dyn_ui_init
 print("RESULT:" + json.dumps({{"blender": list(info["blender"]), "category": info["category"], "registered": registered,
     "menu": menu, "ran": sorted(ran), "edges": edges, "gone": gone, "menu_gone": menu_gone}}))
 """
-    path = os.path.dirname(wireplan) + os.pathsep + os.environ.get("PATH", "")
+    (tmp_path / "bin").mkdir()
+    (tmp_path / "bin" / "wireplan").symlink_to(wireplan)
+    path = str(tmp_path / "bin") + os.pathsep + os.environ.get("PATH", "")
     got = run_bpy(script, tmp_path, env={"PATH": path})
     assert got["blender"] == [4, 2, 0] and got["category"] == "Object"
     assert got["registered"] and got["menu"] and got["ran"] == ["FINISHED"] and got["edges"] == 48

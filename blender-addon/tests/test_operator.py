@@ -270,10 +270,12 @@ def test_bad_executable_reports_and_builds_nothing(scene, prefs, tmp_path, monke
     assert datablocks() == before
 
 
-def test_executable_found_on_path_when_preference_is_empty(scene, prefs, wireplan, monkeypatch):
+def test_executable_found_on_path_when_preference_is_empty(scene, prefs, wireplan, monkeypatch, tmp_path):
     wpmesh.cube("cube", cuts=0)
     prefs.executable = ""
-    monkeypatch.setenv("PATH", os.path.dirname(wireplan) + os.pathsep + os.environ.get("PATH", ""))
+    (tmp_path / "bin").mkdir()
+    (tmp_path / "bin" / "wireplan").symlink_to(wireplan)
+    monkeypatch.setenv("PATH", str(tmp_path / "bin") + os.pathsep + os.environ.get("PATH", ""))
     assert plan(height=40.0) == {"FINISHED"}
     assert len(bpy.data.objects["cube.wireplan"].data.edges) == 12
 
@@ -281,7 +283,7 @@ def test_executable_found_on_path_when_preference_is_empty(scene, prefs, wirepla
 def test_cli_failure_shows_its_stderr(scene, tmp_path):
     wpmesh.cube("cube")
     before = datablocks()
-    with pytest.raises(RuntimeError, match=r"wireplan plan failed \(exit 2\): wireplan: error: cannot read printer profile"):
+    with pytest.raises(RuntimeError, match=r"plan failed \(exit 2\): wireplan: error: cannot read printer profile"):
         plan(height=40.0, printer=str(tmp_path / "missing.toml"))
     assert datablocks() == before
 

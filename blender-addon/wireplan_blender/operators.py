@@ -54,6 +54,41 @@ def world_width_x(obj):
     return max(xs) - min(xs)
 
 
+#: The OBJ exporter's options: the required ones make the file what wireplan expects.
+OBJ_REQUIRED = {
+    "export_selected_objects": True,
+    "export_triangulated_mesh": False,  # quads stay quads
+    "apply_modifiers": True,
+    "forward_axis": "Y",  # with up Z: the file's axes are Blender's
+    "up_axis": "Z",
+    "global_scale": 1.0,
+}
+#: Options that only trim the file, or that some Blender versions lack
+#: (Blender 4.2 has no `apply_transform`: its exporter always writes world space).
+OBJ_OPTIONAL = {
+    "check_existing": False,
+    "apply_transform": True,
+    "export_eval_mode": "DAG_EVAL_VIEWPORT",
+    "export_uv": False,
+    "export_normals": False,
+    "export_colors": False,
+    "export_materials": False,
+    "export_vertex_groups": False,
+    "export_animation": False,
+}
+
+
+def obj_export_options(path):
+    """Arguments for bpy.ops.wm.obj_export that this Blender has."""
+    known = {p.identifier for p in bpy.ops.wm.obj_export.get_rna_type().properties}
+    missing = sorted(set(OBJ_REQUIRED) - known)
+    if missing:
+        raise AddonError(f"this Blender's OBJ exporter lacks {', '.join(missing)}")
+    opts = {"filepath": path, **OBJ_REQUIRED}
+    opts.update({k: v for k, v in OBJ_OPTIONAL.items() if k in known})
+    return opts
+
+
 def export_obj(context, obj, path):
     """Writes `obj` alone to `path` as OBJ: modifiers applied, world space, quads kept,
     Blender's Z up and Y forward (so the file's axes are Blender's), no UVs or normals."""
@@ -65,24 +100,7 @@ def export_obj(context, obj, path):
             o.select_set(False)
         obj.select_set(True)
         view_layer.objects.active = obj
-        result = bpy.ops.wm.obj_export(
-            filepath=path,
-            check_existing=False,
-            export_selected_objects=True,
-            export_triangulated_mesh=False,
-            apply_modifiers=True,
-            apply_transform=True,
-            export_eval_mode="DAG_EVAL_VIEWPORT",
-            forward_axis="Y",
-            up_axis="Z",
-            global_scale=1.0,
-            export_uv=False,
-            export_normals=False,
-            export_colors=False,
-            export_materials=False,
-            export_vertex_groups=False,
-            export_animation=False,
-        )
+        result = bpy.ops.wm.obj_export(**obj_export_options(path))
     finally:
         obj.select_set(False)
         for o in prev_selected:
