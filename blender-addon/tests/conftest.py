@@ -97,7 +97,7 @@ def run_bpy(script, tmp_path, env=None):
     user = tmp_path / "blender-user"
     user.mkdir(exist_ok=True)
     full_env = dict(os.environ, BLENDER_USER_RESOURCES=str(user), **(env or {}))
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=full_env, timeout=600)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=full_env, cwd=tmp_path, timeout=600)
     lines = [l for l in proc.stdout.splitlines() if l.startswith("RESULT:")]
     assert proc.returncode == 0 and lines, f"exit {proc.returncode}\nstdout:\n{proc.stdout[-4000:]}\nstderr:\n{proc.stderr[-4000:]}"
     return json.loads(lines[-1][len("RESULT:"):])

@@ -104,6 +104,29 @@ print("RESULT:" + json.dumps({{"blender": list(info["blender"]), "category": inf
     assert got["gone"] and got["menu_gone"]
 
 
+def test_installs_as_a_legacy_addon_zip(tmp_path, wireplan):
+    """Install legacy Add-on…: a zip holding the wireplan_blender folder."""
+    zip_path = tmp_path / "wireplan_blender.zip"
+    with zipfile.ZipFile(zip_path, "w") as z:
+        for p in sorted(PACKAGE_DIR.iterdir()):
+            if p.is_file() and p.suffix in (".py", ".toml"):
+                z.write(p, f"wireplan_blender/{p.name}")
+    script = f"""
+import json, bpy, addon_utils
+r = bpy.ops.preferences.addon_install(filepath={str(zip_path)!r})
+mod = addon_utils.enable("wireplan_blender", default_set=True)
+bpy.context.preferences.addons["wireplan_blender"].preferences.executable = {wireplan!r}
+{CUBE}
+ran = bpy.ops.object.plan_wireframe_print(height=40.0)
+print("RESULT:" + json.dumps({{"install": sorted(r), "file": mod.__file__, "scripts": bpy.utils.user_resource("SCRIPTS"),
+    "ran": sorted(ran), "edges": len(bpy.data.objects["cube.wireplan"].data.edges)}}))
+"""
+    got = run_bpy(script, tmp_path)
+    assert got["install"] == ["FINISHED"]
+    assert got["file"].startswith(got["scripts"]) and got["file"].endswith("wireplan_blender/__init__.py")
+    assert got["ran"] == ["FINISHED"] and got["edges"] == 48
+
+
 def test_addon_is_thin():
     """No planning in Python: the add-on never imports numpy or reads mesh geometry to
     order edges, and UI classes live in panel.py only."""
