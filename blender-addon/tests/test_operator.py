@@ -140,7 +140,14 @@ def test_complete_plan_builds_the_ordered_wireframe(transformed_cube, tmp_path):
 
     # A material coloured by the order and the reveal modifier.
     assert me.materials[0].node_tree.nodes.get("Attribute").attribute_name == "order_color"
-    assert res.modifiers["wireplan reveal"].node_group.name == "wireplan reveal"
+    reveal = res.modifiers["wireplan reveal"]
+    assert reveal.node_group.name == "wireplan reveal"
+    inputs = {i.name: reveal[i.identifier] for i in reveal.node_group.interface.items_tree if getattr(i, "in_out", "") == "INPUT" and i.name != "Geometry"}
+    assert inputs["Tubes"] is True or inputs["Tubes"] == 1  # the default: tubes as wide as the wire
+    wire = s["printer"]["gcode"]["wire_diameter_mm"]
+    assert math.isclose(inputs["Tube Radius"], wire / 2 / s["placement"]["scale"], rel_tol=1e-5)
+    assert inputs["Material"] == me.materials[0]
+    assert visible_edges(res, bpy.context.scene.frame_end)[1] > 0, "tubes have faces"
 
     # The report area: status and the figures from stats.
     st = s["stats"]
@@ -161,7 +168,7 @@ def expected_visible(order, frame, start, rate, show_unprinted=True):
 
 
 def test_reveal_plays_the_print_with_the_timeline(transformed_cube):
-    assert plan(height=40.0) == {"FINISHED"}
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
     res = bpy.data.objects["cube.wireplan"]
     order = edge_attr(res.data, "print_order")
     sc = bpy.context.scene
@@ -183,7 +190,7 @@ def test_reveal_plays_the_print_with_the_timeline(transformed_cube):
 def test_stuck_plan_selects_the_blocking_edges(scene, tmp_path):
     wpmesh.cube_with_blind_hole("hole")
     out = tmp_path / "out"
-    assert plan(height=40.0, write_json=True, output_dir=str(out)) == {"FINISHED"}
+    assert plan(height=40.0, write_json=True, output_dir=str(out), tubes=False) == {"FINISHED"}
     s = read_plan(out, "hole")
     assert s["status"] == "stuck"
     cut = s["stats"]["blocking_cut"]

@@ -167,7 +167,7 @@ def reveal_group(created):
     tubes = io.new_socket("Tubes", in_out="INPUT", socket_type="NodeSocketBool")
     tubes.default_value = False
     radius = io.new_socket("Tube Radius", in_out="INPUT", socket_type="NodeSocketFloat")
-    radius.default_value = 0.02
+    radius.default_value = 0.4
     radius.min_value = 0.0
     io.new_socket("Material", in_out="INPUT", socket_type="NodeSocketMaterial")
     io.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
@@ -252,12 +252,13 @@ def set_modifier_input(mod, name, value):
     raise KeyError(name)
 
 
-def reveal_modifier(obj, material, frame_start, edges_per_frame, tube_radius, created):
+def reveal_modifier(obj, material, frame_start, edges_per_frame, tubes, tube_radius, created):
     """Adds the reveal to `obj` as a Geometry Nodes modifier named `wireplan reveal`."""
     mod = obj.modifiers.new("wireplan reveal", "NODES")
     mod.node_group = reveal_group(created)
     set_modifier_input(mod, "Start Frame", float(frame_start))
     set_modifier_input(mod, "Edges per Frame", float(edges_per_frame))
+    set_modifier_input(mod, "Tubes", bool(tubes))
     set_modifier_input(mod, "Tube Radius", float(tube_radius))
     set_modifier_input(mod, "Material", material)
     return mod
@@ -277,7 +278,16 @@ def select_edges(obj, edges):
     mesh.update()
 
 
-def build_result(context, name, schedule, source, collection, created, world_offset=None):
+def wire_radius_mm(schedule):
+    """Half the wire diameter of the schedule's printer profile, mm (0.4 when not given)."""
+    try:
+        d = float(schedule["printer"]["gcode"]["wire_diameter_mm"])
+    except (KeyError, TypeError, ValueError):
+        return 0.4
+    return d / 2 if d > 0 else 0.4
+
+
+def build_result(context, name, schedule, source, collection, created, world_offset=None, tubes=True):
     """The result object for `schedule`, placed back over `source`.
 
     The schedule's vertices are in the printing frame; `placement` maps the exported
@@ -312,8 +322,9 @@ def build_result(context, name, schedule, source, collection, created, world_off
     printed = len(schedule.get("steps") or [])
     placement = schedule.get("placement") or {}
     scale = float(placement.get("scale") or 1.0)
-    # Strands ~0.8 mm wide in the printing frame, in the object's units.
-    reveal_modifier(obj, mat, scene.frame_start, max(printed, 1) / frames, 0.4 / scale if scale > 0 else 0.02, created)
+    # Tubes as wide as the wire in the printing frame, in the object's units.
+    radius = wire_radius_mm(schedule) / (scale if scale > 0 else 1.0)
+    reveal_modifier(obj, mat, scene.frame_start, max(printed, 1) / frames, tubes, radius, created)
 
     f = schedule_figures(schedule)
     obj["wireplan_status"] = f["status"] or ""

@@ -190,6 +190,11 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         default="//",
         options=PATH_OPTIONS,
     )
+    tubes: BoolProperty(
+        name="Strands as tubes",
+        description="Show the strands as tubes of the wire's width, so the order colours show in Material Preview and renders (the reveal modifier's Tubes input)",
+        default=True,
+    )
     compare_wireprint: BoolProperty(
         name="Compare with WirePrint",
         description="Also import a WirePrint-style wireframe from `wireplan compare`, beside the object",
@@ -280,7 +285,7 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
                 )
                 schedule = plan.schedule
                 collection = src.users_collection[0] if src.users_collection else context.scene.collection
-                result, build_notes = build.build_result(context, f"{src.name}.wireplan", schedule, src, collection, created)
+                result, build_notes = build.build_result(context, f"{src.name}.wireplan", schedule, src, collection, created, tubes=self.tubes)
                 notes += build_notes
 
                 blocking = []
@@ -346,7 +351,7 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
             wf.setdefault("status", None)
             wf.setdefault("stats", {})
             offset = Vector((world_width_x(src) * 1.2, 0.0, 0.0))
-            obj, build_notes = build.build_result(context, f"{src.name}.wireprint", wf, src, collection, own, world_offset=offset)
+            obj, build_notes = build.build_result(context, f"{src.name}.wireprint", wf, src, collection, own, world_offset=offset, tubes=self.tubes)
             obj["wireplan_role"] = "wireprint"
             created.items.extend(own.items)
             return obj, notes + build_notes

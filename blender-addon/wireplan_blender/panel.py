@@ -53,6 +53,7 @@ def draw_plan_options(layout, op):
     sub.active = op.write_gcode or op.write_3mf or op.write_json
     sub.prop(op, "output_dir")
     col.separator()
+    col.prop(op, "tubes")
     col.prop(op, "compare_wireprint")
 
 
