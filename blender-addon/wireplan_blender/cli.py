@@ -57,7 +57,7 @@ def find_executable(configured=""):
     if configured:
         path = os.path.expanduser(configured)
         if os.path.isdir(path):
-            path = os.path.join(path, "wireplan")
+            path = os.path.join(path, "wireplan.exe" if os.name == "nt" else "wireplan")
         if os.path.isfile(path) and os.access(path, os.X_OK):
             return path
         found = shutil.which(configured)
