@@ -695,6 +695,11 @@ fn compare_cmd(input: &InputArgs, as_json: bool, as_csv: bool, gcode: Option<&Pa
     if as_json {
         let mut v = serde_json::to_value(&c)?;
         v["file"] = json!(l.name);
+        // The WirePrint-style wireframe itself, in the printing frame, for tools that show
+        // it beside the plan (the Blender add-on).
+        if let Some(s) = c.row("wireprint-style").and_then(|r| r.schedule.as_ref()) {
+            v["wireprint_wireframe"] = json!({ "vertices": s.vertices, "edges": s.edges, "steps": s.steps });
+        }
         if let Some(g) = &cura {
             v["wireprint_gcode"] = serde_json::to_value(g)?;
         }
