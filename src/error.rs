@@ -4,6 +4,7 @@
 use crate::io::ReadError;
 use crate::mesh::MeshError;
 use crate::place::PlaceError;
+use crate::prep::PrepError;
 use crate::printer::PrinterError;
 use crate::schedule::ScheduleError;
 
@@ -20,6 +21,9 @@ pub enum Error {
     /// Placement into the printing frame failed.
     #[error("placement: {0}")]
     Place(#[from] PlaceError),
+    /// Preparing the mesh (quads, faces, base) failed.
+    #[error("mesh preparation: {0}")]
+    Prep(#[from] PrepError),
     /// The printer profile is invalid.
     #[error("printer profile: {0}")]
     Printer(#[from] PrinterError),

@@ -5,6 +5,7 @@
 //!
 //! ```text
 //! io::read_mesh ─▶ RawMesh ─▶ WireMesh::try_new ─▶ place ─▶ collide ─▶ plan ─▶ Schedule
+//!                                  (prep: quads, faces)  (prep: cut, flatten)
 //!                                                                              │
 //!                                                          check (independent) ◀┘
 //! ```
@@ -35,6 +36,7 @@ pub mod io;
 pub mod mesh;
 pub mod place;
 pub mod plan;
+pub mod prep;
 pub mod printer;
 pub mod schedule;
 pub mod tolerance;

@@ -50,3 +50,11 @@ pub const CHECK_ROUNDING_MM: f64 = 1e-7;
 /// Rounding allowance of `check` on segment parameters (dimensionless, 0..1): a candidate
 /// this far outside its segment is clamped onto it, any farther is dropped.
 pub const CHECK_ROUNDING_PARAM: f64 = 1e-12;
+
+/// Mesh preparation: a vertex this close to a cut plane (mm) is put on it, so a cut never
+/// makes a sliver edge shorter than this.
+pub const PREP_SNAP_MM: f64 = 1e-6;
+
+/// Mesh preparation: angular margin (radians) below which two edge directions around a
+/// vertex count as the same in the face-recovery corner test.
+pub const PREP_ANGLE_EPS_RAD: f64 = 1e-9;
