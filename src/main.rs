@@ -121,6 +121,31 @@ struct InputArgs {
     /// Refuse meshes with more vertices than this.
     #[arg(long, value_name = "N", default_value_t = 5_000_000)]
     max_vertices: usize,
+    /// Pair triangles back into quads where they form well-shaped quads (triangulated
+    /// quad meshes from glTF, STL or 3MF); the shared diagonals are not printed.
+    #[arg(long)]
+    quads: bool,
+    /// Turn short cycles of free edges (frame JSON, beam lattices, OBJ lines) into faces.
+    #[arg(long)]
+    faces_from_edges: bool,
+    /// Move vertices within MM of the lowest point down onto the platform (after placement).
+    #[arg(long, value_name = "MM")]
+    flatten_base: Option<f64>,
+    /// Cut the placed model MM above its lowest point, close the cut with platform edges,
+    /// and rest it on the cut (before --flatten-base, when both are given).
+    #[arg(long, value_name = "MM")]
+    cut_base: Option<f64>,
+}
+
+impl InputArgs {
+    fn prep_options(&self) -> wireplan::prep::PrepOptions {
+        wireplan::prep::PrepOptions {
+            quads: self.quads.then(Default::default),
+            faces: self.faces_from_edges.then(Default::default),
+            cut_base_mm: self.cut_base,
+            flatten_base_mm: self.flatten_base,
+        }
+    }
 }
 
 #[derive(Args, Clone)]
@@ -188,6 +213,7 @@ struct Loaded {
     placement: wireplan::Placement,
     printer: Printer,
     warnings: Vec<wireplan::Warning>,
+    prep: wireplan::prep::PrepReport,
 }
 
 fn load(input: &InputArgs) -> Result<Loaded> {
@@ -210,7 +236,9 @@ fn load(input: &InputArgs) -> Result<Loaded> {
         }
     };
     let unit_mm = raw.unit_mm.unwrap_or(1.0);
-    let (mesh, warnings) = WireMesh::try_new(raw).with_context(|| format!("{name}: invalid mesh"))?;
+    let (mesh, mut warnings) = WireMesh::try_new(raw).with_context(|| format!("{name}: invalid mesh"))?;
+    let prep_opts = input.prep_options();
+    let (mesh, prep) = wireplan::prep::prepare_connectivity(&mesh, &prep_opts).with_context(|| format!("{name}: cannot prepare the mesh"))?;
     let opts = PlaceOptions {
         up: input.up.unwrap_or(format.default_up()),
         extra_rotation: DMat3::IDENTITY,
@@ -218,7 +246,9 @@ fn load(input: &InputArgs) -> Result<Loaded> {
         height_mm: input.height.or(default_height),
     };
     let (mesh, placement) = place(&mesh, &opts).with_context(|| format!("{name}: cannot place the model"))?;
-    Ok(Loaded { name, format, mesh, placement, printer, warnings })
+    let (mesh, placement, prep) = wireplan::prep::prepare_base(&mesh, &placement, &prep_opts, prep).with_context(|| format!("{name}: cannot prepare the base"))?;
+    warnings.extend(prep.summary());
+    Ok(Loaded { name, format, mesh, placement, printer, warnings, prep })
 }
 
 fn info(input: &InputArgs, as_json: bool) -> Result<()> {
@@ -242,6 +272,7 @@ fn info(input: &InputArgs, as_json: bool) -> Result<()> {
         "bbox_mm": { "min": lo.to_array(), "max": hi.to_array() },
         "placement": l.placement,
         "warnings": l.warnings,
+        "prep": l.prep,
     });
     if as_json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -370,6 +401,9 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, no_
     sched.extra.insert("source".into(), json!(l.name));
     sched.extra.insert("placement".into(), serde_json::to_value(&l.placement)?);
     sched.extra.insert("warnings".into(), serde_json::to_value(&l.warnings)?);
+    if !l.prep.is_empty() {
+        sched.extra.insert("prep".into(), serde_json::to_value(&l.prep)?);
+    }
     io::write_atomic(&out, sched.to_json().as_bytes())?;
     if !input.quiet {
         let st = &sched.stats;

@@ -33,7 +33,7 @@ fn wireplan() -> Command {
 // Writers for the test files.
 
 /// The quad bunny's vertices and its quads split into triangles (0 1 2, 0 2 3).
-fn bunny() -> (Vec<DVec3>, Vec<[usize; 3]>) {
+pub(crate) fn bunny() -> (Vec<DVec3>, Vec<[usize; 3]>) {
     let path = data("meshes/bunny_quad_im60.obj");
     let raw = io::read_obj(&std::fs::read(&path).unwrap(), &path).unwrap();
     let mut tris = Vec::new();
@@ -46,7 +46,7 @@ fn bunny() -> (Vec<DVec3>, Vec<[usize; 3]>) {
 }
 
 /// Triangles with their own three vertices each, as an exporter splitting at seams writes.
-fn unshared(positions: &[DVec3], tris: &[[usize; 3]]) -> Vec<[f32; 3]> {
+pub(crate) fn unshared(positions: &[DVec3], tris: &[[usize; 3]]) -> Vec<[f32; 3]> {
     tris.iter().flat_map(|t| t.iter().map(|&v| positions[v].as_vec3().to_array())).collect()
 }
 
@@ -135,7 +135,7 @@ fn gltf_doc(points: &[[f32; 3]], uri: Option<&str>) -> (Value, Vec<u8>) {
     (doc, bin)
 }
 
-fn bunny_glb() -> Vec<u8> {
+pub(crate) fn bunny_glb() -> Vec<u8> {
     let (p, t) = bunny();
     let (doc, bin) = gltf_doc(&unshared(&p, &t), None);
     glb(&doc, Some(&bin))
@@ -206,7 +206,7 @@ fn bunny_3mf() -> Vec<u8> {
     threemf(&model)
 }
 
-fn stl_binary(points: &[[f32; 3]]) -> Vec<u8> {
+pub(crate) fn stl_binary(points: &[[f32; 3]]) -> Vec<u8> {
     let mut b = b"solid (binary despite the word) written by wireplan tests".to_vec();
     b.resize(80, b' ');
     b.extend(((points.len() / 3) as u32).to_le_bytes());

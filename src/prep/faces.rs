@@ -342,7 +342,8 @@ fn fold_deg(pts: &[DVec3], area_eps: f64) -> Option<f64> {
 
 /// An estimate of the surface normal at `v`: the direction least spanned by its edges
 /// (smallest principal axis of the unit edge directions). `None` with fewer than three
-/// edges or when the edges spread in every direction.
+/// edges. At a lattice node whose edges spread every way it means little, which only
+/// weakens the corner test there.
 fn vertex_normal(pos: &[DVec3], v: VertexId, nbr: &[VertexId]) -> Option<DVec3> {
     if nbr.len() < 3 {
         return None;
@@ -358,12 +359,7 @@ fn vertex_normal(pos: &[DVec3], v: VertexId, nbr: &[VertexId]) -> Option<DVec3> 
         }
     }
     let (vals, vecs) = symmetric_eigen(m);
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]));
-    if vals[order[0]] > 0.5 * vals[order[1]] {
-        return None;
-    }
-    let k = order[0];
+    let k = (0..3).min_by(|&a, &b| vals[a].total_cmp(&vals[b])).unwrap_or(0);
     DVec3::new(vecs[0][k], vecs[1][k], vecs[2][k]).try_normalize()
 }
 
