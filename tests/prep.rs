@@ -111,6 +111,23 @@ fn quads_recovered_from_stl_and_from_the_obj_split_are_the_original_quads() {
 }
 
 #[test]
+fn triangulated_fandisk_recovers_its_quads() {
+    // The fandisk's sharp creases: a few quads fold by more than the completion allows.
+    let path = data("meshes/fandisk_quad_im100.obj");
+    let obj = io::read_obj(&std::fs::read(&path).unwrap(), &path).unwrap();
+    let tris: Vec<Vec<usize>> = obj.faces.iter().flat_map(|f| [vec![f[0], f[1], f[2]], vec![f[0], f[2], f[3]]]).collect();
+    let (m, _) = WireMesh::try_new(RawMesh { positions: obj.positions.clone(), faces: tris, ..RawMesh::default() }).unwrap();
+    let (q, r) = prep::recover_quads(&m, &QuadOptions::default()).unwrap();
+    eprintln!("fandisk: {r:?}");
+    let want: std::collections::HashSet<Vec<usize>> = obj.faces.iter().map(|f| sorted(f)).collect();
+    let original = q.faces().iter().filter(|f| f.len() == 4 && want.contains(&sorted(f))).count();
+    eprintln!("fandisk: {original} of {} quads are the original ones", r.quads);
+    assert!(r.completed && r.well_shaped_fraction > 0.7, "{r:?}");
+    // Measured: 401 quads, 400 of them original; one wrong pair and two triangles left.
+    assert_eq!((r.quads, original, r.triangles_left), (401, 400, 2), "{r:?}");
+}
+
+#[test]
 fn triangle_meshes_keep_nearly_all_their_triangles() {
     // (name, triangles, most triangles that may be merged)
     for (name, tris, most_merged) in [("bunny_tri_200f", 200, 40), ("bunny_tri_iso", 854, 120), ("icosphere_642v", 1280, 0)] {
@@ -296,4 +313,91 @@ fn cli_plan_writes_the_prep_report() {
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("cut height -1 mm is not a non-negative number"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ---------------------------------------------------------------------------------
+// Robustness.
+
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn raw_mesh() -> impl Strategy<Value = RawMesh> {
+        let pos = prop::collection::vec((0i8..6, 0i8..6, 0i8..6), 3..24);
+        pos.prop_flat_map(|p| {
+            let n = p.len();
+            let faces = prop::collection::vec(prop::collection::vec(0..n, 3..7), 0..24);
+            let lines = prop::collection::vec((0..n, 0..n), 0..24);
+            (Just(p), faces, lines)
+        })
+        .prop_map(|(p, faces, lines)| RawMesh {
+            positions: p.iter().map(|&(x, y, z)| DVec3::new(f64::from(x), f64::from(y), f64::from(z) * 0.5)).collect(),
+            faces,
+            lines: lines.into_iter().map(|(a, b)| [a, b]).collect(),
+            ..RawMesh::default()
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+        /// Every preparation step on arbitrary (often degenerate, non-manifold) meshes:
+        /// no panic, and an error only where one is documented.
+        #[test]
+        fn preparation_never_panics(raw in raw_mesh(), h in 0.0f64..3.5, quads in any::<bool>()) {
+            let Ok((m, _)) = WireMesh::try_new(raw) else { return Ok(()) };
+            let (m, _) = prep::recover_quads(&m, &QuadOptions::default()).unwrap();
+            let (m, r) = prep::recover_faces(&m, &FaceOptions::default()).unwrap();
+            prop_assert!(r.free_edges_after <= r.free_edges_before);
+            let opts = prep::PrepOptions { quads: quads.then(Default::default), faces: None, cut_base_mm: Some(h), flatten_base_mm: Some(h / 2.0) };
+            let (lo, hi) = m.bbox();
+            let placement = wireplan::Placement { up: UpAxis::PosZ, rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], scale: 1.0, translation: [0.0; 3], size_mm: (hi - lo).to_array() };
+            match prep::prepare_base(&m, &placement, &opts, Default::default()) {
+                Ok((c, p, _)) => {
+                    prop_assert!(c.bbox().0.z.abs() < 1e-9);
+                    prop_assert!((p.size_mm[2] - (c.bbox().1.z - c.bbox().0.z)).abs() < 1e-9);
+                }
+                Err(e) => prop_assert!(matches!(e, prep::PrepError::CutRemovesAll { .. } | prep::PrepError::Mesh(_)), "{e}"),
+            }
+        }
+    }
+}
+
+/// A 120 × 120 grid as a lattice and split into triangles: everything recovered, without
+/// the cycle search running out (times printed with --nocapture).
+#[test]
+fn large_grids_are_recovered() {
+    let n = 120;
+    let mut positions = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            positions.push(DVec3::new(i as f64, j as f64, 0.02 * (i as f64 * 0.3).sin() * (j as f64 * 0.2).cos()));
+        }
+    }
+    let id = |i: usize, j: usize| j * (n + 1) + i;
+    let mut lines = Vec::new();
+    let mut tris = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            if i < n {
+                lines.push([id(i, j), id(i + 1, j)]);
+            }
+            if j < n {
+                lines.push([id(i, j), id(i, j + 1)]);
+            }
+            if i < n && j < n {
+                tris.push(vec![id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                tris.push(vec![id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+    }
+    let (lattice, _) = WireMesh::try_new(RawMesh { positions: positions.clone(), lines, ..RawMesh::default() }).unwrap();
+    let t = std::time::Instant::now();
+    let (_, r) = prep::recover_faces(&lattice, &FaceOptions::default()).unwrap();
+    eprintln!("faces from {} edges in {:?}", lattice.edges().len(), t.elapsed());
+    assert_eq!((r.added_by_arity, r.free_edges_after, r.truncated), ([0, n * n, 0], 0, false));
+    let (triangles, _) = WireMesh::try_new(RawMesh { positions, faces: tris, ..RawMesh::default() }).unwrap();
+    let t = std::time::Instant::now();
+    let (q, r) = prep::recover_quads(&triangles, &QuadOptions::default()).unwrap();
+    eprintln!("quads from {} triangles in {:?}", r.triangles_in, t.elapsed());
+    assert_eq!((r.quads, q.edges().len()), (n * n, 2 * n * (n + 1)));
 }

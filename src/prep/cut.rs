@@ -220,9 +220,10 @@ fn clip_face(
         return Vec::new();
     }
     if chains.len() == 1 {
-        let c = chains.pop().map(|c| c.verts).unwrap_or_default();
-        let seg = [c[c.len() - 1], c[0]];
-        return vec![(c, vec![seg])];
+        if let Some(c) = chains.pop() {
+            let seg = [c.verts[c.verts.len() - 1], c.verts[0]];
+            return vec![(c.verts, vec![seg])];
+        }
     }
     // Several chains: along the line where the face's plane meets z = h, the inside
     // stretches run between consecutive chain ends; follow them to join the chains.

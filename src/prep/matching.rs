@@ -179,7 +179,7 @@ impl Search {
                 return None;
             }
             for &to in &adj[v] {
-                if to >= mate.len() {
+                if to >= self.stamp.len() {
                     continue;
                 }
                 if self.base_of(v) == self.base_of(to) || mate[v] == to {

@@ -164,8 +164,6 @@ pub fn prepare_base(mesh: &WireMesh, placement: &Placement, opts: &PrepOptions, 
         for k in 0..3 {
             placement.translation[k] += r.shift_mm[k];
         }
-        let (lo, hi) = mesh.bbox();
-        placement.size_mm = (hi - lo).to_array();
         report.warnings.extend(r.warnings.iter().cloned());
         report.cut = Some(r);
     }
@@ -175,6 +173,9 @@ pub fn prepare_base(mesh: &WireMesh, placement: &Placement, opts: &PrepOptions, 
         report.warnings.extend(r.warnings.iter().cloned());
         report.flatten = Some(r);
     }
+    // Re-validation can drop vertices (welded or left without edges).
+    let (lo, hi) = mesh.bbox();
+    placement.size_mm = (hi - lo).to_array();
     Ok((mesh, placement, report))
 }
 

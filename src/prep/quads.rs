@@ -47,7 +47,7 @@ impl Default for QuadOptions {
             completion_min_fraction: 0.35,
             completion_max_dihedral_deg: 135.0,
             completion_max_reflex_deg: 5.0,
-            search_budget: 100_000,
+            search_budget: 10_000,
         }
     }
 }
