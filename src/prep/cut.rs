@@ -256,7 +256,7 @@ fn clip_face(
             _ => return fallback(chains),
         }
     }
-    if next.iter().any(|&n| n == usize::MAX) {
+    if next.contains(&usize::MAX) {
         return fallback(chains);
     }
     let mut done = vec![false; chains.len()];
