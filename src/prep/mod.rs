@@ -107,7 +107,7 @@ impl PrepReport {
             out.push(Warning {
                 kind: "prep-cut-base",
                 message: format!(
-                    "base cut at {} mm: {} vertices and {} edges removed, {} edges cut, {} faces clipped, {} platform loop edges in {} loops added",
+                    "base cut at {} mm: {} vertices and {} edges removed, {} edges cut, {} faces clipped, {} platform loop edges added ({} closed loops)",
                     c.height_mm, c.vertices_removed, c.edges_removed, c.edges_cut, c.faces_clipped, c.loop_edges_added, c.loops
                 ),
             });
