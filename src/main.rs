@@ -213,6 +213,31 @@ struct InputArgs {
     /// Refuse meshes with more vertices than this.
     #[arg(long, value_name = "N", default_value_t = 5_000_000)]
     max_vertices: usize,
+    /// Pair triangles back into quads where they form well-shaped quads (triangulated
+    /// quad meshes from glTF, STL or 3MF); the shared diagonals are not printed.
+    #[arg(long)]
+    quads: bool,
+    /// Turn short cycles of free edges (frame JSON, beam lattices, OBJ lines) into faces.
+    #[arg(long)]
+    faces_from_edges: bool,
+    /// Move vertices within MM of the lowest point down onto the platform (after placement).
+    #[arg(long, value_name = "MM")]
+    flatten_base: Option<f64>,
+    /// Cut the placed model MM above its lowest point, close the cut with platform edges,
+    /// and rest it on the cut (before --flatten-base, when both are given).
+    #[arg(long, value_name = "MM")]
+    cut_base: Option<f64>,
+}
+
+impl InputArgs {
+    fn prep_options(&self) -> wireplan::prep::PrepOptions {
+        wireplan::prep::PrepOptions {
+            quads: self.quads.then(Default::default),
+            faces: self.faces_from_edges.then(Default::default),
+            cut_base_mm: self.cut_base,
+            flatten_base_mm: self.flatten_base,
+        }
+    }
 }
 
 /// The 3MF outputs, shared by `plan` and `export`.
@@ -308,6 +333,7 @@ struct Loaded {
     placement: wireplan::Placement,
     printer: Printer,
     warnings: Vec<wireplan::Warning>,
+    prep: wireplan::prep::PrepReport,
 }
 
 fn load(input: &InputArgs) -> Result<Loaded> {
@@ -330,23 +356,33 @@ fn load(input: &InputArgs) -> Result<Loaded> {
         }
     };
     let unit_mm = raw.unit_mm.unwrap_or(1.0);
-    let (mesh, warnings) = WireMesh::try_new(raw).with_context(|| format!("{name}: invalid mesh"))?;
+    let (mesh, mut warnings) = WireMesh::try_new(raw).with_context(|| format!("{name}: invalid mesh"))?;
+    let prep_opts = input.prep_options();
+    let (mesh, prep) = wireplan::prep::prepare_connectivity(&mesh, &prep_opts).with_context(|| format!("{name}: cannot prepare the mesh"))?;
     let opts = PlaceOptions {
         up: input.up.unwrap_or(format.default_up()),
         extra_rotation: DMat3::IDENTITY,
         unit_mm,
         height_mm: input.height.or(default_height),
     };
-    let unplaced = mesh;
-    let (mesh, placement) = place(&unplaced, &opts).with_context(|| format!("{name}: cannot place the model"))?;
-    let mut warnings = warnings;
+    let (placed, placement) = place(&mesh, &opts).with_context(|| format!("{name}: cannot place the model"))?;
     if placement.grounded_snapped.0 > 0 {
         warnings.push(wireplan::Warning {
             kind: "grounded-snapped",
             message: format!("{} grounded vertices put onto the platform (lifted by up to {:.3} mm)", placement.grounded_snapped.0, placement.grounded_snapped.1),
         });
     }
-    Ok(Loaded { name, format, unplaced, place_opts: opts, mesh, placement, printer, warnings })
+    let base_prep = prep_opts.cut_base_mm.is_some() || prep_opts.flatten_base_mm.is_some();
+    let (placed, placement, prep) = wireplan::prep::prepare_base(&placed, &placement, &prep_opts, prep).with_context(|| format!("{name}: cannot prepare the base"))?;
+    warnings.extend(prep.summary());
+    // Recovery may place the model again (`--orient auto`). After base preparation the
+    // prepared, placed mesh is what it starts from (placing it again is the identity).
+    let (unplaced, place_opts) = if base_prep {
+        (placed.clone(), PlaceOptions { up: wireplan::UpAxis::PosZ, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: None })
+    } else {
+        (mesh, opts)
+    };
+    Ok(Loaded { name, format, unplaced, place_opts, mesh: placed, placement, printer, warnings, prep })
 }
 
 fn info(input: &InputArgs, as_json: bool) -> Result<()> {
@@ -370,6 +406,7 @@ fn info(input: &InputArgs, as_json: bool) -> Result<()> {
         "bbox_mm": { "min": lo.to_array(), "max": hi.to_array() },
         "placement": l.placement,
         "warnings": l.warnings,
+        "prep": l.prep,
     });
     if as_json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -553,6 +590,9 @@ fn plan_cmd(
     sched.extra.insert("source".into(), json!(l.name));
     sched.extra.insert("placement".into(), serde_json::to_value(&rec.placement)?);
     sched.extra.insert("warnings".into(), serde_json::to_value(&l.warnings)?);
+    if !l.prep.is_empty() {
+        sched.extra.insert("prep".into(), serde_json::to_value(&l.prep)?);
+    }
     io::write_atomic(&out, sched.to_json().as_bytes())?;
     write_outputs(&sched, outputs, input.quiet)?;
     if !input.quiet {

@@ -57,3 +57,11 @@ pub const VERTICAL_SINE: f64 = 1e-9;
 
 /// Slack (degrees) on the profile's B limits when writing G-code, for rounding only.
 pub const B_LIMIT_SLACK_DEG: f64 = 1e-9;
+
+/// Mesh preparation: a vertex this close to a cut plane (mm) is put on it, so a cut never
+/// makes a sliver edge shorter than this.
+pub const PREP_SNAP_MM: f64 = 1e-6;
+
+/// Mesh preparation: angular margin (radians) below which two edge directions around a
+/// vertex count as the same in the face-recovery corner test.
+pub const PREP_ANGLE_EPS_RAD: f64 = 1e-9;
