@@ -319,7 +319,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                             out.tests += 1;
                             let hit = probes.iter().zip(&probe_len).any(|(y, yy)| shape.contains_along(w, *y, *yy)) || {
                                 out.kernels += 1;
-                                geom::collides_swept_nozzle_segment_parts(&shape, &frames[k], a0, a1, b0, b1, cone_on, head_on)
+                                geom::collides_swept_nozzle_segment_parts(&shape, &frames[k], (a0, a1), (b0, b1), cone_on, head_on)
                             };
                             if hit {
                                 bits[k / 64] |= 1 << (k % 64);

@@ -99,7 +99,7 @@ pub fn pose_for(k: &Kinematics, w: [f64; 3], prev: Pose) -> Result<Pose, Machine
     let cost = |p: &Pose| (p.b_deg - prev.b_deg).abs() + (p.c_deg - prev.c_deg).abs();
     let mut best: Option<Pose> = None;
     for p in candidates.iter().filter(|p| within(p)) {
-        if best.map_or(true, |b| cost(p) < cost(&b)) {
+        if best.is_none_or(|b| cost(p) < cost(&b)) {
             best = Some(*p);
         }
     }

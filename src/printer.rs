@@ -187,7 +187,7 @@ impl Printer {
                 return Err(bad(key, s, "must be 1 or -1"));
             }
         }
-        if !(k.b_min_deg <= k.b_max_deg) {
+        if k.b_min_deg.partial_cmp(&k.b_max_deg).is_none_or(|o| o == std::cmp::Ordering::Greater) {
             return Err(bad("kinematics.b_min_deg", k.b_min_deg, "must not exceed b_max_deg"));
         }
         for (key, s) in [("kinematics.b_axis", &k.b_axis), ("kinematics.c_axis", &k.c_axis)] {

@@ -350,7 +350,7 @@ mod fuzz {
             prop_assert!(r.free_edges_after <= r.free_edges_before);
             let opts = prep::PrepOptions { quads: quads.then(Default::default), faces: None, cut_base_mm: Some(h), flatten_base_mm: Some(h / 2.0) };
             let (lo, hi) = m.bbox();
-            let placement = wireplan::Placement { up: UpAxis::PosZ, rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], scale: 1.0, translation: [0.0; 3], size_mm: (hi - lo).to_array() };
+            let placement = wireplan::Placement { up: UpAxis::PosZ, rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], scale: 1.0, translation: [0.0; 3], size_mm: (hi - lo).to_array(), grounded_snapped: (0, 0.0) };
             match prep::prepare_base(&m, &placement, &opts, Default::default()) {
                 Ok((c, p, _)) => {
                     prop_assert!(c.bbox().0.z.abs() < 1e-9);

@@ -124,7 +124,7 @@ pub fn execute(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &
                     continue;
                 }
                 let c = w.dot(prev_w);
-                if pick.map_or(true, |(_, pc, pz)| c > pc || (c == pc && w.z > pz)) {
+                if pick.is_none_or(|(_, pc, pz)| c > pc || (c == pc && w.z > pz)) {
                     pick = Some((k, c, w.z));
                 }
             }

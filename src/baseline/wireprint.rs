@@ -306,7 +306,7 @@ pub fn matching_length(surface: &WireMesh, platform_tolerance_mm: f64, target_mm
         } else {
             hi = mid;
         }
-        if best.as_ref().map_or(true, |(e, _)| err < *e) {
+        if best.as_ref().is_none_or(|(e, _)| err < *e) {
             best = Some((err, wf));
         }
         if err < 0.01 {
@@ -516,7 +516,7 @@ impl PointGrid {
                 for dz in -1..=1 {
                     for &i in self.map.get(&(k.0 + dx, k.1 + dy, k.2 + dz)).into_iter().flatten() {
                         let d = verts[i].distance(p);
-                        if d <= radius && best.map_or(true, |(bd, bi)| d < bd || (d == bd && i < bi)) {
+                        if d <= radius && best.is_none_or(|(bd, bi)| d < bd || (d == bd && i < bi)) {
                             best = Some((d, i));
                         }
                     }

@@ -234,7 +234,7 @@ impl ForgivenNozzle {
         for piece in &self.pieces {
             if let Some(r) = farthest_in_piece(piece, w, y0, e, f) {
                 let n2 = r.y.length_squared();
-                if n2 > c2 && best.map_or(true, |(b, _)| n2 > b) {
+                if n2 > c2 && best.is_none_or(|(b, _)| n2 > b) {
                     best = Some((n2, r));
                 }
             }
@@ -268,7 +268,7 @@ impl ForgivenNozzle {
                 return;
             }
             let v = value(a, r);
-            if best.map_or(true, |(b, ..)| v < b) {
+            if best.is_none_or(|(b, ..)| v < b) {
                 best = Some((v, a, r, kind));
             }
         };
@@ -358,7 +358,7 @@ impl Search<'_> {
             return;
         }
         let n2 = y.length_squared();
-        if self.best.map_or(true, |(b, _)| n2 > b) {
+        if self.best.is_none_or(|(b, _)| n2 > b) {
             self.best = Some((n2, Reach { u, s, y, piece: self.piece.kind }));
         }
     }

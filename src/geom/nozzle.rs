@@ -184,7 +184,8 @@ pub fn collides_nozzle_polygon(shape: &NozzleShape, corners: &[DVec3]) -> bool {
 /// As [`collides_swept_nozzle_segment`], testing only the cone and/or the head (the
 /// caller has proved the other part misses).
 #[inline]
-pub fn collides_swept_nozzle_segment_parts(shape: &NozzleShape, f: &DirFrame, a0: DVec3, a1: DVec3, b0: DVec3, b1: DVec3, cone: bool, head: bool) -> bool {
+pub fn collides_swept_nozzle_segment_parts(shape: &NozzleShape, f: &DirFrame, a: (DVec3, DVec3), b: (DVec3, DVec3), cone: bool, head: bool) -> bool {
+    let ((a0, a1), (b0, b1)) = (a, b);
     let corners = [f.local(b0 - a0), f.local(b1 - a0), f.local(b1 - a1), f.local(b0 - a1)];
     collides_nozzle_polygon_parts(shape, &corners, cone, head)
 }
@@ -254,8 +255,8 @@ struct Vec2s {
 impl Vec2s {
     fn from_poly(p: &Poly) -> Vec2s {
         let mut v = [DVec2::ZERO; 8];
-        for i in 0..p.n {
-            v[i] = p.v[i].truncate();
+        for (slot, q) in v.iter_mut().zip(&p.v[..p.n]) {
+            *slot = q.truncate();
         }
         Vec2s { v, n: p.n }
     }

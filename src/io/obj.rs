@@ -19,7 +19,7 @@ pub fn read_obj(bytes: &[u8], path: &Path) -> Result<RawMesh, ReadError> {
     // Our own pass first: it knows line numbers, which tobj does not report, and it
     // collects `l` elements, which tobj drops.
     let scan = scan(text, path)?;
-    let opts = tobj::LoadOptions { triangulate: false, single_index: false, ignore_points: true, ignore_lines: true, ..Default::default() };
+    let opts = tobj::LoadOptions { triangulate: false, single_index: false, ignore_points: true, ignore_lines: true };
     let mut reader = BufReader::new(bytes);
     let (models, _) = tobj::load_obj_buf(&mut reader, &opts, |_| Ok(Default::default()))
         .map_err(|e| ReadError::new(path, ReadErrorKind::Syntax(format!("{e}"))))?;

@@ -151,7 +151,7 @@ impl State<'_> {
         let nf = self.mesh.faces().len();
         let mut band = Vec::new();
         let mut anchored = vec![false; nf];
-        for f in 0..nf {
+        for (f, anchor) in anchored.iter_mut().enumerate() {
             let edges = self.mesh.face_edges(f);
             if edges.iter().all(|&e| self.printed[e]) || !edges.iter().all(|&e| self.active[e]) {
                 continue;
@@ -159,7 +159,7 @@ impl State<'_> {
             let verts = &self.mesh.faces()[f];
             if verts.iter().all(|&v| in_v01(v)) && verts.iter().any(|&v| v0[v]) {
                 band.push(f);
-                anchored[f] = edges.iter().any(|&e| self.printed[e]);
+                *anchor = edges.iter().any(|&e| self.printed[e]);
             }
         }
         if band.is_empty() {

@@ -7,6 +7,10 @@ use super::peel::bit;
 use super::State;
 use crate::mesh::{EdgeId, VertexId};
 
+/// A strip extension under consideration: (more to print, far end held), field, edge,
+/// its open orientations.
+type Candidate = ((usize, u8), f64, EdgeId, Vec<u16>);
+
 /// One printed step before orientations are chosen.
 #[derive(Debug, Clone)]
 pub(crate) struct RawStep {
@@ -88,7 +92,7 @@ impl State<'_> {
                 // Extend from `to`: prefer an edge whose far end has more to print, then
                 // (physical sanity) one whose far end is already held, so the strand
                 // bridges rather than hangs, then the lowest field value.
-                let mut best: Option<((usize, u8), f64, EdgeId, Vec<u16>)> = None;
+                let mut best: Option<Candidate> = None;
                 for &f in self.mesh.vertex_edges(to) {
                     if !in_set[f] || self.printed[f] || !self.ready(f) {
                         continue;
