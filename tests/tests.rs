@@ -19,6 +19,7 @@
 //!   bunny, on the frame JSON samples, and on the bad inputs in tests/data/bad/ (library
 //!   errors and `wireplan info` exit codes); a mutation fuzz that no reader panics.
 //! - `recover`: recovery beyond the paper (alternative constraints, edge splitting, `--orient auto`).
+//! - `tidy`: every module opens with `//!`; ARCHITECTURE.md names every top-level module.
 //! - `schema`: `schema/schedule.v1.json`, against which every plan the tests write is validated.
 
 mod check;
@@ -31,3 +32,4 @@ mod prep;
 mod readers;
 mod recover;
 mod schema;
+mod tidy;
