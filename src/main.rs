@@ -594,7 +594,19 @@ fn plan_cmd(
         sched.extra.insert("prep".into(), serde_json::to_value(&l.prep)?);
     }
     io::write_atomic(&out, sched.to_json().as_bytes())?;
-    write_outputs(&sched, outputs, input.quiet)?;
+    // With no input (the bundled example) every output is written beside the JSON, to show
+    // what wireplan makes: G-code, the annotated 3MF, the HTML preview and the picture.
+    let mut outputs = outputs.clone();
+    if input.file.is_none() {
+        let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "plan".into());
+        let stem = name.strip_suffix(".plan.json").or_else(|| name.strip_suffix(".json")).unwrap_or(&name).to_string();
+        let with = |ext: &str| out.with_file_name(format!("{stem}{ext}"));
+        outputs.gcode.get_or_insert_with(|| with(".gcode"));
+        outputs.threemf.three_mf.get_or_insert_with(|| with(".3mf"));
+        outputs.html.get_or_insert_with(|| with(".html"));
+        render_cmd(&sched, Some(&with(".order.svg")), false, 30.0, 20.0, "800x600", None)?;
+    }
+    write_outputs(&sched, &outputs, input.quiet)?;
     if !input.quiet {
         let st = &sched.stats;
         eprintln!(
