@@ -297,45 +297,7 @@ impl Vec2s {
 
     /// Whether the convex polygon (or segment, or point) comes within `r` of the origin.
     fn distance_to_origin_at_most(&self, r: f64) -> bool {
-        let n = self.n;
-        let r2 = r * r;
-        if n == 1 {
-            return self.v[0].length_squared() <= r2;
-        }
-        // Inside test for a polygon with area.
-        let mut area2 = 0.0;
-        let mut scale: f64 = 0.0;
-        for i in 0..n {
-            let (p, q) = (self.v[i], self.v[(i + 1) % n]);
-            area2 += p.perp_dot(q);
-            scale = scale.max(p.length_squared());
-        }
-        if n >= 3 && area2.abs() > 1e-12 * scale.max(1e-12) {
-            let sign = area2.signum();
-            let mut inside = true;
-            for i in 0..n {
-                let (p, q) = (self.v[i], self.v[(i + 1) % n]);
-                // cross(q - p, 0 - p)
-                if sign * (q - p).perp_dot(-p) < -1e-12 * scale.max(1e-12) {
-                    inside = false;
-                    break;
-                }
-            }
-            if inside {
-                return true;
-            }
-        }
-        let edges = if n == 2 { 1 } else { n };
-        for i in 0..edges {
-            let (p, q) = (self.v[i], self.v[(i + 1) % n]);
-            let d = q - p;
-            let dd = d.length_squared();
-            let t = if dd > 0.0 { (-p.dot(d) / dd).clamp(0.0, 1.0) } else { 0.0 };
-            if (p + d * t).length_squared() <= r2 {
-                return true;
-            }
-        }
-        false
+        self.distance2_to_origin() <= r * r
     }
 }
 
