@@ -195,7 +195,9 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
 
     struct NodeOut {
-        arcs: Vec<(u32, Vec<u64>)>,
+        /// Arc targets, ascending, and their R_c words back to back (no allocation per arc).
+        targets: Vec<u32>,
+        bits: Vec<u64>,
         self_bits: Vec<u64>,
         platform: Vec<u64>,
         pairs: u64,
@@ -203,14 +205,12 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         kernels: u64,
     }
 
-    let per_node: Vec<Option<NodeOut>> = (0..n)
-        .into_par_iter()
-        .map(|a| {
+    let node_out = |a: usize| -> Option<NodeOut> {
             if cancelled() {
                 return None;
             }
             let (a0, a1) = mesh.segment(a);
-            let mut out = NodeOut { arcs: Vec::new(), self_bits: vec![0; 2 * words], platform: vec![0; words], pairs: 0, tests: 0, kernels: 0 };
+            let mut out = NodeOut { targets: Vec::new(), bits: Vec::new(), self_bits: vec![0; 2 * words], platform: vec![0; words], pairs: 0, tests: 0, kernels: 0 };
             // Self and platform sets.
             let low = a0.z.min(a1.z);
             for (k, f) in frames.iter().enumerate() {
@@ -300,7 +300,8 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                                 index.within(cone.axis, limit).for_each(&mut test);
                             }
                             if any {
-                                out.arcs.push((b as u32, bits.clone()));
+                                out.targets.push(b as u32);
+                                out.bits.extend_from_slice(&bits);
                             }
                             continue;
                         }
@@ -318,7 +319,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                             out.tests += 1;
                             let hit = probes.iter().zip(&probe_len).any(|(y, yy)| shape.contains_along(w, *y, *yy)) || {
                                 out.kernels += 1;
-                                geom::collides_swept_nozzle_segment_parts(&shape, &frames[k], a0, a1, b0, b1, cone_on, head_on)
+                                geom::collides_swept_nozzle_segment_parts(&shape, &frames[k], (a0, a1), (b0, b1), cone_on, head_on)
                             };
                             if hit {
                                 bits[k / 64] |= 1 << (k % 64);
@@ -347,7 +348,8 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                     }
                 }
                 if any {
-                    out.arcs.push((b as u32, bits.clone()));
+                    out.targets.push(b as u32);
+                    out.bits.extend_from_slice(&bits);
                 }
             }
             let c = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -357,36 +359,42 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                 }
             }
             Some(out)
-        })
-        .collect();
+    };
 
-    if cancelled() || per_node.iter().any(Option::is_none) {
-        return Err(CollideError::Interrupted);
-    }
-    let per_node: Vec<NodeOut> = per_node.into_iter().flatten().collect();
-
-    let total_arcs: usize = per_node.iter().map(|o| o.arcs.len()).sum();
+    // Nodes run in parallel blocks; each block's arcs go straight into the flat arrays,
+    // so only one block's buffers exist beside the graph (peak memory ≈ the graph).
     let mut out_start = Vec::with_capacity(n + 1);
-    let mut arc_source = Vec::with_capacity(total_arcs);
-    let mut arc_target = Vec::with_capacity(total_arcs);
-    let mut arc_bits = Vec::with_capacity(total_arcs * words);
+    let mut arc_source: Vec<u32> = Vec::new();
+    let mut arc_target: Vec<u32> = Vec::new();
+    let mut arc_bits: Vec<u64> = Vec::new();
     let mut self_bits = Vec::with_capacity(2 * n * words);
     let mut platform_bits = Vec::with_capacity(n * words);
     let (mut pairs, mut tests, mut kernels) = (0u64, 0u64, 0u64);
     out_start.push(0u32);
-    for (a, o) in per_node.into_iter().enumerate() {
-        for (b, bits) in o.arcs {
-            arc_source.push(a as u32);
-            arc_target.push(b);
-            arc_bits.extend_from_slice(&bits);
+    let block = 256;
+    for start in (0..n).step_by(block) {
+        let outs: Vec<Option<NodeOut>> = (start..(start + block).min(n)).into_par_iter().map(node_out).collect();
+        if cancelled() || outs.iter().any(Option::is_none) {
+            return Err(CollideError::Interrupted);
         }
-        out_start.push(arc_target.len() as u32);
-        self_bits.extend_from_slice(&o.self_bits);
-        platform_bits.extend_from_slice(&o.platform);
-        pairs += o.pairs;
-        tests += o.tests;
-        kernels += o.kernels;
+        let arcs_here: usize = outs.iter().flatten().map(|o| o.targets.len()).sum();
+        arc_source.reserve(arcs_here);
+        arc_target.reserve(arcs_here);
+        arc_bits.reserve(arcs_here * words);
+        for (k, o) in outs.into_iter().flatten().enumerate() {
+            let a = start + k;
+            arc_source.extend(std::iter::repeat_n(a as u32, o.targets.len()));
+            arc_target.extend_from_slice(&o.targets);
+            arc_bits.extend_from_slice(&o.bits);
+            out_start.push(arc_target.len() as u32);
+            self_bits.extend_from_slice(&o.self_bits);
+            platform_bits.extend_from_slice(&o.platform);
+            pairs += o.pairs;
+            tests += o.tests;
+            kernels += o.kernels;
+        }
     }
+    let total_arcs = arc_target.len();
     // Incoming arcs, grouped by target, sources ascending (arc ids ascend with source).
     let mut in_count = vec![0u32; n + 1];
     for &b in &arc_target {

@@ -5,6 +5,7 @@
 //!
 //! ```text
 //! io::read_mesh ─▶ RawMesh ─▶ WireMesh::try_new ─▶ place ─▶ collide ─▶ plan ─▶ Schedule
+//!                                  (prep: quads, faces)  (prep: cut, flatten)
 //!                                                                              │
 //!                                                          check (independent) ◀┘
 //! ```
@@ -42,6 +43,7 @@ pub mod machine;
 pub mod mesh;
 pub mod place;
 pub mod plan;
+pub mod prep;
 pub mod printer;
 pub mod recover;
 pub mod render;

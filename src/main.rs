@@ -222,9 +222,32 @@ struct InputArgs {
     /// Refuse XML nested deeper than this many elements (3MF).
     #[arg(long, value_name = "N", default_value_t = 64)]
     max_xml_depth: usize,
+    /// Pair triangles back into quads where they form well-shaped quads (triangulated
+    /// quad meshes from glTF, STL or 3MF); the shared diagonals are not printed.
+    #[arg(long)]
+    quads: bool,
+    /// Turn short cycles of free edges (frame JSON, beam lattices, OBJ lines) into faces.
+    #[arg(long)]
+    faces_from_edges: bool,
+    /// Move vertices within MM of the lowest point down onto the platform (after placement).
+    #[arg(long, value_name = "MM")]
+    flatten_base: Option<f64>,
+    /// Cut the placed model MM above its lowest point, close the cut with platform edges,
+    /// and rest it on the cut (before --flatten-base, when both are given).
+    #[arg(long, value_name = "MM")]
+    cut_base: Option<f64>,
 }
 
 impl InputArgs {
+    fn prep_options(&self) -> wireplan::prep::PrepOptions {
+        wireplan::prep::PrepOptions {
+            quads: self.quads.then(Default::default),
+            faces: self.faces_from_edges.then(Default::default),
+            cut_base_mm: self.cut_base,
+            flatten_base_mm: self.flatten_base,
+        }
+    }
+
     fn limits(&self) -> ReadLimits {
         ReadLimits {
             max_file_bytes: self.max_file_mb.saturating_mul(1 << 20),
@@ -329,6 +352,7 @@ struct Loaded {
     placement: wireplan::Placement,
     printer: Printer,
     warnings: Vec<wireplan::Warning>,
+    prep: wireplan::prep::PrepReport,
 }
 
 fn load(input: &InputArgs) -> Result<Loaded> {
@@ -351,28 +375,44 @@ fn load(input: &InputArgs) -> Result<Loaded> {
         }
     };
     let unit_mm = raw.unit_mm.unwrap_or(1.0);
-    let (mesh, warnings) = WireMesh::try_new(raw).with_context(|| format!("{name}: invalid mesh"))?;
+    let (mesh, mut warnings) = WireMesh::try_new(raw).with_context(|| format!("{name}: invalid mesh"))?;
     limits.check_edges(mesh.edges().len(), Path::new(&name))?;
+    let prep_opts = input.prep_options();
+    let (mesh, prep) = wireplan::prep::prepare_connectivity(&mesh, &prep_opts).with_context(|| format!("{name}: cannot prepare the mesh"))?;
     let opts = PlaceOptions {
         up: input.up.unwrap_or(format.default_up()),
         extra_rotation: DMat3::IDENTITY,
         unit_mm,
         height_mm: input.height.or(default_height),
     };
-    let unplaced = mesh;
-    let (mesh, placement) = place(&unplaced, &opts).with_context(|| format!("{name}: cannot place the model"))?;
-    let mut warnings = warnings;
-    let above = wireplan::place::grounded_above_platform(&mesh, printer.platform_tolerance_mm);
+    let (placed, placement) = place(&mesh, &opts).with_context(|| format!("{name}: cannot place the model"))?;
+    if placement.grounded_snapped.0 > 0 {
+        warnings.push(wireplan::Warning {
+            kind: "grounded-snapped",
+            message: format!("{} grounded vertices put onto the platform (lifted by up to {:.3} mm)", placement.grounded_snapped.0, placement.grounded_snapped.1),
+        });
+    }
+    let above = wireplan::place::grounded_above_platform(&placed, printer.platform_tolerance_mm);
     if let Some(&v) = above.first() {
         let which = if above.len() == 1 { "1 vertex marked grounded lies".to_string() } else { format!("{} vertices marked grounded lie", above.len()) };
         let message = format!(
-            "{which} more than {} mm above the platform once placed (vertex {v} at z = {:.3} mm): not treated as resting on it",
-            printer.platform_tolerance_mm,
-            mesh.vertices()[v].z
+            "{which} more than {} mm above the platform once placed, too far to be put onto it (vertex {v} at z = {:.3} mm): not treated as resting on it",
+            wireplan::tolerance::GROUNDED_SNAP_MM,
+            placed.vertices()[v].z
         );
         warnings.push(wireplan::Warning { kind: "grounded-above-platform", message });
     }
-    Ok(Loaded { name, format, unplaced, place_opts: opts, mesh, placement, printer, warnings })
+    let base_prep = prep_opts.cut_base_mm.is_some() || prep_opts.flatten_base_mm.is_some();
+    let (placed, placement, prep) = wireplan::prep::prepare_base(&placed, &placement, &prep_opts, prep).with_context(|| format!("{name}: cannot prepare the base"))?;
+    warnings.extend(prep.summary());
+    // Recovery may place the model again (`--orient auto`). After base preparation the
+    // prepared, placed mesh is what it starts from (placing it again is the identity).
+    let (unplaced, place_opts) = if base_prep {
+        (placed.clone(), PlaceOptions { up: wireplan::UpAxis::PosZ, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: None })
+    } else {
+        (mesh, opts)
+    };
+    Ok(Loaded { name, format, unplaced, place_opts, mesh: placed, placement, printer, warnings, prep })
 }
 
 fn info(input: &InputArgs, as_json: bool) -> Result<()> {
@@ -396,6 +436,7 @@ fn info(input: &InputArgs, as_json: bool) -> Result<()> {
         "bbox_mm": { "min": lo.to_array(), "max": hi.to_array() },
         "placement": l.placement,
         "warnings": l.warnings,
+        "prep": l.prep,
     });
     if as_json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -584,12 +625,27 @@ fn plan_cmd(
     sched.extra.insert("source".into(), json!(l.name));
     sched.extra.insert("placement".into(), serde_json::to_value(&rec.placement)?);
     sched.extra.insert("warnings".into(), serde_json::to_value(&l.warnings)?);
+    if !l.prep.is_empty() {
+        sched.extra.insert("prep".into(), serde_json::to_value(&l.prep)?);
+    }
     if out.starts_with("out") {
         // The default folder, made only now that there is something to write.
         std::fs::create_dir_all("out").context("cannot create the output folder out/")?;
     }
     io::write_atomic(&out, sched.to_json().as_bytes())?;
-    write_outputs(&sched, outputs, input.quiet)?;
+    // With no input (the bundled example) every output is written beside the JSON, to show
+    // what wireplan makes: G-code, the annotated 3MF, the HTML preview and the picture.
+    let mut outputs = outputs.clone();
+    if input.file.is_none() {
+        let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "plan".into());
+        let stem = name.strip_suffix(".plan.json").or_else(|| name.strip_suffix(".json")).unwrap_or(&name).to_string();
+        let with = |ext: &str| out.with_file_name(format!("{stem}{ext}"));
+        outputs.gcode.get_or_insert_with(|| with(".gcode"));
+        outputs.threemf.three_mf.get_or_insert_with(|| with(".3mf"));
+        outputs.html.get_or_insert_with(|| with(".html"));
+        render_cmd(&sched, Some(&with(".order.svg")), false, 30.0, 20.0, "800x600", None)?;
+    }
+    write_outputs(&sched, &outputs, input.quiet)?;
     if !input.quiet {
         let st = &sched.stats;
         eprintln!(
@@ -730,6 +786,11 @@ fn compare_cmd(input: &InputArgs, as_json: bool, as_csv: bool, gcode: Option<&Pa
     if as_json {
         let mut v = serde_json::to_value(&c)?;
         v["file"] = json!(l.name);
+        // The WirePrint-style wireframe itself, in the printing frame, for tools that show
+        // it beside the plan (the Blender add-on).
+        if let Some(s) = c.row("wireprint-style").and_then(|r| r.schedule.as_ref()) {
+            v["wireprint_wireframe"] = json!({ "vertices": s.vertices, "edges": s.edges, "steps": s.steps });
+        }
         if let Some(g) = &cura {
             v["wireprint_gcode"] = serde_json::to_value(g)?;
         }

@@ -106,6 +106,9 @@ pub struct Placement {
     pub translation: [f64; 3],
     /// Size of the placed model, mm.
     pub size_mm: [f64; 3],
+    /// Vertices the source marks as grounded that were lifted above the platform and were
+    /// put onto it (z = 0), and the largest such lift, mm.
+    pub grounded_snapped: (usize, f64),
 }
 
 /// Why a mesh could not be placed.
@@ -148,20 +151,29 @@ pub fn place(mesh: &WireMesh, opts: &PlaceOptions) -> Result<(WireMesh, Placemen
     };
     let centre = DVec3::new(0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y), lo.z) * scale;
     let t = -centre;
-    let placed = mesh.map_vertices(|p| {
+    let mut placed = mesh.map_vertices(|p| {
         let mut q = rot * p * scale + t;
         if q.z.abs() < 1e-12 {
             q.z = 0.0;
         }
         q
     });
+    // Grounded vertices rest on the build plate by the source's word: put them there when
+    // they are close to it. Farther up, moving them would change the model, so they stay
+    // and are not taken as supported ([`grounded_above_platform`]).
+    let snap = |v: usize, z: f64| placed.is_grounded(v) && z > 0.0 && z <= crate::tolerance::GROUNDED_SNAP_MM;
+    let lifts: Vec<f64> = (0..placed.vertices().len()).filter(|&v| snap(v, placed.vertices()[v].z)).map(|v| placed.vertices()[v].z).collect();
+    let grounded_snapped = (lifts.len(), lifts.iter().copied().fold(0.0, f64::max));
+    if !lifts.is_empty() {
+        placed = placed.map_vertices_indexed(|v, p| if snap(v, p.z) { glam::DVec3::new(p.x, p.y, 0.0) } else { p });
+    }
     let size = (hi - lo) * scale;
     let max = crate::tolerance::MAX_EXTENT_MM;
     if !(size.is_finite() && size.max_element() <= max && scale.is_finite()) {
         return Err(PlaceError::TooLarge { size: size.to_array(), max });
     }
     let r = rot.transpose().to_cols_array_2d(); // rows of rot
-    Ok((placed, Placement { up: opts.up, rotation: r, scale, translation: t.to_array(), size_mm: size.to_array() }))
+    Ok((placed, Placement { up: opts.up, rotation: r, scale, translation: t.to_array(), size_mm: size.to_array(), grounded_snapped }))
 }
 
 /// Vertices that rest on the platform: within `tolerance_mm` of z = 0 — the rule `check`
@@ -217,5 +229,30 @@ mod tests {
         assert!((info.scale - 20.0).abs() < 1e-12);
         let plat = platform_vertices(&p, 0.1);
         assert_eq!(plat.iter().filter(|b| **b).count(), 2);
+    }
+
+    #[test]
+    fn grounded_vertices_near_the_platform_are_put_onto_it_and_far_ones_are_not() {
+        // Lowest vertex at z = 0; grounded vertices 3 mm and 8 mm up, and one not grounded.
+        let raw = RawMesh {
+            positions: vec![
+                DVec3::new(0.0, 0.0, 0.0),
+                DVec3::new(10.0, 0.0, 3.0),
+                DVec3::new(0.0, 10.0, 8.0),
+                DVec3::new(10.0, 10.0, 2.0),
+                DVec3::new(5.0, 5.0, 20.0),
+            ],
+            faces: vec![vec![0, 1, 4], vec![1, 3, 4], vec![3, 2, 4], vec![2, 0, 4]],
+            grounded: vec![0, 1, 2],
+            ..RawMesh::default()
+        };
+        let (m, _) = WireMesh::try_new(raw).unwrap();
+        let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: None };
+        let (p, info) = place(&m, &opts).unwrap();
+        let z: Vec<f64> = p.vertices().iter().map(|v| v.z).collect();
+        assert_eq!(z, vec![0.0, 0.0, 8.0, 2.0, 20.0]);
+        assert_eq!(info.grounded_snapped, (1, 3.0));
+        assert_eq!(grounded_above_platform(&p, 0.1), vec![2]);
+        assert_eq!(platform_vertices(&p, 0.1), vec![true, true, false, false, false]);
     }
 }

@@ -14,6 +14,12 @@ pub const WELD_RELATIVE: f64 = 1e-7;
 /// and the single-precision broad phase of the collision graph would lose all precision.
 pub const MAX_EXTENT_MM: f64 = 1e6;
 
+/// A vertex the source marks as grounded (frame JSON `is_grounded`) that placement leaves
+/// at most this high, mm, is put onto the platform (z = 0) and reported; a higher one stays
+/// where it is and is not taken as resting on the platform (a warning says so). The shared
+/// frames are off by up to 3.2 mm (bunny) and 0.1 mm (Klein bottle).
+pub const GROUNDED_SNAP_MM: f64 = 5.0;
+
 /// A vertex closer than this times the bounding-box diagonal to the inside of an edge it
 /// is not an end of is a T-junction (reported, not changed).
 pub const T_JUNCTION_RELATIVE: f64 = 1e-6;
@@ -65,3 +71,11 @@ pub const VERTICAL_SINE: f64 = 1e-9;
 
 /// Slack (degrees) on the profile's B limits when writing G-code, for rounding only.
 pub const B_LIMIT_SLACK_DEG: f64 = 1e-9;
+
+/// Mesh preparation: a vertex this close to a cut plane (mm) is put on it, so a cut never
+/// makes a sliver edge shorter than this.
+pub const PREP_SNAP_MM: f64 = 1e-6;
+
+/// Mesh preparation: angular margin (radians) below which two edge directions around a
+/// vertex count as the same in the face-recovery corner test.
+pub const PREP_ANGLE_EPS_RAD: f64 = 1e-9;

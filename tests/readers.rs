@@ -36,7 +36,7 @@ pub(crate) fn wireplan() -> Command {
 // Writers for the test files.
 
 /// The quad bunny's vertices and its quads split into triangles (0 1 2, 0 2 3).
-fn bunny() -> (Vec<DVec3>, Vec<[usize; 3]>) {
+pub(crate) fn bunny() -> (Vec<DVec3>, Vec<[usize; 3]>) {
     let path = data("meshes/bunny_quad_im60.obj");
     let raw = io::read_obj(&std::fs::read(&path).unwrap(), &path).unwrap();
     let mut tris = Vec::new();
@@ -49,7 +49,7 @@ fn bunny() -> (Vec<DVec3>, Vec<[usize; 3]>) {
 }
 
 /// Triangles with their own three vertices each, as an exporter splitting at seams writes.
-fn unshared(positions: &[DVec3], tris: &[[usize; 3]]) -> Vec<[f32; 3]> {
+pub(crate) fn unshared(positions: &[DVec3], tris: &[[usize; 3]]) -> Vec<[f32; 3]> {
     tris.iter().flat_map(|t| t.iter().map(|&v| positions[v].as_vec3().to_array())).collect()
 }
 
@@ -138,7 +138,7 @@ fn gltf_doc(points: &[[f32; 3]], uri: Option<&str>) -> (Value, Vec<u8>) {
     (doc, bin)
 }
 
-fn bunny_glb() -> Vec<u8> {
+pub(crate) fn bunny_glb() -> Vec<u8> {
     let (p, t) = bunny();
     let (doc, bin) = gltf_doc(&unshared(&p, &t), None);
     glb(&doc, Some(&bin))

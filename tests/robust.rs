@@ -635,7 +635,7 @@ fn grounded_vertices_above_the_platform_are_not_platform_vertices() {
     assert_eq!(v["platform_vertices"], 1, "{v}");
     let w = v["warnings"].as_array().unwrap();
     assert!(
-        w.iter().any(|w| w["kind"] == "grounded-above-platform" && w["message"].as_str().unwrap().starts_with("1 vertex marked grounded lies more than 0.1 mm above the platform")),
+        w.iter().any(|w| w["kind"] == "grounded-above-platform" && w["message"].as_str().unwrap().starts_with("1 vertex marked grounded lies more than 5 mm above the platform")),
         "{w:?}"
     );
     // The shared Klein bottle has a grounded node 0.101 mm up: its plan now passes check.

@@ -12,6 +12,9 @@
 //! - `properties`: property tests on random grids, lattices and polygon tubes: complete
 //!   plans pass `check`, corrupted ones (swap across a collision arc, a step removed, an
 //!   orientation moved into the blocked set) fail it.
+//! - `prep`: mesh preparation: quads from the triangulated bunny (`info --quads`), faces
+//!   from the frame samples and a grid lattice, the fandisk's base flattened and cut, and
+//!   plans of prepared meshes.
 //! - `readers`: every mesh reader on generated glTF/GLB, 3MF and STL exports of the quad
 //!   bunny, on the frame JSON samples, and on the bad inputs in tests/data/bad/ (library
 //!   errors and `wireplan info` exit codes); a mutation fuzz that no reader panics.
@@ -21,6 +24,7 @@
 //!   Ctrl-C during the collision stage, and degenerate geometry (duplicate vertices,
 //!   zero-area and repeated faces, T-junctions, non-manifold edges, flipped faces,
 //!   components off the platform, vertices at the platform tolerance).
+//! - `tidy`: every module opens with `//!`; ARCHITECTURE.md names every top-level module.
 //! - `schema`: `schema/schedule.v1.json`, against which every plan the tests write is validated.
 
 mod check;
@@ -29,7 +33,9 @@ mod outputs;
 mod compare;
 mod plan;
 mod properties;
+mod prep;
 mod readers;
 mod recover;
 mod robust;
 mod schema;
+mod tidy;
