@@ -255,8 +255,34 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                 match method {
                     Method::Exact => {
                         let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
-                        let d_max = corners.iter().map(|c| c.length()).fold(0.0f64, f64::max);
+                        let d_max = corners.iter().map(|c| c.length_squared()).fold(0.0f64, f64::max).sqrt();
                         let cone = DirectionCone::of_points(&corners);
+                        // Far pairs: only the head's radius matters, a few dot products
+                        // per orientation decide.
+                        if let Some(far) = geom::FarHead::new(&shape, &corners, &cone, d, d_max) {
+                            let mut test = |k: usize| {
+                                let w = dirs.dirs()[k];
+                                let c = w.dot(cone.axis);
+                                if c < far.axis().1 {
+                                    return;
+                                }
+                                out.tests += 1;
+                                if far.hits_given(w, c) {
+                                    bits[k / 64] |= 1 << (k % 64);
+                                    any = true;
+                                }
+                            };
+                            if far.limit() >= std::f64::consts::PI {
+                                (0..nd).for_each(&mut test);
+                            } else {
+                                index.within(cone.axis, far.limit()).for_each(&mut test);
+                            }
+                            if any {
+                                out.targets.push(b as u32);
+                                out.bits.extend_from_slice(&bits);
+                            }
+                            continue;
+                        }
                         // Per part: the angle from the pair's direction cone within which
                         // that part of the nozzle can reach P.
                         let cos_of = |a: Option<f64>| match a {
@@ -284,6 +310,10 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         let spread_p = corners.iter().map(|c| c.distance(centre)).fold(0.0f64, f64::max);
                         let r_out = shape.head_radius.max(shape.tan_a * shape.cone_len) + spread_p;
                         let top = shape.head_end;
+                        let gram = geom::AxisGram::new(&corners);
+                        let slack = crate::tolerance::KERNEL_SLACK_MM;
+                        let head_by_axis = d_max < shape.head_end;
+                        let (head_r2, head_z) = ((shape.head_radius + slack).powi(2), shape.head_start - slack);
                         // Near pairs: decided exactly on the sphere of directions.
                         if let Some(near) = geom::NearCone::new(&shape, &corners, d, d_max) {
                             let mut test = |k: usize| {
@@ -318,8 +348,16 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                             }
                             out.tests += 1;
                             let hit = probes.iter().zip(&probe_len).any(|(y, yy)| shape.contains_along(w, *y, *yy)) || {
-                                out.kernels += 1;
-                                geom::collides_swept_nozzle_segment_parts(&shape, &frames[k], (a0, a1), (b0, b1), cone_on, head_on)
+                                // The head by P's distance from the axis above the head's
+                                // bottom, when P stays below its top; the kernel for the rest.
+                                let head_hit = head_on && head_by_axis && gram.along(w).within_above(head_r2, head_z);
+                                head_hit || {
+                                    let head_on = head_on && !head_by_axis;
+                                    (cone_on || head_on) && {
+                                        out.kernels += 1;
+                                        geom::collides_swept_nozzle_segment_parts(&shape, &frames[k], (a0, a1), (b0, b1), cone_on, head_on)
+                                    }
+                                }
                             };
                             if hit {
                                 bits[k / 64] |= 1 << (k % 64);
@@ -493,8 +531,17 @@ mod tests {
 
     #[test]
     fn culled_exact_graph_equals_unculled_exact() {
-        // Culling must never drop a collision: compare with every pair × orientation.
-        let mesh = grid_mesh(5, 4, 6.0, 1.5);
+        // Culling and the per-pair fast paths (far pairs by the head's radius, near pairs
+        // by the cone on the sphere, the head by P's distance from the axis) must agree
+        // with the polygon kernel on every pair × orientation: a small grid of near pairs
+        // and a wide, bumpy one where most pairs are far.
+        for mesh in [grid_mesh(5, 4, 6.0, 1.5), grid_mesh(9, 6, 8.0, 3.0)] {
+            unculled_equals_culled(&mesh);
+        }
+    }
+
+    fn unculled_equals_culled(mesh: &WireMesh) {
+        let mesh = mesh.clone();
         let p = Printer { orientation_count: 120, ..Printer::default() };
         let d = p.orientations();
         let g = collide(&mesh, &p, &d, &CollideOptions::default()).unwrap();

@@ -118,6 +118,17 @@ impl NozzleShape {
     }
 }
 
+/// `i` modulo `n` for `i ≤ n`: the next vertex of a polygon without an integer division
+/// (the kernels' loops are hot).
+#[inline(always)]
+fn wrap(i: usize, n: usize) -> usize {
+    if i >= n {
+        i - n
+    } else {
+        i
+    }
+}
+
 /// A small convex polygon in the nozzle frame (at most 8 vertices: a parallelogram
 /// clipped by two planes).
 #[derive(Clone, Copy)]
@@ -140,7 +151,7 @@ impl Poly {
         let inside = |p: &DVec3| if above { p.z >= k } else { p.z <= k };
         for i in 0..self.n {
             let p = self.v[i];
-            let q = self.v[(i + 1) % self.n];
+            let q = self.v[wrap(i + 1, self.n)];
             let (ip, iq) = (inside(&p), inside(&q));
             if ip && out.n < 8 {
                 out.v[out.n] = p;
@@ -269,14 +280,14 @@ impl Vec2s {
         let mut area2 = 0.0;
         let mut scale: f64 = 0.0;
         for i in 0..n {
-            let (p, q) = (self.v[i], self.v[(i + 1) % n]);
+            let (p, q) = (self.v[i], self.v[wrap(i + 1, n)]);
             area2 += p.perp_dot(q);
             scale = scale.max(p.length_squared());
         }
         if n >= 3 && area2.abs() > 1e-12 * scale.max(1e-12) {
             let sign = area2.signum();
             let inside = (0..n).all(|i| {
-                let (p, q) = (self.v[i], self.v[(i + 1) % n]);
+                let (p, q) = (self.v[i], self.v[wrap(i + 1, n)]);
                 sign * (q - p).perp_dot(-p) >= -1e-12 * scale.max(1e-12)
             });
             if inside {
@@ -286,7 +297,7 @@ impl Vec2s {
         let edges = if n == 2 { 1 } else { n };
         let mut best = f64::INFINITY;
         for i in 0..edges {
-            let (p, q) = (self.v[i], self.v[(i + 1) % n]);
+            let (p, q) = (self.v[i], self.v[wrap(i + 1, n)]);
             let d = q - p;
             let dd = d.length_squared();
             let t = if dd > 0.0 { (-p.dot(d) / dd).clamp(0.0, 1.0) } else { 0.0 };
@@ -327,7 +338,7 @@ fn cone_hits(shape: &NozzleShape, poly: &Poly, zmin: f64, zmax: f64) -> bool {
     let edges = if p.n == 2 { 1 } else { p.n };
     for i in 0..edges {
         let a = p.v[i];
-        let d = p.v[(i + 1) % p.n] - a;
+        let d = p.v[wrap(i + 1, p.n)] - a;
         let qa = d.x * d.x + d.y * d.y - t2 * d.z * d.z;
         let qb = 2.0 * (a.x * d.x + a.y * d.y - t2 * a.z * d.z);
         let qc = a.x * a.x + a.y * a.y - t2 * a.z * a.z;
@@ -366,7 +377,7 @@ fn cone_hits(shape: &NozzleShape, poly: &Poly, zmin: f64, zmax: f64) -> bool {
     // (3) stationary points of z on the conic plane ∩ cone surface.
     let mut n = DVec3::ZERO;
     for i in 0..p.n {
-        let (a, b) = (p.v[i], p.v[(i + 1) % p.n]);
+        let (a, b) = (p.v[i], p.v[wrap(i + 1, p.n)]);
         n += a.cross(b);
     }
     let nl = n.length();
@@ -423,7 +434,7 @@ fn plane_separates_cone(shape: &NozzleShape, p: &Poly) -> bool {
 fn in_convex_polygon(p: &Poly, n: DVec3, y: DVec3) -> bool {
     let eps = KERNEL_SLACK_MM;
     for i in 0..p.n {
-        let (a, b) = (p.v[i], p.v[(i + 1) % p.n]);
+        let (a, b) = (p.v[i], p.v[wrap(i + 1, p.n)]);
         let e = b - a;
         let el = e.length();
         if el == 0.0 {

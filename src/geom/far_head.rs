@@ -1,0 +1,393 @@
+//! The swept nozzle against a segment for *far* pairs, decided with a few dot products per
+//! orientation: when every point of the parallelogram P is farther from the tip than the
+//! head's bottom rim and no farther than its top, only the head can reach P and only its
+//! radius matters, so ω collides iff the axis line through the tip comes within R of P on
+//! the side ω points to. Exact, like the polygon kernel, up to rounding. Knows nothing else.
+//!
+//! # Method
+//! Write P = {y0 + s·u + t·v : s, t ∈ [0, 1]} (u = b1 − b0, v = a0 − a1). For an
+//! orientation ω the squared distance of y from the axis is |y|² − (y·ω)², a convex
+//! quadratic in (s, t) whose coefficients are the pair's Gram products less products of
+//! the three projections y0·ω, u·ω, v·ω. Its minimum over the unit square is 0 when the
+//! unconstrained minimiser lies inside it, else the least of the four edges' 1-D minima.
+//!
+//! A point of P within R of the axis is at least √(ρ² − R²) ≥ the head's start away
+//! along it, in one direction or the other: which one is the sign of y·ω at the
+//! minimiser (every point of P near the axis is on the same side, since P is convex and
+//! the axis line passes the tip farther than R from P's points in the plane through the
+//! tip perpendicular to ω). Under the design's bounds every such point with y·ω > 0 lies
+//! in the head slab, so the head test is exactly "minimum ≤ R² and y·ω > 0".
+//!
+//! For the other pairs [`AxisGram`] gives the collision graph bounds that spare most
+//! calls of the polygon kernel: P farther than R from the axis misses the head, farther
+//! than the cone's rim radius misses the cone, and P's nearest point to the axis inside
+//! the head's slab is a hit.
+
+use glam::DVec3;
+
+use super::{DirectionCone, NozzleShape};
+use crate::tolerance::KERNEL_SLACK_MM;
+
+/// The parallelogram P = {y0 + s·u + t·v} prepared for distances from nozzle axes.
+#[derive(Debug, Clone, Copy)]
+pub struct AxisGram {
+    y0: DVec3,
+    u: DVec3,
+    v: DVec3,
+    /// Gram products y0·y0, y0·u, y0·v, u·u, u·v, v·v.
+    g: [f64; 6],
+}
+
+impl AxisGram {
+    /// P with world corners `corners` (cyclic: b0 − a0, b1 − a0, b1 − a1, b0 − a1).
+    pub fn new(corners: &[DVec3; 4]) -> AxisGram {
+        let y0 = corners[0];
+        let u = corners[1] - corners[0];
+        let v = corners[3] - corners[0];
+        AxisGram { y0, u, v, g: [y0.dot(y0), y0.dot(u), y0.dot(v), u.dot(u), u.dot(v), v.dot(v)] }
+    }
+
+    /// The squared distance from the axis along unit `w` as a function on the square,
+    /// with the axial coordinates of y0, u and v.
+    #[inline]
+    pub fn along(&self, w: DVec3) -> AxisDistance {
+        let (a0, au, av) = (self.y0.dot(w), self.u.dot(w), self.v.dot(w));
+        let g = &self.g;
+        let q = Quadratic {
+            c: g[0] - a0 * a0,
+            bu: g[1] - a0 * au,
+            bv: g[2] - a0 * av,
+            quu: (g[3] - au * au).max(0.0),
+            quv: g[4] - au * av,
+            qvv: (g[5] - av * av).max(0.0),
+        };
+        AxisDistance { q, axial: [a0, au, av] }
+    }
+}
+
+/// The squared distance of P's points from one axis, over the parameter square.
+pub struct AxisDistance {
+    q: Quadratic,
+    axial: [f64; 3],
+}
+
+impl AxisDistance {
+    /// Whether some point of P lies within `sqrt(r2)` of the axis (either side).
+    #[inline]
+    pub fn within(&self, r2: f64) -> bool {
+        self.q.reaches(r2)
+    }
+
+    /// Whether some point of P with axial coordinate at least `z_lo` lies within
+    /// `sqrt(r2)` of the axis: P clipped to that half-space is a convex polygon in the
+    /// parameter square, and the convex f meets ≤ r2 on it at the interior minimiser or
+    /// on an edge (a 1-D quadratic, decided without division as in the square's case).
+    pub fn within_above(&self, r2: f64, z_lo: f64) -> bool {
+        let [a0, au, av] = self.axial;
+        let corners = [(0.0, 0.0, a0), (1.0, 0.0, a0 + au), (1.0, 1.0, a0 + au + av), (0.0, 1.0, a0 + av)];
+        if corners.iter().all(|c| c.2 >= z_lo) {
+            return self.q.reaches(r2);
+        }
+        if corners.iter().all(|c| c.2 < z_lo) {
+            return false;
+        }
+        let (inside, ns, nt, det) = self.q.interior();
+        if inside && a0 * det + ns * au + nt * av >= z_lo * det {
+            return true;
+        }
+        // Clip the square to z ≥ z_lo (Sutherland–Hodgman): at most 5 vertices.
+        let mut poly = [(0.0, 0.0); 5];
+        let mut n = 0;
+        for i in 0..4 {
+            let (p, q) = (corners[i], corners[(i + 1) & 3]);
+            let (pin, qin) = (p.2 >= z_lo, q.2 >= z_lo);
+            if pin {
+                poly[n] = (p.0, p.1);
+                n += 1;
+            }
+            if pin != qin && n < 5 {
+                let x = (z_lo - p.2) / (q.2 - p.2);
+                poly[n] = (p.0 + x * (q.0 - p.0), p.1 + x * (q.1 - p.1));
+                n += 1;
+            }
+        }
+        let q = &self.q;
+        let f = |(s, t): (f64, f64)| q.c + 2.0 * (q.bu * s + q.bv * t) + q.quu * s * s + 2.0 * q.quv * s * t + q.qvv * t * t;
+        let grad = |(s, t): (f64, f64)| (q.bu + q.quu * s + q.quv * t, q.bv + q.quv * s + q.qvv * t);
+        for i in 0..n {
+            let p = poly[i];
+            let e = poly[if i + 1 == n { 0 } else { i + 1 }];
+            let fp = f(p);
+            if fp <= r2 {
+                return true;
+            }
+            let d = (e.0 - p.0, e.1 - p.1);
+            let g = grad(p);
+            let b = g.0 * d.0 + g.1 * d.1;
+            let a = q.quu * d.0 * d.0 + 2.0 * q.quv * d.0 * d.1 + q.qvv * d.1 * d.1;
+            if -b > 0.0 && -b < a && (fp - r2) * a <= b * b {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The least squared distance of P from the axis and the axial coordinate of a point
+    /// of P attaining it.
+    #[inline]
+    pub fn nearest(&self) -> (f64, f64) {
+        let (best, s, t) = self.q.minimum();
+        let [a0, au, av] = self.axial;
+        (best, a0 + s * au + t * av)
+    }
+}
+
+/// P prepared for per-orientation head tests.
+#[derive(Debug, Clone, Copy)]
+pub struct FarHead {
+    gram: AxisGram,
+    /// (R + slack)².
+    r2: f64,
+    /// P's cone of directions: axis and cos(half-angle + the head's angular reach).
+    axis: DVec3,
+    limit: f64,
+    cos_limit: f64,
+}
+
+impl FarHead {
+    /// Prepares the test when it applies to the parallelogram with world corners
+    /// `corners` (cyclic: b0 − a0, b1 − a0, b1 − a1, b0 − a1), `cone` its cone of
+    /// directions ([`DirectionCone::of_points`]): `d_min` is the distance from the tip to
+    /// P, `d_max` its farthest corner. `None` when the test does not apply
+    /// (P comes nearer than the head's bottom rim, within the cone's reach, or reaches
+    /// past the head's top).
+    pub fn new(shape: &NozzleShape, corners: &[DVec3; 4], cone: &DirectionCone, d_min: f64, d_max: f64) -> Option<FarHead> {
+        let s = KERNEL_SLACK_MM;
+        let r = shape.head_radius + s;
+        let start = (shape.head_start - s).max(0.0);
+        // Farthest cone point from the tip (with the kernels' slack).
+        let cone_z = shape.cone_len + s;
+        let cone_far = (cone_z * cone_z + (shape.tan_a * cone_z + s).powi(2)).sqrt();
+        let near = (start * start + r * r).sqrt().max(cone_far).max(shape.clearance);
+        if !(d_min > near * (1.0 + 1e-9) + 1e-9 && d_max < shape.head_end) {
+            return None;
+        }
+        // A point of P within R of the axis on the −ω side has −ω within `limit` of the
+        // cone's axis; elsewhere the side need not be checked.
+        let limit = cone.half_angle + (r / d_min).min(1.0).asin();
+        let cos_limit = if limit >= std::f64::consts::PI { -2.0 } else { limit.cos() };
+        Some(FarHead { gram: AxisGram::new(corners), r2: r * r, axis: cone.axis, limit, cos_limit })
+    }
+
+    /// The angle from P's cone axis beyond which no orientation collides (π or more:
+    /// every orientation may).
+    pub fn limit(&self) -> f64 {
+        self.limit
+    }
+
+    /// P's cone axis and the cosine of [`FarHead::limit`] (−2 when it is π or more).
+    pub fn axis(&self) -> (DVec3, f64) {
+        (self.axis, self.cos_limit)
+    }
+
+    /// Whether the head along unit `w` reaches P.
+    #[inline]
+    pub fn hits(&self, w: DVec3) -> bool {
+        self.hits_given(w, w.dot(self.axis))
+    }
+
+    /// [`FarHead::hits`] given `cos_axis` = ω · the cone axis (the caller's culling has it).
+    #[inline]
+    pub fn hits_given(&self, w: DVec3, cos_axis: f64) -> bool {
+        if cos_axis < self.cos_limit {
+            return false;
+        }
+        let d = self.gram.along(w);
+        // Only when −ω, too, could be near P's directions must the side be found.
+        if cos_axis > -self.cos_limit {
+            return d.within(self.r2);
+        }
+        let (best, axial) = d.nearest();
+        best <= self.r2 && axial > 0.0
+    }
+}
+
+/// f(s, t) = c + 2 bu s + 2 bv t + quu s² + 2 quv s t + qvv t², convex, on [0, 1]².
+#[derive(Clone, Copy)]
+struct Quadratic {
+    c: f64,
+    bu: f64,
+    bv: f64,
+    quu: f64,
+    quv: f64,
+    qvv: f64,
+}
+
+impl Quadratic {
+    /// Whether the unconstrained minimiser is a proper point inside the square; its
+    /// numerators and the determinant.
+    #[inline]
+    fn interior(&self) -> (bool, f64, f64, f64) {
+        let det = self.quu * self.qvv - self.quv * self.quv;
+        let ns = self.quv * self.bv - self.qvv * self.bu;
+        let nt = self.quv * self.bu - self.quu * self.bv;
+        let inside = det > 1e-12 * (self.quu * self.qvv).max(1e-300) && ns >= 0.0 && ns <= det && nt >= 0.0 && nt <= det;
+        (inside, ns, nt, det)
+    }
+
+    /// Whether min f ≤ `r2`, without divisions: the interior minimiser (where f is 0),
+    /// a corner, or an edge's interior critical point x = −b/q, where the minimum is
+    /// c − b²/q.
+    #[inline]
+    fn reaches(&self, r2: f64) -> bool {
+        let Quadratic { c, bu, bv, quu, quv, qvv } = *self;
+        let f10 = c + 2.0 * bu + quu;
+        let f01 = c + 2.0 * bv + qvv;
+        let f11 = f10 + 2.0 * (bv + quv) + qvv;
+        // An edge c + 2 b x + q x² over [0, 1] has an interior minimum ≤ r2 iff
+        // 0 < −b < q and (c − r2) q ≤ b².
+        let edge = |c: f64, b: f64, q: f64| (-b > 0.0) & (-b < q) & ((c - r2) * q <= b * b);
+        (c.min(f10).min(f01).min(f11) <= r2)
+            | edge(c, bu, quu)
+            | edge(f01, bu + quv, quu)
+            | edge(c, bv, qvv)
+            | edge(f10, bv + quv, qvv)
+            | self.interior().0
+    }
+
+    /// The minimum over the square and a point attaining it.
+    fn minimum(&self) -> (f64, f64, f64) {
+        let Quadratic { c, bu, bv, quu, quv, qvv } = *self;
+        let (inside, ns, nt, det) = self.interior();
+        if inside {
+            return (0.0, ns / det, nt / det);
+        }
+        // The four edges: t = 0, t = 1 (over s) and s = 0, s = 1 (over t).
+        let edge = |c: f64, b: f64, q: f64| -> (f64, f64) {
+            let x = if q > 0.0 { (-b / q).clamp(0.0, 1.0) } else if b < 0.0 { 1.0 } else { 0.0 };
+            (c + x * (2.0 * b + q * x), x)
+        };
+        let (f0, s0) = edge(c, bu, quu);
+        let (f1, s1) = edge(c + 2.0 * bv + qvv, bu + quv, quu);
+        let (f2, t2) = edge(c, bv, qvv);
+        let (f3, t3) = edge(c + 2.0 * bu + quu, bv + quv, qvv);
+        let mut best = (f0, s0, 0.0);
+        for cand in [(f1, s1, 1.0), (f2, 0.0, t2), (f3, 1.0, t3)] {
+            if cand.0 < best.0 {
+                best = cand;
+            }
+        }
+        best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::{collides_swept_nozzle_segment, distance_segment_segment, DirFrame, DirectionCone};
+    use crate::printer::Printer;
+
+    /// Agreement with the polygon kernel wherever the test applies, on random pairs at
+    /// the distances of a model's far pairs, and on parallel and collinear pairs.
+    #[test]
+    fn agrees_with_the_exact_kernel_where_it_applies() {
+        let shape = NozzleShape::planning(&Printer::default().nozzle);
+        let dirs = Printer::default().orientations();
+        let frames: Vec<DirFrame> = dirs.dirs().iter().map(|w| DirFrame::new(*w)).collect();
+        let mut seed = 23u64;
+        let mut rnd = |lo: f64, hi: f64| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let (mut applied, mut hits) = (0, 0);
+        for case in 0..3000 {
+            let a0 = DVec3::new(rnd(-5.0, 5.0), rnd(-5.0, 5.0), rnd(-5.0, 5.0));
+            let a1 = a0 + DVec3::new(rnd(-8.0, 8.0), rnd(-8.0, 8.0), rnd(-8.0, 8.0));
+            let b0 = DVec3::new(rnd(-60.0, 60.0), rnd(-60.0, 60.0), rnd(-10.0, 80.0));
+            let b1 = match case % 5 {
+                0 => b0 + (a1 - a0) * rnd(-1.5, 1.5),                        // parallel
+                1 => b0 + DVec3::Z * rnd(1.0, 10.0),                         // vertical
+                2 => b0 + DVec3::new(rnd(-9.0, 9.0), rnd(-9.0, 9.0), 0.0), // horizontal
+                _ => b0 + DVec3::new(rnd(-9.0, 9.0), rnd(-9.0, 9.0), rnd(-9.0, 9.0)),
+            };
+            let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
+            let d_min = distance_segment_segment(a0, a1, b0, b1);
+            let d_max = corners.iter().map(|c| c.length()).fold(0.0, f64::max);
+            let cone = DirectionCone::of_points(&corners);
+            let Some(far) = FarHead::new(&shape, &corners, &cone, d_min, d_max) else { continue };
+            applied += 1;
+            for f in &frames {
+                let exact = collides_swept_nozzle_segment(&shape, f, a0, a1, b0, b1);
+                hits += exact as usize;
+                assert_eq!(far.hits(f.w), exact, "a {a0}..{a1} b {b0}..{b1} w {}", f.w);
+            }
+        }
+        assert!(applied > 1500, "applied {applied}");
+        assert!(hits > 10_000, "hits {hits}");
+    }
+
+    /// The head alone against near pairs (P partly below the head's bottom), against the
+    /// polygon kernel's head part.
+    #[test]
+    fn within_above_is_the_head_part_of_the_exact_kernel() {
+        use crate::geom::collides_swept_nozzle_segment_parts;
+        let shape = NozzleShape::planning(&Printer::default().nozzle);
+        let frames: Vec<DirFrame> = Printer::default().orientations().dirs().iter().map(|w| DirFrame::new(*w)).collect();
+        let s = KERNEL_SLACK_MM;
+        let r2 = (shape.head_radius + s).powi(2);
+        let mut seed = 29u64;
+        let mut rnd = |lo: f64, hi: f64| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let (mut hits, mut misses) = (0, 0);
+        for case in 0..4000 {
+            let a0 = DVec3::new(rnd(-3.0, 3.0), rnd(-3.0, 3.0), rnd(-3.0, 3.0));
+            let a1 = a0 + DVec3::new(rnd(-8.0, 8.0), rnd(-8.0, 8.0), rnd(-8.0, 8.0));
+            let b0 = DVec3::new(rnd(-12.0, 12.0), rnd(-12.0, 12.0), rnd(5.0, 30.0));
+            let b1 = if case % 4 == 0 { b0 + (a1 - a0) * rnd(-1.5, 1.5) } else { b0 + DVec3::new(rnd(-9.0, 9.0), rnd(-9.0, 9.0), rnd(-9.0, 9.0)) };
+            let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
+            let gram = AxisGram::new(&corners);
+            for f in &frames {
+                // The kernel's parts are separate only where the other part misses (its
+                // quick accept takes a corner inside either part).
+                if collides_swept_nozzle_segment_parts(&shape, f, (a0, a1), (b0, b1), true, false) {
+                    continue;
+                }
+                let exact = collides_swept_nozzle_segment_parts(&shape, f, (a0, a1), (b0, b1), false, true);
+                assert_eq!(gram.along(f.w).within_above(r2, shape.head_start - s), exact, "a {a0}..{a1} b {b0}..{b1} w {}", f.w);
+                if exact {
+                    hits += 1;
+                } else {
+                    misses += 1;
+                }
+            }
+        }
+        assert!(hits > 8_000 && misses > 100_000, "{hits} {misses}");
+    }
+
+    #[test]
+    fn refuses_pairs_the_cone_or_the_head_rim_could_reach() {
+        let shape = NozzleShape::planning(&Printer::default().nozzle);
+        let c = |y: DVec3| [y, y + DVec3::X, y + DVec3::X, y];
+        let far = |y: DVec3, d_min: f64, d_max: f64| FarHead::new(&shape, &c(y), &DirectionCone::of_points(&c(y)), d_min, d_max);
+        // 18 mm away: past the cone, but the head's bottom rim reaches 21.2 mm.
+        assert!(far(DVec3::new(0.0, 0.0, 18.0), 18.0, 18.1).is_none());
+        assert!(far(DVec3::new(0.0, 0.0, 30.0), 30.0, 30.1).is_some());
+        // Beyond the head's top.
+        assert!(far(DVec3::new(0.0, 0.0, 30.0), 30.0, 170.0).is_none());
+    }
+
+    #[test]
+    fn a_segment_straight_above_hits_and_one_below_does_not() {
+        let shape = NozzleShape::planning(&Printer::default().nozzle);
+        let (a0, a1) = (DVec3::ZERO, DVec3::X);
+        let (b0, b1) = (DVec3::new(-5.0, 0.0, 40.0), DVec3::new(5.0, 0.0, 40.0));
+        let corners = |b0: DVec3, b1: DVec3| [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
+        let far = |b0: DVec3, b1: DVec3| FarHead::new(&shape, &corners(b0, b1), &DirectionCone::of_points(&corners(b0, b1)), 39.0, 41.0).unwrap();
+        assert!(far(b0, b1).hits(DVec3::Z));
+        assert!(!far(b0, b1).hits(DVec3::X));
+        let below = far(-b0, -b1);
+        assert!(!below.hits(DVec3::Z));
+    }
+}
