@@ -260,10 +260,11 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         // Far pairs: only the head's radius matters, a few dot products
                         // per orientation decide.
                         if let Some(far) = geom::FarHead::new(&shape, &corners, &cone, d, d_max) {
+                            let (axis, cos_limit, sin_limit) = far.cap();
                             let mut test = |k: usize| {
                                 let w = dirs.dirs()[k];
-                                let c = w.dot(cone.axis);
-                                if c < far.axis().1 {
+                                let c = w.dot(axis);
+                                if c < cos_limit {
                                     return;
                                 }
                                 out.tests += 1;
@@ -272,10 +273,10 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                                     any = true;
                                 }
                             };
-                            if far.limit() >= std::f64::consts::PI {
+                            if cos_limit < -1.0 {
                                 (0..nd).for_each(&mut test);
                             } else {
-                                index.within(cone.axis, far.limit()).for_each(&mut test);
+                                index.within_cos(axis, cos_limit, sin_limit).for_each(&mut test);
                             }
                             if any {
                                 out.targets.push(b as u32);
@@ -283,12 +284,13 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                             }
                             continue;
                         }
+                        let cone_half = cone.half_angle();
                         // Per part: the angle from the pair's direction cone within which
                         // that part of the nozzle can reach P.
                         let cos_of = |a: Option<f64>| match a {
                             None => 2.0,
-                            Some(a) if a + cone.half_angle >= std::f64::consts::PI => -2.0,
-                            Some(a) => (a + cone.half_angle).cos(),
+                            Some(a) if a + cone_half >= std::f64::consts::PI => -2.0,
+                            Some(a) => (a + cone_half).cos(),
                         };
                         let reach_cone = geom::angular_reach_cone(&shape, d);
                         let reach_head = geom::angular_reach_head(&shape, d, d_max);
@@ -299,7 +301,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         }) else {
                             continue;
                         };
-                        let limit = spread + cone.half_angle;
+                        let limit = spread + cone_half;
                         // Inner test: points of P inside the nozzle decide a hit with one
                         // dot product each; the kernel decides the rest.
                         let probes = [corners[0], corners[1], corners[2], corners[3], (corners[0] + corners[2]) * 0.5];
@@ -323,7 +325,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                                     any = true;
                                 }
                             };
-                            let limit = reach_cone.unwrap_or(0.0) + cone.half_angle;
+                            let limit = reach_cone.unwrap_or(0.0) + cone_half;
                             if limit >= std::f64::consts::PI {
                                 (0..nd).for_each(&mut test);
                             } else {

@@ -71,49 +71,76 @@ pub fn inner_cap(shape: &NozzleShape, rho: f64) -> Option<f64> {
 pub struct DirectionCone {
     /// Unit axis.
     pub axis: DVec3,
-    /// Half-angle, radians (π: every direction).
-    pub half_angle: f64,
+    /// cos of the half-angle (−1: every direction).
+    pub cos_half: f64,
 }
 
 impl DirectionCone {
+    /// The cone of every direction.
+    pub const ALL: DirectionCone = DirectionCone { axis: DVec3::Z, cos_half: -1.0 };
+
     /// A cone containing the convex hull of `corners` (seen from the origin), valid when
     /// the hull stays away from the origin; otherwise the whole sphere.
     pub fn of_points(corners: &[DVec3]) -> DirectionCone {
-        let all = DirectionCone { axis: DVec3::Z, half_angle: std::f64::consts::PI };
         let mut sum = DVec3::ZERO;
         // A corner at the origin (edges sharing a vertex) adds no direction: P's other
         // points are positive combinations of the other corners. Any other way of
         // containing the origin puts corners on opposite sides and fails below.
         let mut kept = 0;
-        for c in corners {
+        let mut inv = [0.0; 8];
+        for (c, i) in corners.iter().zip(inv.iter_mut()) {
             let l = c.length();
             if l < 1e-9 {
                 continue;
             }
             kept += 1;
-            sum += *c / l;
+            *i = 1.0 / l;
+            sum += *c * *i;
         }
-        if kept == 0 {
-            return all;
+        if kept == 0 || corners.len() > inv.len() {
+            return DirectionCone::ALL;
         }
         let sl = sum.length();
         if sl < 1e-9 {
-            return all;
+            return DirectionCone::ALL;
         }
         let axis = sum / sl;
         let mut min_cos: f64 = 1.0;
-        for c in corners {
-            let l = c.length();
-            if l >= 1e-9 {
-                min_cos = min_cos.min(axis.dot(*c) / l);
+        for (c, i) in corners.iter().zip(&inv) {
+            if *i > 0.0 {
+                min_cos = min_cos.min(axis.dot(*c) * i);
             }
         }
         // A circular cone of half-angle below 90° is convex, so it holds the hull of the
         // corners when it holds the corners.
         if min_cos <= 1e-6 {
-            return all;
+            return DirectionCone::ALL;
         }
-        DirectionCone { axis, half_angle: min_cos.clamp(-1.0, 1.0).acos() }
+        // Rounding may put min_cos a hair above the truth: widen by a hair.
+        DirectionCone { axis, cos_half: (min_cos - 1e-12).clamp(-1.0, 1.0) }
+    }
+
+    /// The half-angle, radians (π: every direction).
+    pub fn half_angle(&self) -> f64 {
+        self.cos_half.clamp(-1.0, 1.0).acos()
+    }
+
+    /// Whether this is the cone of every direction.
+    pub fn is_all(&self) -> bool {
+        self.cos_half <= -1.0
+    }
+
+    /// cos and sin of (half-angle + `extra`), for `extra` in [0, π/2] given by its sine
+    /// and cosine: no trigonometric call. `None` when the sum reaches π.
+    pub fn widened(&self, sin_extra: f64, cos_extra: f64) -> Option<(f64, f64)> {
+        if self.is_all() {
+            return None;
+        }
+        let (c, s) = (self.cos_half, (1.0 - self.cos_half * self.cos_half).max(0.0).sqrt());
+        let cos = c * cos_extra - s * sin_extra;
+        let sin = s * cos_extra + c * sin_extra;
+        // Both angles are at most π/2, so the sum reaches π only at π/2 + π/2.
+        (sin > 0.0 || cos > 0.0).then_some((cos, sin.max(0.0)))
     }
 }
 
@@ -122,11 +149,14 @@ impl DirectionCone {
 #[derive(Debug, Clone)]
 pub struct DirIndex {
     grid: usize,
-    /// Per cell: (angle from the cell centre, orientation id), ascending.
+    /// Per cell: (cos of the angle from the cell centre, orientation id), cos descending.
     lists: Vec<Vec<(f32, u16)>>,
-    /// Per cell: angular radius of the cell (centre to farthest corner), radians.
-    radius: Vec<f64>,
+    /// Per cell: cos and sin of the angular radius of the cell (centre to farthest corner).
+    radius: Vec<(f64, f64)>,
 }
+
+/// Slack on the stored cosines (f32) so that a prefix is always a superset.
+const COS_SLACK: f64 = 1e-6;
 
 impl DirIndex {
     /// Indexes `dirs` on a cube map of `grid × grid` cells per face.
@@ -143,11 +173,11 @@ impl DirIndex {
                         let corner = cell_point(face, (i as f64 + di) / grid as f64, (j as f64 + dj) / grid as f64);
                         r = r.max(centre.dot(corner).clamp(-1.0, 1.0).acos());
                     }
-                    let mut list: Vec<(f32, u16)> =
-                        dirs.iter().enumerate().map(|(k, d)| (centre.dot(*d).clamp(-1.0, 1.0).acos() as f32, k as u16)).collect();
-                    list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                    let mut list: Vec<(f32, u16)> = dirs.iter().enumerate().map(|(k, d)| (centre.dot(*d).clamp(-1.0, 1.0) as f32, k as u16)).collect();
+                    list.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
                     lists.push(list);
-                    radius.push(r + 1e-6);
+                    let r = r + 1e-6;
+                    radius.push((r.cos(), r.sin()));
                 }
             }
         }
@@ -157,17 +187,31 @@ impl DirIndex {
     /// Orientation ids within `angle` radians of `axis` (a superset: ids up to the cell's
     /// radius farther may be included), in no particular order.
     pub fn within(&self, axis: DVec3, angle: f64) -> impl Iterator<Item = usize> + '_ {
+        let (c, s) = if angle >= std::f64::consts::PI { (-2.0, 0.0) } else { (angle.cos(), angle.sin().max(0.0)) };
+        self.within_cos(axis, c, s)
+    }
+
+    /// As [`DirIndex::within`] for the angle with cosine `cos` and sine `sin` (≥ 0);
+    /// `cos` below −1 means every orientation.
+    pub fn within_cos(&self, axis: DVec3, cos: f64, sin: f64) -> impl Iterator<Item = usize> + '_ {
         let cell = self.cell_of(axis);
-        let limit = (angle + self.radius[cell] + 1e-6) as f32;
-        self.lists[cell].iter().take_while(move |(a, _)| *a <= limit).map(|(_, k)| *k as usize)
+        let (cr, sr) = self.radius[cell];
+        // cos(angle + radius), or every orientation when the sum reaches π.
+        let limit = if cos < -1.0 || cos <= -cr { -2.0 } else { cos * cr - sin * sr - COS_SLACK };
+        let limit = limit as f32;
+        self.lists[cell].iter().take_while(move |(c, _)| *c >= limit).map(|(_, k)| *k as usize)
     }
 
     /// Orientation ids surely within `angle` radians of `axis` (a subset: those within
     /// `angle` of the axis's cell centre less the cell's radius).
     pub fn surely_within(&self, axis: DVec3, angle: f64) -> impl Iterator<Item = usize> + '_ {
         let cell = self.cell_of(axis);
-        let limit = (angle - self.radius[cell] - 1e-6) as f32;
-        self.lists[cell].iter().take_while(move |(a, _)| *a <= limit).map(|(_, k)| *k as usize)
+        let (cr, sr) = self.radius[cell];
+        let (c, s) = (angle.cos(), angle.sin());
+        // cos(angle − radius); nothing when the angle is below the radius.
+        let limit = if angle < cr.acos() { 2.0 } else { c * cr + s * sr + COS_SLACK };
+        let limit = limit as f32;
+        self.lists[cell].iter().take_while(move |(c, _)| *c >= limit).map(|(_, k)| *k as usize)
     }
 
     fn cell_of(&self, d: DVec3) -> usize {
@@ -256,8 +300,13 @@ mod tests {
         assert!((a - (15.0f64 / (3375.0f64).sqrt()).atan()).abs() < 1e-12);
         assert_eq!(angular_reach(&sh, 1000.0), None);
         let c = DirectionCone::of_points(&[DVec3::new(10.0, 0.0, 0.0), DVec3::new(10.0, 1.0, 0.0)]);
-        assert!(c.half_angle < 0.1);
+        assert!(c.half_angle() < 0.1);
         let c = DirectionCone::of_points(&[DVec3::new(1.0, 0.0, 0.0), DVec3::new(-1.0, 0.0, 0.0)]);
-        assert_eq!(c.half_angle, std::f64::consts::PI);
+        assert_eq!(c.half_angle(), std::f64::consts::PI);
+        // Widening by an angle given by its sine and cosine adds the angles.
+        let c = DirectionCone::of_points(&[DVec3::new(10.0, -3.0, 1.0), DVec3::new(10.0, 3.0, 1.0)]);
+        let extra = 0.4f64;
+        let (cw, sw) = c.widened(extra.sin(), extra.cos()).unwrap();
+        assert!((cw - (c.half_angle() + extra).cos()).abs() < 1e-12 && (sw - (c.half_angle() + extra).sin()).abs() < 1e-12);
     }
 }

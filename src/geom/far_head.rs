@@ -150,8 +150,8 @@ pub struct FarHead {
     r2: f64,
     /// P's cone of directions: axis and cos(half-angle + the head's angular reach).
     axis: DVec3,
-    limit: f64,
     cos_limit: f64,
+    sin_limit: f64,
 }
 
 impl FarHead {
@@ -174,20 +174,15 @@ impl FarHead {
         }
         // A point of P within R of the axis on the −ω side has −ω within `limit` of the
         // cone's axis; elsewhere the side need not be checked.
-        let limit = cone.half_angle + (r / d_min).min(1.0).asin();
-        let cos_limit = if limit >= std::f64::consts::PI { -2.0 } else { limit.cos() };
-        Some(FarHead { gram: AxisGram::new(corners), r2: r * r, axis: cone.axis, limit, cos_limit })
+        let sin_reach = (r / d_min).min(1.0);
+        let (cos_limit, sin_limit) = cone.widened(sin_reach, (1.0 - sin_reach * sin_reach).sqrt()).unwrap_or((-2.0, 0.0));
+        Some(FarHead { gram: AxisGram::new(corners), r2: r * r, axis: cone.axis, cos_limit, sin_limit })
     }
 
-    /// The angle from P's cone axis beyond which no orientation collides (π or more:
-    /// every orientation may).
-    pub fn limit(&self) -> f64 {
-        self.limit
-    }
-
-    /// P's cone axis and the cosine of [`FarHead::limit`] (−2 when it is π or more).
-    pub fn axis(&self) -> (DVec3, f64) {
-        (self.axis, self.cos_limit)
+    /// The cap outside which no orientation collides: P's cone axis and the cosine and
+    /// sine of the cap's angle (cosine −2: every orientation may collide).
+    pub fn cap(&self) -> (DVec3, f64, f64) {
+        (self.axis, self.cos_limit, self.sin_limit)
     }
 
     /// Whether the head along unit `w` reaches P.
