@@ -174,6 +174,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     let nd = dirs.len();
     let words = nd.div_ceil(64);
     let frames: Vec<DirFrame> = dirs.dirs().iter().map(|w| DirFrame::new(*w)).collect();
+    let soa = geom::DirSoa::new(dirs.dirs());
     let index = DirIndex::new(dirs.dirs(), 16);
     let n = mesh.edges().len();
     let reach = shape.reach();
@@ -239,6 +240,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
             });
             partners.sort_unstable();
             let mut bits = vec![0u64; words];
+            let mut ids: Vec<u16> = Vec::with_capacity(nd);
             for &b in &partners {
                 let b = b as usize;
                 if b == a {
@@ -261,23 +263,15 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         // per orientation decide.
                         if let Some(far) = geom::FarHead::new(&shape, &corners, &cone, d, d_max) {
                             let (axis, cos_limit, sin_limit) = far.cap();
-                            let mut test = |k: usize| {
-                                let w = dirs.dirs()[k];
-                                let c = w.dot(axis);
-                                if c < cos_limit {
-                                    return;
-                                }
-                                out.tests += 1;
-                                if far.hits_given(w, c) {
-                                    bits[k / 64] |= 1 << (k % 64);
-                                    any = true;
-                                }
-                            };
+                            ids.clear();
                             if cos_limit < -1.0 {
-                                (0..nd).for_each(&mut test);
+                                ids.extend(0..nd as u16);
                             } else {
-                                index.within_cos(axis, cos_limit, sin_limit).for_each(&mut test);
+                                ids.extend(index.within_cos(axis, cos_limit, sin_limit).map(|k| k as u16));
                             }
+                            let (tests, hit) = far.mark_hits(&soa, &ids, &mut bits);
+                            out.tests += tests;
+                            any = hit;
                             if any {
                                 out.targets.push(b as u32);
                                 out.bits.extend_from_slice(&bits);

@@ -207,6 +207,92 @@ impl FarHead {
     }
 }
 
+/// Orientations as structure of arrays, for [`FarHead::mark_hits`].
+#[derive(Debug, Clone)]
+pub struct DirSoa {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+impl DirSoa {
+    /// The unit vectors `dirs`.
+    pub fn new(dirs: &[DVec3]) -> DirSoa {
+        DirSoa { x: dirs.iter().map(|d| d.x).collect(), y: dirs.iter().map(|d| d.y).collect(), z: dirs.iter().map(|d| d.z).collect() }
+    }
+}
+
+/// Lanes per batch of [`FarHead::mark_hits`].
+const LANES: usize = 4;
+
+impl FarHead {
+    /// Sets in `bits` the orientations among `ids` in which the head reaches P, and
+    /// returns how many of them were within the cap (tested) and whether any was hit.
+    /// The same arithmetic as [`FarHead::hits`], four orientations at a time (AVX2 where
+    /// the CPU has it; no fused multiply-add, so the results are bit-identical).
+    pub fn mark_hits(&self, dirs: &DirSoa, ids: &[u16], bits: &mut [u64]) -> (u64, bool) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2, checked just above.
+                return unsafe { self.mark_hits_avx2(dirs, ids, bits) };
+            }
+        }
+        self.mark_hits_lanes(dirs, ids, bits)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn mark_hits_avx2(&self, dirs: &DirSoa, ids: &[u16], bits: &mut [u64]) -> (u64, bool) {
+        self.mark_hits_lanes(dirs, ids, bits)
+    }
+
+    #[inline(always)]
+    fn mark_hits_lanes(&self, dirs: &DirSoa, ids: &[u16], bits: &mut [u64]) -> (u64, bool) {
+        let (mut tests, mut any) = (0u64, false);
+        let AxisGram { y0, u, v, g } = self.gram;
+        let axis = self.axis;
+        for chunk in ids.chunks(LANES) {
+            let mut wx = [0.0; LANES];
+            let mut wy = [0.0; LANES];
+            let mut wz = [0.0; LANES];
+            for l in 0..LANES {
+                let k = chunk[l.min(chunk.len() - 1)] as usize;
+                (wx[l], wy[l], wz[l]) = (dirs.x[k], dirs.y[k], dirs.z[k]);
+            }
+            let mut cos_axis = [0.0; LANES];
+            let mut reach = [false; LANES];
+            for l in 0..LANES {
+                let dot = |p: DVec3| p.x * wx[l] + p.y * wy[l] + p.z * wz[l];
+                cos_axis[l] = dot(axis);
+                let (a0, au, av) = (dot(y0), dot(u), dot(v));
+                let q = Quadratic {
+                    c: g[0] - a0 * a0,
+                    bu: g[1] - a0 * au,
+                    bv: g[2] - a0 * av,
+                    quu: (g[3] - au * au).max(0.0),
+                    quv: g[4] - au * av,
+                    qvv: (g[5] - av * av).max(0.0),
+                };
+                reach[l] = q.reaches(self.r2);
+            }
+            for (l, &k) in chunk.iter().enumerate() {
+                let c = cos_axis[l];
+                if c < self.cos_limit {
+                    continue;
+                }
+                tests += 1;
+                let hit = if c > -self.cos_limit { reach[l] } else { self.hits_given(DVec3::new(wx[l], wy[l], wz[l]), c) };
+                if hit {
+                    bits[k as usize / 64] |= 1 << (k % 64);
+                    any = true;
+                }
+            }
+        }
+        (tests, any)
+    }
+}
+
 /// f(s, t) = c + 2 bu s + 2 bv t + quu s² + 2 quv s t + qvv t², convex, on [0, 1]².
 #[derive(Clone, Copy)]
 struct Quadratic {
