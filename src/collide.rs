@@ -174,7 +174,6 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     let nd = dirs.len();
     let words = nd.div_ceil(64);
     let frames: Vec<DirFrame> = dirs.dirs().iter().map(|w| DirFrame::new(*w)).collect();
-    let soa = geom::DirSoa::new(dirs.dirs());
     let index = DirIndex::new(dirs.dirs(), 16);
     let n = mesh.edges().len();
     let reach = shape.reach();
@@ -240,19 +239,53 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
             });
             partners.sort_unstable();
             let mut bits = vec![0u64; words];
-            let mut ids: Vec<u16> = Vec::with_capacity(nd);
+            let mut batch = geom::DirBatch::default();
             for &b in &partners {
                 let b = b as usize;
                 if b == a {
                     continue;
                 }
                 let (b0, b1) = mesh.segment(b);
+                bits.iter_mut().for_each(|w| *w = 0);
+                // Most pairs are far: P lies in the ball about its centre through its
+                // farthest corner, and that ball alone shows it (no segment distance,
+                // no corner cone).
+                if method == Method::Exact {
+                    let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
+                    let centre = (corners[0] + corners[2]) * 0.5;
+                    let half = 0.5 * (corners[2] - corners[0]).length_squared().max((corners[3] - corners[1]).length_squared()).sqrt();
+                    let dist = centre.length();
+                    let (lo, hi) = (dist - half, dist + half);
+                    if lo > reach {
+                        continue;
+                    }
+                    if lo > 0.0 {
+                        let sin_half = half / dist;
+                        let cone = DirectionCone { axis: centre / dist, cos_half: (1.0 - sin_half * sin_half).max(0.0).sqrt() };
+                        if let Some(far) = geom::FarHead::new(&shape, &corners, &cone, lo, hi) {
+                            out.pairs += 1;
+                            let (axis, cos_limit, sin_limit) = far.cap();
+                            batch.clear();
+                            if cos_limit < -1.0 {
+                                (0..nd).for_each(|k| batch.push(k, dirs.dirs()[k]));
+                            } else {
+                                index.within_cos(axis, cos_limit, sin_limit).for_each(|k| batch.push(k, dirs.dirs()[k]));
+                            }
+                            let (tests, hit) = far.mark_hits(&mut batch, &mut bits);
+                            out.tests += tests;
+                            if hit {
+                                out.targets.push(b as u32);
+                                out.bits.extend_from_slice(&bits);
+                            }
+                            continue;
+                        }
+                    }
+                }
                 let d = geom::distance_segment_segment(a0, a1, b0, b1);
                 if d > reach {
                     continue;
                 }
                 out.pairs += 1;
-                bits.iter_mut().for_each(|w| *w = 0);
                 let mut any = false;
                 match method {
                     Method::Exact => {
@@ -263,13 +296,13 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         // per orientation decide.
                         if let Some(far) = geom::FarHead::new(&shape, &corners, &cone, d, d_max) {
                             let (axis, cos_limit, sin_limit) = far.cap();
-                            ids.clear();
+                            batch.clear();
                             if cos_limit < -1.0 {
-                                ids.extend(0..nd as u16);
+                                (0..nd).for_each(|k| batch.push(k, dirs.dirs()[k]));
                             } else {
-                                ids.extend(index.within_cos(axis, cos_limit, sin_limit).map(|k| k as u16));
+                                index.within_cos(axis, cos_limit, sin_limit).for_each(|k| batch.push(k, dirs.dirs()[k]));
                             }
-                            let (tests, hit) = far.mark_hits(&soa, &ids, &mut bits);
+                            let (tests, hit) = far.mark_hits(&mut batch, &mut bits);
                             out.tests += tests;
                             any = hit;
                             if any {

@@ -207,18 +207,41 @@ impl FarHead {
     }
 }
 
-/// Orientations as structure of arrays, for [`FarHead::mark_hits`].
-#[derive(Debug, Clone)]
-pub struct DirSoa {
+/// Candidate orientations gathered as structure of arrays, for [`FarHead::mark_hits`]:
+/// filled first, then read in lanes (so no vector load waits on the scalar stores).
+#[derive(Debug, Clone, Default)]
+pub struct DirBatch {
+    ids: Vec<u16>,
     x: Vec<f64>,
     y: Vec<f64>,
     z: Vec<f64>,
 }
 
-impl DirSoa {
-    /// The unit vectors `dirs`.
-    pub fn new(dirs: &[DVec3]) -> DirSoa {
-        DirSoa { x: dirs.iter().map(|d| d.x).collect(), y: dirs.iter().map(|d| d.y).collect(), z: dirs.iter().map(|d| d.z).collect() }
+impl DirBatch {
+    /// Empties the batch.
+    pub fn clear(&mut self) {
+        self.ids.clear();
+        self.x.clear();
+        self.y.clear();
+        self.z.clear();
+    }
+
+    /// Adds orientation `id` with unit vector `w`.
+    #[inline]
+    pub fn push(&mut self, id: usize, w: DVec3) {
+        self.ids.push(id as u16);
+        self.x.push(w.x);
+        self.y.push(w.y);
+        self.z.push(w.z);
+    }
+
+    /// Pads the arrays to whole lanes (the padding is never marked).
+    fn pad(&mut self) {
+        while self.x.len() % LANES != 0 {
+            self.x.push(0.0);
+            self.y.push(0.0);
+            self.z.push(0.0);
+        }
     }
 }
 
@@ -226,40 +249,38 @@ impl DirSoa {
 const LANES: usize = 4;
 
 impl FarHead {
-    /// Sets in `bits` the orientations among `ids` in which the head reaches P, and
+    /// Sets in `bits` the orientations of `batch` in which the head reaches P, and
     /// returns how many of them were within the cap (tested) and whether any was hit.
     /// The same arithmetic as [`FarHead::hits`], four orientations at a time (AVX2 where
     /// the CPU has it; no fused multiply-add, so the results are bit-identical).
-    pub fn mark_hits(&self, dirs: &DirSoa, ids: &[u16], bits: &mut [u64]) -> (u64, bool) {
+    pub fn mark_hits(&self, batch: &mut DirBatch, bits: &mut [u64]) -> (u64, bool) {
+        batch.pad();
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU has AVX2, checked just above.
-                return unsafe { self.mark_hits_avx2(dirs, ids, bits) };
+                return unsafe { self.mark_hits_avx2(batch, bits) };
             }
         }
-        self.mark_hits_lanes(dirs, ids, bits)
+        self.mark_hits_lanes(batch, bits)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn mark_hits_avx2(&self, dirs: &DirSoa, ids: &[u16], bits: &mut [u64]) -> (u64, bool) {
-        self.mark_hits_lanes(dirs, ids, bits)
+    unsafe fn mark_hits_avx2(&self, batch: &DirBatch, bits: &mut [u64]) -> (u64, bool) {
+        self.mark_hits_lanes(batch, bits)
     }
 
     #[inline(always)]
-    fn mark_hits_lanes(&self, dirs: &DirSoa, ids: &[u16], bits: &mut [u64]) -> (u64, bool) {
+    fn mark_hits_lanes(&self, batch: &DirBatch, bits: &mut [u64]) -> (u64, bool) {
         let (mut tests, mut any) = (0u64, false);
         let AxisGram { y0, u, v, g } = self.gram;
         let axis = self.axis;
-        for chunk in ids.chunks(LANES) {
-            let mut wx = [0.0; LANES];
-            let mut wy = [0.0; LANES];
-            let mut wz = [0.0; LANES];
-            for l in 0..LANES {
-                let k = chunk[l.min(chunk.len() - 1)] as usize;
-                (wx[l], wy[l], wz[l]) = (dirs.x[k], dirs.y[k], dirs.z[k]);
-            }
+        let n = batch.ids.len();
+        for start in (0..n).step_by(LANES) {
+            let wx: [f64; LANES] = batch.x[start..start + LANES].try_into().expect("padded to whole lanes");
+            let wy: [f64; LANES] = batch.y[start..start + LANES].try_into().expect("padded to whole lanes");
+            let wz: [f64; LANES] = batch.z[start..start + LANES].try_into().expect("padded to whole lanes");
             let mut cos_axis = [0.0; LANES];
             let mut reach = [false; LANES];
             for l in 0..LANES {
@@ -276,7 +297,7 @@ impl FarHead {
                 };
                 reach[l] = q.reaches(self.r2);
             }
-            for (l, &k) in chunk.iter().enumerate() {
+            for l in 0..LANES.min(n - start) {
                 let c = cos_axis[l];
                 if c < self.cos_limit {
                     continue;
@@ -284,7 +305,8 @@ impl FarHead {
                 tests += 1;
                 let hit = if c > -self.cos_limit { reach[l] } else { self.hits_given(DVec3::new(wx[l], wy[l], wz[l]), c) };
                 if hit {
-                    bits[k as usize / 64] |= 1 << (k % 64);
+                    let k = batch.ids[start + l] as usize;
+                    bits[k / 64] |= 1 << (k % 64);
                     any = true;
                 }
             }

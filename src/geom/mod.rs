@@ -24,7 +24,7 @@ pub use nozzle::{
     collides_nozzle_platform, collides_nozzle_polygon, collides_nozzle_polygon_parts, collides_swept_nozzle_segment_parts, collides_nozzle_segment, collides_swept_nozzle_segment,
     self_collides_nozzle_segment, NozzleShape,
 };
-pub use far_head::{AxisGram, DirSoa, FarHead};
+pub use far_head::{AxisGram, DirBatch, FarHead};
 pub use near_cone::NearCone;
 pub use segment::distance_segment_segment;
 
