@@ -239,7 +239,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
             });
             partners.sort_unstable();
             let mut bits = vec![0u64; words];
-            let mut batch = geom::DirBatch::default();
+            let mut batch = geom::DirBatch::new(nd);
             for &b in &partners {
                 let b = b as usize;
                 if b == a {
@@ -271,7 +271,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                             } else {
                                 index.within_cos(axis, cos_limit, sin_limit).for_each(|k| batch.push(k, dirs.dirs()[k]));
                             }
-                            let (tests, hit) = far.mark_hits(&mut batch, &mut bits);
+                            let (tests, hit) = far.mark_hits(&batch, &mut bits);
                             out.tests += tests;
                             if hit {
                                 out.targets.push(b as u32);
@@ -302,7 +302,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                             } else {
                                 index.within_cos(axis, cos_limit, sin_limit).for_each(|k| batch.push(k, dirs.dirs()[k]));
                             }
-                            let (tests, hit) = far.mark_hits(&mut batch, &mut bits);
+                            let (tests, hit) = far.mark_hits(&batch, &mut bits);
                             out.tests += tests;
                             any = hit;
                             if any {

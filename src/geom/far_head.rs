@@ -209,8 +209,9 @@ impl FarHead {
 
 /// Candidate orientations gathered as structure of arrays, for [`FarHead::mark_hits`]:
 /// filled first, then read in lanes (so no vector load waits on the scalar stores).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct DirBatch {
+    n: usize,
     ids: Vec<u16>,
     x: Vec<f64>,
     y: Vec<f64>,
@@ -218,30 +219,26 @@ pub struct DirBatch {
 }
 
 impl DirBatch {
+    /// A batch for up to `capacity` orientations.
+    pub fn new(capacity: usize) -> DirBatch {
+        let len = capacity.div_ceil(LANES) * LANES;
+        DirBatch { n: 0, ids: vec![0; len], x: vec![0.0; len], y: vec![0.0; len], z: vec![0.0; len] }
+    }
+
     /// Empties the batch.
     pub fn clear(&mut self) {
-        self.ids.clear();
-        self.x.clear();
-        self.y.clear();
-        self.z.clear();
+        self.n = 0;
     }
 
-    /// Adds orientation `id` with unit vector `w`.
+    /// Adds orientation `id` with unit vector `w` (at most `capacity` in all).
     #[inline]
     pub fn push(&mut self, id: usize, w: DVec3) {
-        self.ids.push(id as u16);
-        self.x.push(w.x);
-        self.y.push(w.y);
-        self.z.push(w.z);
-    }
-
-    /// Pads the arrays to whole lanes (the padding is never marked).
-    fn pad(&mut self) {
-        while self.x.len() % LANES != 0 {
-            self.x.push(0.0);
-            self.y.push(0.0);
-            self.z.push(0.0);
-        }
+        let n = self.n;
+        self.ids[n] = id as u16;
+        self.x[n] = w.x;
+        self.y[n] = w.y;
+        self.z[n] = w.z;
+        self.n = n + 1;
     }
 }
 
@@ -253,8 +250,7 @@ impl FarHead {
     /// returns how many of them were within the cap (tested) and whether any was hit.
     /// The same arithmetic as [`FarHead::hits`], four orientations at a time (AVX2 where
     /// the CPU has it; no fused multiply-add, so the results are bit-identical).
-    pub fn mark_hits(&self, batch: &mut DirBatch, bits: &mut [u64]) -> (u64, bool) {
-        batch.pad();
+    pub fn mark_hits(&self, batch: &DirBatch, bits: &mut [u64]) -> (u64, bool) {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") {
@@ -276,7 +272,7 @@ impl FarHead {
         let (mut tests, mut any) = (0u64, false);
         let AxisGram { y0, u, v, g } = self.gram;
         let axis = self.axis;
-        let n = batch.ids.len();
+        let n = batch.n;
         for start in (0..n).step_by(LANES) {
             let wx: [f64; LANES] = batch.x[start..start + LANES].try_into().expect("padded to whole lanes");
             let wy: [f64; LANES] = batch.y[start..start + LANES].try_into().expect("padded to whole lanes");
