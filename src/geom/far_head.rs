@@ -293,18 +293,16 @@ impl FarHead {
                 };
                 reach[l] = q.reaches(self.r2);
             }
+            // Branch-free marking: hits are as likely as misses, so branches would guess.
             for l in 0..LANES.min(n - start) {
                 let c = cos_axis[l];
-                if c < self.cos_limit {
-                    continue;
-                }
-                tests += 1;
+                let in_cap = c >= self.cos_limit;
                 let hit = if c > -self.cos_limit { reach[l] } else { self.hits_given(DVec3::new(wx[l], wy[l], wz[l]), c) };
-                if hit {
-                    let k = batch.ids[start + l] as usize;
-                    bits[k / 64] |= 1 << (k % 64);
-                    any = true;
-                }
+                let hit = in_cap & hit;
+                tests += in_cap as u64;
+                let k = batch.ids[start + l] as usize;
+                bits[k / 64] |= (hit as u64) << (k % 64);
+                any |= hit;
             }
         }
         (tests, any)
