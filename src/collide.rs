@@ -265,12 +265,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         if let Some(far) = geom::FarHead::new(&shape, &corners, &cone, lo, hi) {
                             out.pairs += 1;
                             let (axis, cos_limit, sin_limit) = far.cap();
-                            batch.clear();
-                            if cos_limit < -1.0 {
-                                (0..nd).for_each(|k| batch.push(k, dirs.dirs()[k]));
-                            } else {
-                                index.within_cos(axis, cos_limit, sin_limit).for_each(|k| batch.push(k, dirs.dirs()[k]));
-                            }
+                            index.gather_cos(axis, cos_limit, sin_limit, dirs.dirs(), &mut batch);
                             let (tests, hit) = far.mark_hits(&batch, &mut bits);
                             out.tests += tests;
                             if hit {
@@ -296,12 +291,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         // per orientation decide.
                         if let Some(far) = geom::FarHead::new(&shape, &corners, &cone, d, d_max) {
                             let (axis, cos_limit, sin_limit) = far.cap();
-                            batch.clear();
-                            if cos_limit < -1.0 {
-                                (0..nd).for_each(|k| batch.push(k, dirs.dirs()[k]));
-                            } else {
-                                index.within_cos(axis, cos_limit, sin_limit).for_each(|k| batch.push(k, dirs.dirs()[k]));
-                            }
+                            index.gather_cos(axis, cos_limit, sin_limit, dirs.dirs(), &mut batch);
                             let (tests, hit) = far.mark_hits(&batch, &mut bits);
                             out.tests += tests;
                             any = hit;

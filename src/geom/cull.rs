@@ -202,6 +202,27 @@ impl DirIndex {
         self.lists[cell].iter().take_while(move |(c, _)| *c >= limit).map(|(_, k)| *k as usize)
     }
 
+    /// Puts into `batch` the orientations of [`DirIndex::within_cos`] with their unit
+    /// vectors from `dirs` (one plain loop: this runs once per far pair).
+    pub fn gather_cos(&self, axis: DVec3, cos: f64, sin: f64, dirs: &[DVec3], batch: &mut super::DirBatch) {
+        batch.clear();
+        if cos < -1.0 {
+            for (k, w) in dirs.iter().enumerate() {
+                batch.push(k, *w);
+            }
+            return;
+        }
+        let cell = self.cell_of(axis);
+        let (cr, sr) = self.radius[cell];
+        let limit = if cos <= -cr { -2.0 } else { cos * cr - sin * sr - COS_SLACK } as f32;
+        for &(c, k) in &self.lists[cell] {
+            if c < limit {
+                break;
+            }
+            batch.push(k as usize, dirs[k as usize]);
+        }
+    }
+
     /// Orientation ids surely within `angle` radians of `axis` (a subset: those within
     /// `angle` of the axis's cell centre less the cell's radius).
     pub fn surely_within(&self, axis: DVec3, angle: f64) -> impl Iterator<Item = usize> + '_ {

@@ -231,7 +231,7 @@ impl DirBatch {
     }
 
     /// Adds orientation `id` with unit vector `w` (at most `capacity` in all).
-    #[inline]
+    #[inline(always)]
     pub fn push(&mut self, id: usize, w: DVec3) {
         let n = self.n;
         self.ids[n] = id as u16;
