@@ -321,18 +321,14 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         let limit = spread + cone_half;
                         // Inner test: points of P inside the nozzle decide a hit with one
                         // dot product each; the kernel decides the rest.
-                        let probes = [corners[0], corners[1], corners[2], corners[3], (corners[0] + corners[2]) * 0.5];
+                        // The centre first: it is the likeliest to be inside.
+                        let probes = [(corners[0] + corners[2]) * 0.5, corners[0], corners[1], corners[2], corners[3]];
                         let probe_len = probes.map(|y| y.length_squared());
-                        // Outer test: P lies in the ball (centre, spread) and the nozzle in
-                        // the cylinder of radius r_max about its axis, axial 0 ..= top.
-                        let centre = probes[4];
-                        let spread_p = corners.iter().map(|c| c.distance(centre)).fold(0.0f64, f64::max);
-                        let r_out = shape.head_radius.max(shape.tan_a * shape.cone_len) + spread_p;
-                        let top = shape.head_end;
                         let gram = geom::AxisGram::new(&corners);
                         let slack = crate::tolerance::KERNEL_SLACK_MM;
                         let head_by_axis = d_max < shape.head_end;
                         let (head_r2, head_z) = ((shape.head_radius + slack).powi(2), shape.head_start - slack);
+                        let unbounded = geom::NearCone::unbounded(&shape, &corners);
                         // Near pairs: decided exactly on the sphere of directions.
                         if let Some(near) = geom::NearCone::new(&shape, &corners, d, d_max) {
                             let mut test = |k: usize| {
@@ -361,10 +357,6 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                             if !cone_on && !head_on {
                                 return;
                             }
-                            let ax = w.dot(centre);
-                            if ax + spread_p < 0.0 || ax - spread_p > top || (probe_len[4] - ax * ax) > r_out * r_out {
-                                return;
-                            }
                             out.tests += 1;
                             let hit = probes.iter().zip(&probe_len).any(|(y, yy)| shape.contains_along(w, *y, *yy)) || {
                                 // The head by P's distance from the axis above the head's
@@ -372,6 +364,8 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                                 let head_hit = head_on && head_by_axis && gram.along(w).within_above(head_r2, head_z);
                                 head_hit || {
                                     let head_on = head_on && !head_by_axis;
+                                    // The cone without its length limit misses: so does the cone.
+                                    let cone_on = cone_on && unbounded.as_ref().is_none_or(|c| c.hits(w));
                                     (cone_on || head_on) && {
                                         out.kernels += 1;
                                         geom::collides_swept_nozzle_segment_parts(&shape, &frames[k], (a0, a1), (b0, b1), cone_on, head_on)

@@ -33,6 +33,21 @@ impl NearCone {
         if d_min <= shape.clearance || d_max >= shape.head_start.min(shape.cone_len) {
             return None;
         }
+        NearCone::build(shape, corners, 0.0)
+    }
+
+    /// The same test for the cone without length, clearance or head: a superset of the
+    /// orientations in which the cone part of the nozzle reaches P, for any pair whose
+    /// P stays off the tip. `None` when P's plane passes (nearly) through the tip.
+    pub fn unbounded(shape: &NozzleShape, corners: &[DVec3; 4]) -> Option<NearCone> {
+        // Widened by a hair beyond the kernels' slack: a rejection must be sure.
+        NearCone::build(shape, corners, 1e-6)
+    }
+
+    fn build(shape: &NozzleShape, corners: &[DVec3; 4], widen: f64) -> Option<NearCone> {
+        if corners.iter().any(|c| c.length_squared() < 1e-18) {
+            return None;
+        }
         let u = corners.map(|c| c.normalize());
         // P's plane must stay away from the tip, so the projection is a proper convex
         // spherical polygon.
@@ -65,7 +80,8 @@ impl NearCone {
             g[i] = c.cross(a);
             h[i] = b.cross(c);
         }
-        Some(NearCone { u, inward, n, g, h, cos_a: shape.cos_a, sin_a: shape.half_angle.sin() })
+        let a = shape.half_angle + widen;
+        Some(NearCone { u, inward, n, g, h, cos_a: a.cos(), sin_a: a.sin() })
     }
 
     /// Whether the cone along unit `w` reaches P.
@@ -118,5 +134,39 @@ mod tests {
             }
         }
         assert!(applied > 500, "applied {applied}");
+    }
+    #[test]
+    fn unbounded_holds_every_orientation_where_the_cone_reaches() {
+        use crate::geom::collides_swept_nozzle_segment_parts;
+        let shape = NozzleShape::planning(&Printer::default().nozzle);
+        let dirs = Printer::default().orientations();
+        let mut seed = 17u64;
+        let mut rnd = |lo: f64, hi: f64| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let (mut checked, mut rejected) = (0, 0);
+        for _ in 0..2000 {
+            let a0 = DVec3::new(rnd(-3.0, 3.0), rnd(-3.0, 3.0), rnd(-3.0, 3.0));
+            let a1 = a0 + DVec3::new(rnd(-8.0, 8.0), rnd(-8.0, 8.0), rnd(-8.0, 8.0));
+            let b0 = DVec3::new(rnd(-12.0, 12.0), rnd(-12.0, 12.0), rnd(-4.0, 20.0));
+            let b1 = b0 + DVec3::new(rnd(-9.0, 9.0), rnd(-9.0, 9.0), rnd(-9.0, 9.0));
+            let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
+            let Some(cone) = NearCone::unbounded(&shape, &corners) else { continue };
+            for w in dirs.dirs() {
+                let f = DirFrame::new(*w);
+                // The kernel's cone part alone, where its head part misses.
+                if collides_swept_nozzle_segment_parts(&shape, &f, (a0, a1), (b0, b1), false, true) {
+                    continue;
+                }
+                checked += 1;
+                if collides_swept_nozzle_segment_parts(&shape, &f, (a0, a1), (b0, b1), true, false) {
+                    assert!(cone.hits(*w), "a {a0}..{a1} b {b0}..{b1} w {w}");
+                } else {
+                    rejected += !cone.hits(*w) as usize;
+                }
+            }
+        }
+        assert!(checked > 100_000 && rejected > 50_000, "{checked} {rejected}");
     }
 }
