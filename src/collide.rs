@@ -239,7 +239,6 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
             });
             partners.sort_unstable();
             let mut bits = vec![0u64; words];
-            let mut batch = geom::DirBatch::new(nd);
             for &b in &partners {
                 let b = b as usize;
                 if b == a {
@@ -265,8 +264,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         if let Some(far) = geom::FarHead::new(&shape, &corners, &cone, lo, hi) {
                             out.pairs += 1;
                             let (axis, cos_limit, sin_limit) = far.cap();
-                            index.gather_cos(axis, cos_limit, sin_limit, dirs.dirs(), &mut batch);
-                            let (tests, hit) = far.mark_hits(&batch, &mut bits);
+                            let (tests, hit) = far.mark_hits(&index.cap(axis, cos_limit, sin_limit), &mut bits);
                             out.tests += tests;
                             if hit {
                                 out.targets.push(b as u32);
@@ -291,8 +289,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         // per orientation decide.
                         if let Some(far) = geom::FarHead::new(&shape, &corners, &cone, d, d_max) {
                             let (axis, cos_limit, sin_limit) = far.cap();
-                            index.gather_cos(axis, cos_limit, sin_limit, dirs.dirs(), &mut batch);
-                            let (tests, hit) = far.mark_hits(&batch, &mut bits);
+                            let (tests, hit) = far.mark_hits(&index.cap(axis, cos_limit, sin_limit), &mut bits);
                             out.tests += tests;
                             any = hit;
                             if any {

@@ -145,12 +145,22 @@ impl DirectionCone {
 }
 
 /// Orientation ids sorted by angle from the centres of a cube map's cells, so the
-/// orientations inside any cap are a prefix of one list.
+/// orientations inside any cap are a prefix of one list. Each cell's list also holds the
+/// orientations' coordinates, structure of arrays, so a cap's orientations can be tested
+/// in lanes straight from the index ([`DirIndex::cap`]).
 #[derive(Debug, Clone)]
 pub struct DirIndex {
     grid: usize,
-    /// Per cell: (cos of the angle from the cell centre, orientation id), cos descending.
-    lists: Vec<Vec<(f32, u16)>>,
+    /// Orientations per cell list; `stride` ≥ that, a whole number of lanes.
+    count: usize,
+    stride: usize,
+    /// Per cell, `stride` entries from `cell * stride`: cos of the angle from the cell
+    /// centre (descending; padding −∞), orientation id, coordinates.
+    cos: Vec<f32>,
+    ids: Vec<u16>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
     /// Per cell: cos and sin of the angular radius of the cell (centre to farthest corner).
     radius: Vec<(f64, f64)>,
 }
@@ -158,12 +168,44 @@ pub struct DirIndex {
 /// Slack on the stored cosines (f32) so that a prefix is always a superset.
 const COS_SLACK: f64 = 1e-6;
 
+/// The orientations of a cap as [`DirIndex::cap`] gives them: `len` entries, and the
+/// coordinate slices readable in whole lanes past `len` (the entries there are other
+/// orientations or padding, never to be marked).
+#[derive(Debug, Clone, Copy)]
+pub struct CapSlice<'a> {
+    /// Number of orientations in the cap.
+    pub len: usize,
+    /// Their ids.
+    pub ids: &'a [u16],
+    /// Their coordinates.
+    pub x: &'a [f64],
+    /// …
+    pub y: &'a [f64],
+    /// …
+    pub z: &'a [f64],
+}
+
+/// Lanes the index pads its lists to.
+pub const INDEX_LANES: usize = 4;
+
 impl DirIndex {
     /// Indexes `dirs` on a cube map of `grid × grid` cells per face.
     pub fn new(dirs: &[DVec3], grid: usize) -> DirIndex {
         let grid = grid.max(1);
-        let mut lists = Vec::with_capacity(6 * grid * grid);
-        let mut radius = Vec::with_capacity(6 * grid * grid);
+        let cells = 6 * grid * grid;
+        let count = dirs.len();
+        let stride = count.div_ceil(INDEX_LANES).max(1) * INDEX_LANES;
+        let mut index = DirIndex {
+            grid,
+            count,
+            stride,
+            cos: vec![f32::NEG_INFINITY; cells * stride],
+            ids: vec![0; cells * stride],
+            x: vec![0.0; cells * stride],
+            y: vec![0.0; cells * stride],
+            z: vec![0.0; cells * stride],
+            radius: Vec::with_capacity(cells),
+        };
         for face in 0..6 {
             for i in 0..grid {
                 for j in 0..grid {
@@ -175,13 +217,35 @@ impl DirIndex {
                     }
                     let mut list: Vec<(f32, u16)> = dirs.iter().enumerate().map(|(k, d)| (centre.dot(*d).clamp(-1.0, 1.0) as f32, k as u16)).collect();
                     list.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-                    lists.push(list);
+                    let at = index.radius.len() * stride;
+                    for (slot, (c, k)) in list.into_iter().enumerate() {
+                        let d = dirs[k as usize];
+                        (index.cos[at + slot], index.ids[at + slot]) = (c, k);
+                        (index.x[at + slot], index.y[at + slot], index.z[at + slot]) = (d.x, d.y, d.z);
+                    }
                     let r = r + 1e-6;
-                    radius.push((r.cos(), r.sin()));
+                    index.radius.push((r.cos(), r.sin()));
                 }
             }
         }
-        DirIndex { grid, lists, radius }
+        index
+    }
+
+    /// Entries of `cell`'s list whose cosine is at least `limit`.
+    fn prefix(&self, cell: usize, limit: f64) -> std::ops::Range<usize> {
+        let at = cell * self.stride;
+        let list = &self.cos[at..at + self.count];
+        let limit = limit as f32;
+        at..at + list.partition_point(|c| *c >= limit)
+    }
+
+    /// The prefix of the axis's cell list that holds the cap of cosine `cos`, sine
+    /// `sin` (cos below −1: every orientation): cos(angle + the cell's radius).
+    fn cap_range(&self, axis: DVec3, cos: f64, sin: f64) -> std::ops::Range<usize> {
+        let cell = self.cell_of(axis);
+        let (cr, sr) = self.radius[cell];
+        let limit = if cos < -1.0 || cos <= -cr { -2.0 } else { cos * cr - sin * sr - COS_SLACK };
+        self.prefix(cell, limit)
     }
 
     /// Orientation ids within `angle` radians of `axis` (a superset: ids up to the cell's
@@ -194,33 +258,17 @@ impl DirIndex {
     /// As [`DirIndex::within`] for the angle with cosine `cos` and sine `sin` (≥ 0);
     /// `cos` below −1 means every orientation.
     pub fn within_cos(&self, axis: DVec3, cos: f64, sin: f64) -> impl Iterator<Item = usize> + '_ {
-        let cell = self.cell_of(axis);
-        let (cr, sr) = self.radius[cell];
-        // cos(angle + radius), or every orientation when the sum reaches π.
-        let limit = if cos < -1.0 || cos <= -cr { -2.0 } else { cos * cr - sin * sr - COS_SLACK };
-        let limit = limit as f32;
-        self.lists[cell].iter().take_while(move |(c, _)| *c >= limit).map(|(_, k)| *k as usize)
+        self.ids[self.cap_range(axis, cos, sin)].iter().map(|k| *k as usize)
     }
 
-    /// Puts into `batch` the orientations of [`DirIndex::within_cos`] with their unit
-    /// vectors from `dirs` (one plain loop: this runs once per far pair).
-    pub fn gather_cos(&self, axis: DVec3, cos: f64, sin: f64, dirs: &[DVec3], batch: &mut super::DirBatch) {
-        batch.clear();
-        if cos < -1.0 {
-            for (k, w) in dirs.iter().enumerate() {
-                batch.push(k, *w);
-            }
-            return;
-        }
-        let cell = self.cell_of(axis);
-        let (cr, sr) = self.radius[cell];
-        let limit = if cos <= -cr { -2.0 } else { cos * cr - sin * sr - COS_SLACK } as f32;
-        for &(c, k) in &self.lists[cell] {
-            if c < limit {
-                break;
-            }
-            batch.push(k as usize, dirs[k as usize]);
-        }
+    /// The orientations of [`DirIndex::within_cos`] with their coordinates, for tests in
+    /// lanes.
+    pub fn cap(&self, axis: DVec3, cos: f64, sin: f64) -> CapSlice<'_> {
+        let r = self.cap_range(axis, cos, sin);
+        let len = r.len();
+        // Whole lanes: up to the padded end of the cell's list.
+        let end = r.start + len.div_ceil(INDEX_LANES) * INDEX_LANES;
+        CapSlice { len, ids: &self.ids[r.start..end], x: &self.x[r.start..end], y: &self.y[r.start..end], z: &self.z[r.start..end] }
     }
 
     /// Orientation ids surely within `angle` radians of `axis` (a subset: those within
@@ -231,8 +279,7 @@ impl DirIndex {
         let (c, s) = (angle.cos(), angle.sin());
         // cos(angle − radius); nothing when the angle is below the radius.
         let limit = if angle < cr.acos() { 2.0 } else { c * cr + s * sr + COS_SLACK };
-        let limit = limit as f32;
-        self.lists[cell].iter().take_while(move |(c, _)| *c >= limit).map(|(_, k)| *k as usize)
+        self.ids[self.prefix(cell, limit)].iter().map(|k| *k as usize)
     }
 
     fn cell_of(&self, d: DVec3) -> usize {

@@ -25,7 +25,7 @@
 
 use glam::DVec3;
 
-use super::{DirectionCone, NozzleShape};
+use super::{CapSlice, DirectionCone, NozzleShape};
 use crate::tolerance::KERNEL_SLACK_MM;
 
 /// The parallelogram P = {y0 + s·u + t·v} prepared for distances from nozzle axes.
@@ -207,76 +207,41 @@ impl FarHead {
     }
 }
 
-/// Candidate orientations gathered as structure of arrays, for [`FarHead::mark_hits`]:
-/// filled first, then read in lanes (so no vector load waits on the scalar stores).
-#[derive(Debug, Clone)]
-pub struct DirBatch {
-    n: usize,
-    ids: Vec<u16>,
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
-}
-
-impl DirBatch {
-    /// A batch for up to `capacity` orientations.
-    pub fn new(capacity: usize) -> DirBatch {
-        let len = capacity.div_ceil(LANES) * LANES;
-        DirBatch { n: 0, ids: vec![0; len], x: vec![0.0; len], y: vec![0.0; len], z: vec![0.0; len] }
-    }
-
-    /// Empties the batch.
-    pub fn clear(&mut self) {
-        self.n = 0;
-    }
-
-    /// Adds orientation `id` with unit vector `w` (at most `capacity` in all).
-    #[inline(always)]
-    pub fn push(&mut self, id: usize, w: DVec3) {
-        let n = self.n;
-        self.ids[n] = id as u16;
-        self.x[n] = w.x;
-        self.y[n] = w.y;
-        self.z[n] = w.z;
-        self.n = n + 1;
-    }
-}
-
 /// Lanes per batch of [`FarHead::mark_hits`].
-const LANES: usize = 4;
+const LANES: usize = super::cull::INDEX_LANES;
 
 impl FarHead {
-    /// Sets in `bits` the orientations of `batch` in which the head reaches P, and
+    /// Sets in `bits` the orientations of `cap` in which the head reaches P, and
     /// returns how many of them were within the cap (tested) and whether any was hit.
     /// The same arithmetic as [`FarHead::hits`], four orientations at a time (AVX2 where
     /// the CPU has it; no fused multiply-add, so the results are bit-identical).
-    pub fn mark_hits(&self, batch: &DirBatch, bits: &mut [u64]) -> (u64, bool) {
+    pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU has AVX2, checked just above.
-                return unsafe { self.mark_hits_avx2(batch, bits) };
+                return unsafe { self.mark_hits_avx2(cap, bits) };
             }
         }
-        self.mark_hits_lanes(batch, bits)
+        self.mark_hits_lanes(cap, bits)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn mark_hits_avx2(&self, batch: &DirBatch, bits: &mut [u64]) -> (u64, bool) {
-        self.mark_hits_lanes(batch, bits)
+    unsafe fn mark_hits_avx2(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
+        self.mark_hits_lanes(cap, bits)
     }
 
     #[inline(always)]
-    fn mark_hits_lanes(&self, batch: &DirBatch, bits: &mut [u64]) -> (u64, bool) {
+    fn mark_hits_lanes(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
         let (mut tests, mut any) = (0u64, false);
         let AxisGram { y0, u, v, g } = self.gram;
         let axis = self.axis;
-        let n = batch.n;
+        let n = cap.len;
         for start in (0..n).step_by(LANES) {
-            let wx: [f64; LANES] = batch.x[start..start + LANES].try_into().expect("padded to whole lanes");
-            let wy: [f64; LANES] = batch.y[start..start + LANES].try_into().expect("padded to whole lanes");
-            let wz: [f64; LANES] = batch.z[start..start + LANES].try_into().expect("padded to whole lanes");
+            let wx: [f64; LANES] = cap.x[start..start + LANES].try_into().expect("padded to whole lanes");
+            let wy: [f64; LANES] = cap.y[start..start + LANES].try_into().expect("padded to whole lanes");
+            let wz: [f64; LANES] = cap.z[start..start + LANES].try_into().expect("padded to whole lanes");
             let mut cos_axis = [0.0; LANES];
             let mut reach = [false; LANES];
             for l in 0..LANES {
@@ -300,7 +265,7 @@ impl FarHead {
                 let hit = if c > -self.cos_limit { reach[l] } else { self.hits_given(DVec3::new(wx[l], wy[l], wz[l]), c) };
                 let hit = in_cap & hit;
                 tests += in_cap as u64;
-                let k = batch.ids[start + l] as usize;
+                let k = cap.ids[start + l] as usize;
                 bits[k / 64] |= (hit as u64) << (k % 64);
                 any |= hit;
             }
