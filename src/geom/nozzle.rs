@@ -451,8 +451,44 @@ fn in_convex_polygon(p: &Poly, n: DVec3, y: DVec3) -> bool {
 /// Self-collision: printing segment `[from, to]` along `f.w` hits the part already drawn.
 /// The drawn part seen from the tip is the segment back towards `from`, growing as the
 /// tip moves, so the worst tip is `to`.
+///
+/// Closed form: the drawn part is the ray from the tip along ê = (from − to)/ℓ up to
+/// ℓ = |from − to|, at angle θ from ω. The cone holds its points ρ ∈ [c, ℓ] iff θ ≤ α
+/// (nearest point ρ = c decides, within the cone's length since c < L); the head holds
+/// some ρ ≤ ℓ iff ρ cos θ can reach the head's start while ρ sin θ ≤ R, that is
+/// `L ≤ ℓ cos θ` and `L tan θ ≤ R`. The kernels' slack enters as in
+/// [`NozzleShape::contains_local`]; the tests hold it to the polygon kernel's answer.
 #[inline]
 pub fn self_collides_nozzle_segment(shape: &NozzleShape, f: &DirFrame, from: DVec3, to: DVec3) -> bool {
+    let s = KERNEL_SLACK_MM;
+    let e = from - to;
+    let l = e.length();
+    let c = shape.clearance;
+    if c <= 1e-6 {
+        // The tip itself is a point of the strand: the polygon kernel's answer.
+        return collides_nozzle_segment(shape, f, to, from, to);
+    }
+    if l * l < c * c - s {
+        return false; // all of it inside the clearance ball
+    }
+    let cos = (e.dot(f.w) / l).clamp(-1.0, 1.0);
+    let sin = (1.0 - cos * cos).max(0.0).sqrt();
+    // Cone, at ρ = c: z ≥ −s and r ≤ tan α · z + s.
+    if c * cos >= -s && c * sin <= shape.tan_a * c * cos + s {
+        return true;
+    }
+    // Head: z = ρ cos θ ≥ head_start − s for some ρ ≤ ℓ with ρ sin θ ≤ R + s.
+    let start = shape.head_start - s;
+    if cos <= 0.0 {
+        return start <= 0.0 && l > 0.0;
+    }
+    start <= l * cos && start * sin <= (shape.head_radius + s) * cos
+}
+
+/// [`self_collides_nozzle_segment`] through the polygon kernel (a segment with a corner
+/// at the tip): the reference the closed form is tested against.
+#[cfg(test)]
+fn self_collides_nozzle_segment_polygon(shape: &NozzleShape, f: &DirFrame, from: DVec3, to: DVec3) -> bool {
     collides_nozzle_segment(shape, f, to, from, to)
 }
 
@@ -670,6 +706,29 @@ mod tests {
         assert!(!collides_nozzle_platform(&sh, tilt(85.0), 30.0));
         // ... but near the base it reaches below.
         assert!(collides_nozzle_platform(&sh, tilt(85.0), 5.0));
+    }
+
+    #[test]
+    fn self_collision_closed_form_agrees_with_the_polygon_kernel() {
+        let sh = NozzleShape::planning(&Printer::default().nozzle);
+        let dirs = Printer::default().orientations();
+        let mut rng = Lcg(41);
+        let (mut hits, mut differ, mut total) = (0, 0, 0);
+        for case in 0..3000 {
+            let from = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+            let len = if case % 3 == 0 { rng.range(0.5, 3.0) } else { rng.range(0.5, 40.0) };
+            let to = from + DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize() * len;
+            for w in dirs.dirs() {
+                let f = DirFrame::new(*w);
+                let (a, b) = (self_collides_nozzle_segment(&sh, &f, from, to), self_collides_nozzle_segment_polygon(&sh, &f, from, to));
+                total += 1;
+                hits += b as usize;
+                differ += (a != b) as usize;
+            }
+        }
+        // Both decide the same closed sets (915,000 cases, no grazing one among them).
+        assert_eq!(differ, 0, "{differ} of {total} differ");
+        assert!(hits > 50_000 && total - hits > 50_000, "{hits} of {total}");
     }
 
     #[test]
