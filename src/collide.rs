@@ -239,6 +239,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
             });
             partners.sort_unstable();
             let mut bits = vec![0u64; words];
+            let mut flags: Vec<u8> = Vec::with_capacity(nd + 4);
             for &b in &partners {
                 let b = b as usize;
                 if b == a {
@@ -316,11 +317,6 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                             continue;
                         };
                         let limit = spread + cone_half;
-                        // Inner test: points of P inside the nozzle decide a hit with one
-                        // dot product each; the kernel decides the rest.
-                        // The centre first: it is the likeliest to be inside.
-                        let probes = [(corners[0] + corners[2]) * 0.5, corners[0], corners[1], corners[2], corners[3]];
-                        let probe_len = probes.map(|y| y.length_squared());
                         let gram = geom::AxisGram::new(&corners);
                         let slack = crate::tolerance::KERNEL_SLACK_MM;
                         let head_by_axis = d_max < shape.head_end;
@@ -347,15 +343,20 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                             }
                             continue;
                         }
-                        let mut test = |k: usize| {
-                            let w = dirs.dirs()[k];
-                            let c = w.dot(cone.axis);
-                            let (cone_on, head_on) = (c >= cos_cone, c >= cos_head);
+                        // Which parts may reach, and the probes, four orientations at a
+                        // time; the exact tests for what the probes leave open.
+                        let lanes = geom::ProbeLanes::new(&shape, &corners, cone.axis, cos_cone, cos_head);
+                        let cap = if limit >= std::f64::consts::PI { index.cap(cone.axis, -2.0, 0.0) } else { index.cap(cone.axis, limit.cos(), limit.sin()) };
+                        lanes.classify(&cap, &mut flags);
+                        for (i, &fl) in flags[..cap.len].iter().enumerate() {
+                            let (cone_on, head_on) = (fl & geom::CONE_ON != 0, fl & geom::HEAD_ON != 0);
                             if !cone_on && !head_on {
-                                return;
+                                continue;
                             }
                             out.tests += 1;
-                            let hit = probes.iter().zip(&probe_len).any(|(y, yy)| shape.contains_along(w, *y, *yy)) || {
+                            let k = cap.ids[i] as usize;
+                            let w = dirs.dirs()[k];
+                            let hit = fl & geom::PROBE_HIT != 0 || {
                                 // The head by P's distance from the axis above the head's
                                 // bottom, when P stays below its top; the kernel for the rest.
                                 let head_hit = head_on && head_by_axis && gram.along(w).within_above(head_r2, head_z);
@@ -373,11 +374,6 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                                 bits[k / 64] |= 1 << (k % 64);
                                 any = true;
                             }
-                        };
-                        if limit >= std::f64::consts::PI {
-                            (0..nd).for_each(&mut test);
-                        } else {
-                            index.within(cone.axis, limit).for_each(&mut test);
                         }
                     }
                     Method::Sampled { samples } => {

@@ -17,6 +17,7 @@ mod cull;
 mod far_head;
 mod near_cone;
 mod nozzle;
+mod probe;
 mod segment;
 
 pub use cull::{angular_reach, angular_reach_cone, angular_reach_head, inner_cap, CapSlice, DirIndex, DirectionCone};
@@ -26,6 +27,7 @@ pub use nozzle::{
 };
 pub use far_head::{AxisGram, FarHead};
 pub use near_cone::NearCone;
+pub use probe::{ProbeLanes, CONE_ON, HEAD_ON, PROBE_HIT};
 pub use segment::distance_segment_segment;
 
 use glam::DVec3;
