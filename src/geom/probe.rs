@@ -88,7 +88,7 @@ impl ProbeLanes {
                     inside |= head | cone;
                 }
                 let (cone_on, head_on) = (c >= self.cos_cone, c >= self.cos_head);
-                flags[l_] = (cone_on as u8) * CONE_ON | (head_on as u8) * HEAD_ON | ((inside & (cone_on | head_on)) as u8) * PROBE_HIT;
+                flags[l_] = ((cone_on as u8) * CONE_ON) | ((head_on as u8) * HEAD_ON) | (((inside & (cone_on | head_on)) as u8) * PROBE_HIT);
             }
         }
     }
