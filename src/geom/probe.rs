@@ -126,14 +126,14 @@ mod tests {
             assert_eq!(cap.len, dirs.len());
             lanes.classify(&cap, &mut flags);
             let probes = [(corners[0] + corners[2]) * 0.5, corners[0], corners[1], corners[2], corners[3]];
-            for i in 0..cap.len {
+            for (i, &fl) in flags[..cap.len].iter().enumerate() {
                 let w = DVec3::new(cap.x[i], cap.y[i], cap.z[i]);
                 let (cone_on, head_on) = (w.dot(cone.axis) >= cos_cone, w.dot(cone.axis) >= cos_head);
                 let inside = probes.iter().any(|y| shape.contains_along(w, *y, y.length_squared()));
-                assert_eq!(flags[i] & CONE_ON != 0, cone_on);
-                assert_eq!(flags[i] & HEAD_ON != 0, head_on);
-                assert_eq!(flags[i] & PROBE_HIT != 0, inside && (cone_on || head_on), "probe at w {w}");
-                hits += (flags[i] & PROBE_HIT != 0) as usize;
+                assert_eq!(fl & CONE_ON != 0, cone_on);
+                assert_eq!(fl & HEAD_ON != 0, head_on);
+                assert_eq!(fl & PROBE_HIT != 0, inside && (cone_on || head_on), "probe at w {w}");
+                hits += (fl & PROBE_HIT != 0) as usize;
                 seen += 1;
             }
         }
