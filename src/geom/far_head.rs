@@ -212,7 +212,8 @@ const LANES: usize = super::cull::INDEX_LANES;
 
 impl FarHead {
     /// Sets in `bits` the orientations of `cap` in which the head reaches P, and
-    /// returns how many of them were within the cap (tested) and whether any was hit.
+    /// returns how many were tested and whether any was hit. Outside P's cap, where −ω
+    /// is not near P's directions either, the head test itself answers no.
     /// The same arithmetic as [`FarHead::hits`], four orientations at a time (AVX2 where
     /// the CPU has it; no fused multiply-add, so the results are bit-identical).
     pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
@@ -242,11 +243,10 @@ impl FarHead {
             let wx: [f64; LANES] = cap.x[start..start + LANES].try_into().expect("padded to whole lanes");
             let wy: [f64; LANES] = cap.y[start..start + LANES].try_into().expect("padded to whole lanes");
             let wz: [f64; LANES] = cap.z[start..start + LANES].try_into().expect("padded to whole lanes");
-            let mut cos_axis = [0.0; LANES];
-            let mut reach = [false; LANES];
+            let (mut hit_mask, mut side_mask) = (0u32, 0u32);
             for l in 0..LANES {
                 let dot = |p: DVec3| p.x * wx[l] + p.y * wy[l] + p.z * wz[l];
-                cos_axis[l] = dot(axis);
+                let c = dot(axis);
                 let (a0, au, av) = (dot(y0), dot(u), dot(v));
                 let q = Quadratic {
                     c: g[0] - a0 * a0,
@@ -256,18 +256,25 @@ impl FarHead {
                     quv: g[4] - au * av,
                     qvv: (g[5] - av * av).max(0.0),
                 };
-                reach[l] = q.reaches(self.r2);
+                // Where −ω may be near P's directions the side must be found (rare).
+                let side = c <= -self.cos_limit;
+                hit_mask |= ((q.reaches(self.r2) & !side) as u32) << l;
+                side_mask |= (side as u32) << l;
             }
-            // Branch-free marking: hits are as likely as misses, so branches would guess.
-            for l in 0..LANES.min(n - start) {
-                let c = cos_axis[l];
-                let in_cap = c >= self.cos_limit;
-                let hit = if c > -self.cos_limit { reach[l] } else { self.hits_given(DVec3::new(wx[l], wy[l], wz[l]), c) };
-                let hit = in_cap & hit;
-                tests += in_cap as u64;
-                let k = cap.ids[start + l] as usize;
-                bits[k / 64] |= (hit as u64) << (k % 64);
-                any |= hit;
+            let valid = (1u32 << LANES.min(n - start)) - 1;
+            let (mut hit_mask, mut side_mask) = (hit_mask & valid, side_mask & valid);
+            while side_mask != 0 {
+                let l = side_mask.trailing_zeros() as usize;
+                let w = DVec3::new(wx[l], wy[l], wz[l]);
+                hit_mask |= (self.hits_given(w, w.dot(axis)) as u32) << l;
+                side_mask &= side_mask - 1;
+            }
+            tests += valid.count_ones() as u64;
+            any |= hit_mask != 0;
+            while hit_mask != 0 {
+                let k = cap.ids[start + hit_mask.trailing_zeros() as usize] as usize;
+                bits[k / 64] |= 1 << (k % 64);
+                hit_mask &= hit_mask - 1;
             }
         }
         (tests, any)
