@@ -27,6 +27,15 @@ pub const T_JUNCTION_RELATIVE: f64 = 1e-6;
 /// Faces whose area is below this times the squared bounding-box diagonal are degenerate.
 pub const DEGENERATE_AREA_RELATIVE: f64 = 1e-12;
 
+/// How far the collision graph's culling widens a bound that must hold every colliding
+/// orientation, against rounding: radians for angles, absolute for cosines, relative for
+/// distances. Wider only sends more orientations to the exact tests.
+pub const CULL_WIDEN: f64 = 1e-6;
+
+/// A 2×2 system whose determinant is below this times the product of its diagonal is
+/// treated as singular (the far-pair quadratic then takes its minimum on the edges).
+pub const SINGULAR_RELATIVE: f64 = 1e-12;
+
 /// Geometric slack (mm) used by the collision kernels when deciding whether a candidate
 /// point lies in a closed set. Positive slack makes the planner more conservative.
 pub const KERNEL_SLACK_MM: f64 = 1e-7;

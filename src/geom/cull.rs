@@ -166,7 +166,7 @@ pub struct DirIndex {
 }
 
 /// Slack on the stored cosines (f32) so that a prefix is always a superset.
-const COS_SLACK: f64 = 1e-6;
+const COS_SLACK: f64 = crate::tolerance::CULL_WIDEN;
 
 /// The orientations of a cap as [`DirIndex::cap`] gives them: `len` entries, and the
 /// coordinate slices readable in whole lanes past `len` (the entries there are other

@@ -26,7 +26,7 @@
 use glam::DVec3;
 
 use super::{CapSlice, DirectionCone, NozzleShape};
-use crate::tolerance::KERNEL_SLACK_MM;
+use crate::tolerance::{CULL_WIDEN, KERNEL_SLACK_MM, SINGULAR_RELATIVE};
 
 /// The parallelogram P = {y0 + s·u + t·v} prepared for distances from nozzle axes.
 #[derive(Debug, Clone, Copy)]
@@ -169,7 +169,7 @@ impl FarHead {
         let cone_z = shape.cone_len + s;
         let cone_far = (cone_z * cone_z + (shape.tan_a * cone_z + s).powi(2)).sqrt();
         let near = (start * start + r * r).sqrt().max(cone_far).max(shape.clearance);
-        if !(d_min > near * (1.0 + 1e-9) + 1e-9 && d_max < shape.head_end) {
+        if !(d_min > near * (1.0 + CULL_WIDEN) + CULL_WIDEN && d_max < shape.head_end) {
             return None;
         }
         // A point of P within R of the axis on the −ω side has −ω within `limit` of the
@@ -300,7 +300,7 @@ impl Quadratic {
         let det = self.quu * self.qvv - self.quv * self.quv;
         let ns = self.quv * self.bv - self.qvv * self.bu;
         let nt = self.quv * self.bu - self.quu * self.bv;
-        let inside = det > 1e-12 * (self.quu * self.qvv).max(1e-300) && ns >= 0.0 && ns <= det && nt >= 0.0 && nt <= det;
+        let inside = det > SINGULAR_RELATIVE * (self.quu * self.qvv).max(f64::MIN_POSITIVE) && ns >= 0.0 && ns <= det && nt >= 0.0 && nt <= det;
         (inside, ns, nt, det)
     }
 

@@ -41,7 +41,7 @@ impl NearCone {
     /// P stays off the tip. `None` when P's plane passes (nearly) through the tip.
     pub fn unbounded(shape: &NozzleShape, corners: &[DVec3; 4]) -> Option<NearCone> {
         // Widened by a hair beyond the kernels' slack: a rejection must be sure.
-        NearCone::build(shape, corners, 1e-6)
+        NearCone::build(shape, corners, crate::tolerance::CULL_WIDEN)
     }
 
     fn build(shape: &NozzleShape, corners: &[DVec3; 4], widen: f64) -> Option<NearCone> {
