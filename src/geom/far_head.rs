@@ -435,6 +435,45 @@ mod tests {
         assert!(hits > 8_000 && misses > 100_000, "{hits} {misses}");
     }
 
+    /// The lanes (AVX2 where the CPU has it) mark exactly what the scalar test says, and
+    /// the build without AVX2 marks the same.
+    #[test]
+    fn lanes_mark_what_hits_says_with_and_without_avx2() {
+        use crate::geom::DirIndex;
+        let shape = NozzleShape::planning(&Printer::default().nozzle);
+        let dirs = Printer::default().orientations();
+        let index = DirIndex::new(dirs.dirs(), 16);
+        let words = dirs.len().div_ceil(64);
+        let mut seed = 37u64;
+        let mut rnd = |lo: f64, hi: f64| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let (mut pairs, mut marked) = (0, 0);
+        while pairs < 400 {
+            let a0 = DVec3::new(rnd(-5.0, 5.0), rnd(-5.0, 5.0), rnd(-5.0, 5.0));
+            let a1 = a0 + DVec3::new(rnd(-8.0, 8.0), rnd(-8.0, 8.0), rnd(-8.0, 8.0));
+            let b0 = DVec3::new(rnd(-50.0, 50.0), rnd(-50.0, 50.0), rnd(-40.0, 60.0));
+            let b1 = b0 + DVec3::new(rnd(-9.0, 9.0), rnd(-9.0, 9.0), rnd(-9.0, 9.0));
+            let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
+            let cone = DirectionCone::of_points(&corners);
+            let d_max = corners.iter().map(|c| c.length()).fold(0.0, f64::max);
+            let Some(far) = FarHead::new(&shape, &corners, &cone, distance_segment_segment(a0, a1, b0, b1), d_max) else { continue };
+            pairs += 1;
+            let (axis, c, s) = far.cap();
+            let cap = index.cap(axis, c, s);
+            let (mut fast, mut plain) = (vec![0u64; words], vec![0u64; words]);
+            far.mark_hits(&cap, &mut fast);
+            far.mark_hits_lanes(&cap, &mut plain);
+            assert_eq!(fast, plain);
+            for (k, w) in dirs.dirs().iter().enumerate() {
+                assert_eq!(fast[k / 64] >> (k % 64) & 1 == 1, far.hits(*w), "orientation {k}");
+            }
+            marked += fast.iter().map(|w| w.count_ones()).sum::<u32>();
+        }
+        assert!(marked > 2_000, "{marked}");
+    }
+
     #[test]
     fn refuses_pairs_the_cone_or_the_head_rim_could_reach() {
         let shape = NozzleShape::planning(&Printer::default().nozzle);

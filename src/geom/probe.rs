@@ -125,6 +125,9 @@ mod tests {
             let cap = index.cap(cone.axis, -2.0, 0.0);
             assert_eq!(cap.len, dirs.len());
             lanes.classify(&cap, &mut flags);
+            let mut plain = vec![0; flags.len()];
+            lanes.classify_lanes(&cap, &mut plain);
+            assert_eq!(flags, plain, "with and without AVX2");
             let probes = [(corners[0] + corners[2]) * 0.5, corners[0], corners[1], corners[2], corners[3]];
             for (i, &fl) in flags[..cap.len].iter().enumerate() {
                 let w = DVec3::new(cap.x[i], cap.y[i], cap.z[i]);
