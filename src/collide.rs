@@ -259,7 +259,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                     if lo > reach {
                         continue;
                     }
-                    if lo > 0.0 {
+                    if lo > shape.far_from && hi < shape.head_end {
                         let sin_half = half / dist;
                         let cone = DirectionCone { axis: centre / dist, cos_half: (1.0 - sin_half * sin_half).max(0.0).sqrt() };
                         if let Some(far) = geom::FarHead::new(&shape, &corners, &cone, lo, hi) {

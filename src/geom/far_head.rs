@@ -26,7 +26,7 @@
 use glam::DVec3;
 
 use super::{CapSlice, DirectionCone, NozzleShape};
-use crate::tolerance::{CULL_WIDEN, KERNEL_SLACK_MM, SINGULAR_RELATIVE};
+use crate::tolerance::{KERNEL_SLACK_MM, SINGULAR_RELATIVE};
 
 /// The parallelogram P = {y0 + s·u + t·v} prepared for distances from nozzle axes.
 #[derive(Debug, Clone, Copy)]
@@ -162,16 +162,10 @@ impl FarHead {
     /// (P comes nearer than the head's bottom rim, within the cone's reach, or reaches
     /// past the head's top).
     pub fn new(shape: &NozzleShape, corners: &[DVec3; 4], cone: &DirectionCone, d_min: f64, d_max: f64) -> Option<FarHead> {
-        let s = KERNEL_SLACK_MM;
-        let r = shape.head_radius + s;
-        let start = (shape.head_start - s).max(0.0);
-        // Farthest cone point from the tip (with the kernels' slack).
-        let cone_z = shape.cone_len + s;
-        let cone_far = (cone_z * cone_z + (shape.tan_a * cone_z + s).powi(2)).sqrt();
-        let near = (start * start + r * r).sqrt().max(cone_far).max(shape.clearance);
-        if !(d_min > near * (1.0 + CULL_WIDEN) + CULL_WIDEN && d_max < shape.head_end) {
+        if !(d_min > shape.far_from && d_max < shape.head_end) {
             return None;
         }
+        let r = shape.head_radius + KERNEL_SLACK_MM;
         // A point of P within R of the axis on the −ω side has −ω within `limit` of the
         // cone's axis; elsewhere the side need not be checked.
         let sin_reach = (r / d_min).min(1.0);

@@ -45,6 +45,10 @@ pub struct NozzleShape {
     pub head_radius: f64,
     /// Tip clearance c.
     pub clearance: f64,
+    /// Distance from the tip beyond which only the head's radius can reach a point (past
+    /// the cone's rim and the head's bottom rim, with the kernels' slack): where
+    /// [`super::FarHead`] applies.
+    pub far_from: f64,
 }
 
 impl NozzleShape {
@@ -63,7 +67,7 @@ impl NozzleShape {
 
     fn grown(n: &Nozzle, mm: f64, deg: f64) -> NozzleShape {
         let a = (n.cone_half_angle_deg + deg).to_radians();
-        NozzleShape {
+        let mut shape = NozzleShape {
             tan_a: a.tan(),
             cos_a: a.cos(),
             half_angle: a,
@@ -72,7 +76,16 @@ impl NozzleShape {
             head_end: n.cone_length_mm + n.head_height_mm + mm,
             head_radius: n.head_radius_mm + mm,
             clearance: (n.tip_clearance_mm - mm).max(0.0),
-        }
+            far_from: 0.0,
+        };
+        let s = KERNEL_SLACK_MM;
+        let r = shape.head_radius + s;
+        let start = (shape.head_start - s).max(0.0);
+        let cone_z = shape.cone_len + s;
+        let cone_far = (cone_z * cone_z + (shape.tan_a * cone_z + s).powi(2)).sqrt();
+        let near = (start * start + r * r).sqrt().max(cone_far).max(shape.clearance);
+        shape.far_from = near * (1.0 + crate::tolerance::CULL_WIDEN) + crate::tolerance::CULL_WIDEN;
+        shape
     }
 
     /// Farthest distance of any nozzle point from the tip.
