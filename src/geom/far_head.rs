@@ -233,7 +233,8 @@ impl FarHead {
         let AxisGram { y0, u, v, g } = self.gram;
         let axis = self.axis;
         let n = cap.len;
-        for start in (0..n).step_by(LANES) {
+        for chunk in 0..n.div_ceil(LANES) {
+            let start = chunk * LANES;
             let wx: [f64; LANES] = cap.x[start..start + LANES].try_into().expect("padded to whole lanes");
             let wy: [f64; LANES] = cap.y[start..start + LANES].try_into().expect("padded to whole lanes");
             let wz: [f64; LANES] = cap.z[start..start + LANES].try_into().expect("padded to whole lanes");
