@@ -12,7 +12,8 @@ const LANES: usize = super::cull::INDEX_LANES;
 
 /// [`ProbeLanes::classify`]: the cone part may reach P.
 pub const CONE_ON: u8 = 1;
-/// [`ProbeLanes::classify`]: the head part may reach P.
+/// [`ProbeLanes::classify`]: the head part may reach P (within its angle of P's
+/// directions, and some corner of P as high as the head's bottom).
 pub const HEAD_ON: u8 = 2;
 /// [`ProbeLanes::classify`]: a probe point of P is inside the nozzle.
 pub const PROBE_HIT: u8 = 4;
@@ -68,6 +69,7 @@ impl ProbeLanes {
         let sh = &self.shape;
         let (hs, he, r2h) = (sh.head_start, sh.head_end, sh.head_radius * sh.head_radius);
         let (l, c2, t2) = (sh.cone_len, sh.clearance * sh.clearance, sh.tan_a * sh.tan_a);
+        let head_low = sh.head_start - crate::tolerance::KERNEL_SLACK_MM - crate::tolerance::CULL_WIDEN;
         let (y0, u, v, axis) = (self.y0, self.u, self.v, self.axis);
         for (chunk, flags) in out.chunks_exact_mut(LANES).enumerate() {
             let start = chunk * LANES;
@@ -87,7 +89,9 @@ impl ProbeLanes {
                     let cone = (a >= 0.0) & (a <= l) & (yy >= c2) & (r2 <= t2 * a * a);
                     inside |= head | cone;
                 }
-                let (cone_on, head_on) = (c >= self.cos_cone, c >= self.cos_head);
+                // The head starts at z = head_start: P wholly below it is out of its reach.
+                let top = axial[1].max(axial[2]).max(axial[3]).max(axial[4]);
+                let (cone_on, head_on) = (c >= self.cos_cone, (c >= self.cos_head) & (top >= head_low));
                 flags[l_] = ((cone_on as u8) * CONE_ON) | ((head_on as u8) * HEAD_ON) | (((inside & (cone_on | head_on)) as u8) * PROBE_HIT);
             }
         }
@@ -131,7 +135,8 @@ mod tests {
             let probes = [(corners[0] + corners[2]) * 0.5, corners[0], corners[1], corners[2], corners[3]];
             for (i, &fl) in flags[..cap.len].iter().enumerate() {
                 let w = DVec3::new(cap.x[i], cap.y[i], cap.z[i]);
-                let (cone_on, head_on) = (w.dot(cone.axis) >= cos_cone, w.dot(cone.axis) >= cos_head);
+                let top = corners.iter().map(|c| c.dot(w)).fold(f64::NEG_INFINITY, f64::max);
+                let (cone_on, head_on) = (w.dot(cone.axis) >= cos_cone, w.dot(cone.axis) >= cos_head && top >= shape.head_start - crate::tolerance::KERNEL_SLACK_MM - crate::tolerance::CULL_WIDEN);
                 let inside = probes.iter().any(|y| shape.contains_along(w, *y, y.length_squared()));
                 assert_eq!(fl & CONE_ON != 0, cone_on);
                 assert_eq!(fl & HEAD_ON != 0, head_on);
