@@ -206,27 +206,32 @@ impl DirIndex {
             z: vec![0.0; cells * stride],
             radius: Vec::with_capacity(cells),
         };
-        for face in 0..6 {
-            for i in 0..grid {
-                for j in 0..grid {
-                    let centre = cell_point(face, (i as f64 + 0.5) / grid as f64, (j as f64 + 0.5) / grid as f64);
-                    let mut r: f64 = 0.0;
-                    for (di, dj) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
-                        let corner = cell_point(face, (i as f64 + di) / grid as f64, (j as f64 + dj) / grid as f64);
-                        r = r.max(centre.dot(corner).clamp(-1.0, 1.0).acos());
-                    }
-                    let mut list: Vec<(f32, u16)> = dirs.iter().enumerate().map(|(k, d)| (centre.dot(*d).clamp(-1.0, 1.0) as f32, k as u16)).collect();
-                    list.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-                    let at = index.radius.len() * stride;
-                    for (slot, (c, k)) in list.into_iter().enumerate() {
-                        let d = dirs[k as usize];
-                        (index.cos[at + slot], index.ids[at + slot]) = (c, k);
-                        (index.x[at + slot], index.y[at + slot], index.z[at + slot]) = (d.x, d.y, d.z);
-                    }
-                    let r = r + 1e-6;
-                    index.radius.push((r.cos(), r.sin()));
+        // Cells in parallel (the lists are sorted), then laid out in cell order.
+        use rayon::prelude::*;
+        let cell_lists: Vec<(Vec<(f32, u16)>, f64)> = (0..cells)
+            .into_par_iter()
+            .map(|cell| {
+                let (face, i, j) = (cell / (grid * grid), (cell / grid) % grid, cell % grid);
+                let centre = cell_point(face, (i as f64 + 0.5) / grid as f64, (j as f64 + 0.5) / grid as f64);
+                let mut r: f64 = 0.0;
+                for (di, dj) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+                    let corner = cell_point(face, (i as f64 + di) / grid as f64, (j as f64 + dj) / grid as f64);
+                    r = r.max(centre.dot(corner).clamp(-1.0, 1.0).acos());
                 }
+                let mut list: Vec<(f32, u16)> = dirs.iter().enumerate().map(|(k, d)| (centre.dot(*d).clamp(-1.0, 1.0) as f32, k as u16)).collect();
+                list.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+                (list, r)
+            })
+            .collect();
+        for (cell, (list, r)) in cell_lists.into_iter().enumerate() {
+            let at = cell * stride;
+            for (slot, (c, k)) in list.into_iter().enumerate() {
+                let d = dirs[k as usize];
+                (index.cos[at + slot], index.ids[at + slot]) = (c, k);
+                (index.x[at + slot], index.y[at + slot], index.z[at + slot]) = (d.x, d.y, d.z);
             }
+            let r = r + 1e-6;
+            index.radius.push((r.cos(), r.sin()));
         }
         index
     }
