@@ -354,7 +354,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                                 continue;
                             }
                             out.tests += 1;
-                            let k = cap.ids[i] as usize;
+                            let k = cap.id(i);
                             let w = dirs.dirs()[k];
                             let hit = fl & geom::PROBE_HIT != 0 || {
                                 // The head by P's distance from the axis above the head's

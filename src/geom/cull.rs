@@ -145,67 +145,78 @@ impl DirectionCone {
 }
 
 /// Orientation ids sorted by angle from the centres of a cube map's cells, so the
-/// orientations inside any cap are a prefix of one list. Each cell's list also holds the
-/// orientations' coordinates, structure of arrays, so a cap's orientations can be tested
-/// in lanes straight from the index ([`DirIndex::cap`]).
+/// orientations inside any cap are a prefix of one list. Each cell's list is kept in
+/// blocks of four orientations with their coordinates (structure of arrays inside a
+/// block, blocks back to back), so a cap is read front to back, once, and tested in lanes
+/// straight from the index ([`DirIndex::cap`]).
 #[derive(Debug, Clone)]
 pub struct DirIndex {
     grid: usize,
-    /// Orientations per cell list; `stride` ≥ that, a whole number of lanes.
-    count: usize,
-    stride: usize,
-    /// Per cell, `stride` entries from `cell * stride`: cos of the angle from the cell
-    /// centre (descending; padding −∞), orientation id, coordinates.
-    cos: Vec<f32>,
-    ids: Vec<u16>,
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
+    /// Blocks per cell.
+    per_cell: usize,
+    blocks: Vec<DirBlock>,
     /// Per cell: cos and sin of the angular radius of the cell (centre to farthest corner).
     radius: Vec<(f64, f64)>,
 }
 
+/// Lanes per block.
+pub const INDEX_LANES: usize = 4;
+
+/// Four consecutive orientations of a cell's list: cos of the angle from the cell centre
+/// (descending; padding −∞), ids and unit vectors.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+pub struct DirBlock {
+    /// x coordinates.
+    pub x: [f64; INDEX_LANES],
+    /// y coordinates.
+    pub y: [f64; INDEX_LANES],
+    /// z coordinates.
+    pub z: [f64; INDEX_LANES],
+    /// cos of the angle from the cell centre.
+    pub cos: [f32; INDEX_LANES],
+    /// Orientation ids.
+    pub ids: [u16; INDEX_LANES],
+}
+
+const EMPTY_BLOCK: DirBlock = DirBlock { x: [0.0; INDEX_LANES], y: [0.0; INDEX_LANES], z: [0.0; INDEX_LANES], cos: [f32::NEG_INFINITY; INDEX_LANES], ids: [0; INDEX_LANES] };
+
 /// Slack on the stored cosines (f32) so that a prefix is always a superset.
 const COS_SLACK: f64 = crate::tolerance::CULL_WIDEN;
 
-/// The orientations of a cap as [`DirIndex::cap`] gives them: `len` entries, and the
-/// coordinate slices readable in whole lanes past `len` (the entries there are other
-/// orientations or padding, never to be marked).
+/// The orientations of a cap as [`DirIndex::cap`] gives them: the first `len` lanes of
+/// `blocks` (the lanes after them are other orientations or padding, never to be marked).
 #[derive(Debug, Clone, Copy)]
 pub struct CapSlice<'a> {
     /// Number of orientations in the cap.
     pub len: usize,
-    /// Their ids.
-    pub ids: &'a [u16],
-    /// Their coordinates.
-    pub x: &'a [f64],
-    /// …
-    pub y: &'a [f64],
-    /// …
-    pub z: &'a [f64],
+    /// The blocks that hold them.
+    pub blocks: &'a [DirBlock],
 }
 
-/// Lanes the index pads its lists to.
-pub const INDEX_LANES: usize = 4;
+impl CapSlice<'_> {
+    /// Id of the cap's `i`-th orientation.
+    #[inline]
+    pub fn id(&self, i: usize) -> usize {
+        self.blocks[i / INDEX_LANES].ids[i % INDEX_LANES] as usize
+    }
+
+    /// Unit vector of the cap's `i`-th orientation.
+    #[inline]
+    pub fn dir(&self, i: usize) -> DVec3 {
+        let b = &self.blocks[i / INDEX_LANES];
+        let l = i % INDEX_LANES;
+        DVec3::new(b.x[l], b.y[l], b.z[l])
+    }
+}
 
 impl DirIndex {
     /// Indexes `dirs` on a cube map of `grid × grid` cells per face.
     pub fn new(dirs: &[DVec3], grid: usize) -> DirIndex {
         let grid = grid.max(1);
         let cells = 6 * grid * grid;
-        let count = dirs.len();
-        let stride = count.div_ceil(INDEX_LANES).max(1) * INDEX_LANES;
-        let mut index = DirIndex {
-            grid,
-            count,
-            stride,
-            cos: vec![f32::NEG_INFINITY; cells * stride],
-            ids: vec![0; cells * stride],
-            x: vec![0.0; cells * stride],
-            y: vec![0.0; cells * stride],
-            z: vec![0.0; cells * stride],
-            radius: Vec::with_capacity(cells),
-        };
+        let per_cell = dirs.len().div_ceil(INDEX_LANES).max(1);
+        let mut index = DirIndex { grid, per_cell, blocks: vec![EMPTY_BLOCK; cells * per_cell], radius: Vec::with_capacity(cells) };
         // Cells in parallel (the lists are sorted), then laid out in cell order.
         use rayon::prelude::*;
         let cell_lists: Vec<(Vec<(f32, u16)>, f64)> = (0..cells)
@@ -224,11 +235,11 @@ impl DirIndex {
             })
             .collect();
         for (cell, (list, r)) in cell_lists.into_iter().enumerate() {
-            let at = cell * stride;
             for (slot, (c, k)) in list.into_iter().enumerate() {
                 let d = dirs[k as usize];
-                (index.cos[at + slot], index.ids[at + slot]) = (c, k);
-                (index.x[at + slot], index.y[at + slot], index.z[at + slot]) = (d.x, d.y, d.z);
+                let b = &mut index.blocks[cell * per_cell + slot / INDEX_LANES];
+                let l = slot % INDEX_LANES;
+                (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x, d.y, d.z);
             }
             let r = r + 1e-6;
             index.radius.push((r.cos(), r.sin()));
@@ -236,17 +247,25 @@ impl DirIndex {
         index
     }
 
-    /// Entries of `cell`'s list whose cosine is at least `limit`.
-    fn prefix(&self, cell: usize, limit: f64) -> std::ops::Range<usize> {
-        let at = cell * self.stride;
-        let list = &self.cos[at..at + self.count];
+    /// The blocks of `cell` and how many of their lanes have cosine at least `limit`,
+    /// read front to back.
+    fn prefix(&self, cell: usize, limit: f64) -> CapSlice<'_> {
+        let blocks = &self.blocks[cell * self.per_cell..(cell + 1) * self.per_cell];
         let limit = limit as f32;
-        at..at + list.partition_point(|c| *c >= limit)
+        let mut len = 0;
+        for b in blocks {
+            let n = b.cos.iter().filter(|c| **c >= limit).count();
+            len += n;
+            if n < INDEX_LANES {
+                break;
+            }
+        }
+        CapSlice { len, blocks: &blocks[..len.div_ceil(INDEX_LANES)] }
     }
 
     /// The prefix of the axis's cell list that holds the cap of cosine `cos`, sine
     /// `sin` (cos below −1: every orientation): cos(angle + the cell's radius).
-    fn cap_range(&self, axis: DVec3, cos: f64, sin: f64) -> std::ops::Range<usize> {
+    fn cap_prefix(&self, axis: DVec3, cos: f64, sin: f64) -> CapSlice<'_> {
         let cell = self.cell_of(axis);
         let (cr, sr) = self.radius[cell];
         let limit = if cos < -1.0 || cos <= -cr { -2.0 } else { cos * cr - sin * sr - COS_SLACK };
@@ -263,17 +282,14 @@ impl DirIndex {
     /// As [`DirIndex::within`] for the angle with cosine `cos` and sine `sin` (≥ 0);
     /// `cos` below −1 means every orientation.
     pub fn within_cos(&self, axis: DVec3, cos: f64, sin: f64) -> impl Iterator<Item = usize> + '_ {
-        self.ids[self.cap_range(axis, cos, sin)].iter().map(|k| *k as usize)
+        let cap = self.cap_prefix(axis, cos, sin);
+        (0..cap.len).map(move |i| cap.id(i))
     }
 
     /// The orientations of [`DirIndex::within_cos`] with their coordinates, for tests in
     /// lanes.
     pub fn cap(&self, axis: DVec3, cos: f64, sin: f64) -> CapSlice<'_> {
-        let r = self.cap_range(axis, cos, sin);
-        let len = r.len();
-        // Whole lanes: up to the padded end of the cell's list.
-        let end = r.start + len.div_ceil(INDEX_LANES) * INDEX_LANES;
-        CapSlice { len, ids: &self.ids[r.start..end], x: &self.x[r.start..end], y: &self.y[r.start..end], z: &self.z[r.start..end] }
+        self.cap_prefix(axis, cos, sin)
     }
 
     /// Orientation ids surely within `angle` radians of `axis` (a subset: those within
@@ -284,7 +300,8 @@ impl DirIndex {
         let (c, s) = (angle.cos(), angle.sin());
         // cos(angle − radius); nothing when the angle is below the radius.
         let limit = if angle < cr.acos() { 2.0 } else { c * cr + s * sr + COS_SLACK };
-        self.ids[self.prefix(cell, limit)].iter().map(|k| *k as usize)
+        let cap = self.prefix(cell, limit);
+        (0..cap.len).map(move |i| cap.id(i))
     }
 
     fn cell_of(&self, d: DVec3) -> usize {

@@ -233,11 +233,9 @@ impl FarHead {
         let AxisGram { y0, u, v, g } = self.gram;
         let axis = self.axis;
         let n = cap.len;
-        for chunk in 0..n.div_ceil(LANES) {
+        for (chunk, block) in cap.blocks.iter().enumerate() {
             let start = chunk * LANES;
-            let wx: [f64; LANES] = cap.x[start..start + LANES].try_into().expect("padded to whole lanes");
-            let wy: [f64; LANES] = cap.y[start..start + LANES].try_into().expect("padded to whole lanes");
-            let wz: [f64; LANES] = cap.z[start..start + LANES].try_into().expect("padded to whole lanes");
+            let (wx, wy, wz) = (block.x, block.y, block.z);
             let (mut hit_mask, mut side_mask) = (0u32, 0u32);
             for l in 0..LANES {
                 let dot = |p: DVec3| p.x * wx[l] + p.y * wy[l] + p.z * wz[l];
@@ -267,7 +265,7 @@ impl FarHead {
             tests += valid.count_ones() as u64;
             any |= hit_mask != 0;
             while hit_mask != 0 {
-                let k = cap.ids[start + hit_mask.trailing_zeros() as usize] as usize;
+                let k = block.ids[hit_mask.trailing_zeros() as usize] as usize;
                 bits[k / 64] |= 1 << (k % 64);
                 hit_mask &= hit_mask - 1;
             }

@@ -71,11 +71,8 @@ impl ProbeLanes {
         let (l, c2, t2) = (sh.cone_len, sh.clearance * sh.clearance, sh.tan_a * sh.tan_a);
         let head_low = sh.head_start - crate::tolerance::KERNEL_SLACK_MM - crate::tolerance::CULL_WIDEN;
         let (y0, u, v, axis) = (self.y0, self.u, self.v, self.axis);
-        for (chunk, flags) in out.chunks_exact_mut(LANES).enumerate() {
-            let start = chunk * LANES;
-            let wx: [f64; LANES] = cap.x[start..start + LANES].try_into().expect("padded to whole lanes");
-            let wy: [f64; LANES] = cap.y[start..start + LANES].try_into().expect("padded to whole lanes");
-            let wz: [f64; LANES] = cap.z[start..start + LANES].try_into().expect("padded to whole lanes");
+        for (flags, block) in out.chunks_exact_mut(LANES).zip(cap.blocks) {
+            let (wx, wy, wz) = (block.x, block.y, block.z);
             for l_ in 0..LANES {
                 let dot = |p: DVec3| p.x * wx[l_] + p.y * wy[l_] + p.z * wz[l_];
                 let c = dot(axis);
@@ -134,7 +131,7 @@ mod tests {
             assert_eq!(flags, plain, "with and without AVX2");
             let probes = [(corners[0] + corners[2]) * 0.5, corners[0], corners[1], corners[2], corners[3]];
             for (i, &fl) in flags[..cap.len].iter().enumerate() {
-                let w = DVec3::new(cap.x[i], cap.y[i], cap.z[i]);
+                let w = cap.dir(i);
                 let top = corners.iter().map(|c| c.dot(w)).fold(f64::NEG_INFINITY, f64::max);
                 let (cone_on, head_on) = (w.dot(cone.axis) >= cos_cone, w.dot(cone.axis) >= cos_head && top >= shape.head_start - crate::tolerance::KERNEL_SLACK_MM - crate::tolerance::CULL_WIDEN);
                 let inside = probes.iter().any(|y| shape.contains_along(w, *y, y.length_squared()));
