@@ -324,19 +324,11 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         let unbounded = geom::NearCone::unbounded(&shape, &corners);
                         // Near pairs: decided exactly on the sphere of directions.
                         if let Some(near) = geom::NearCone::new(&shape, &corners, d, d_max) {
-                            let mut test = |k: usize| {
-                                out.tests += 1;
-                                if near.hits(dirs.dirs()[k]) {
-                                    bits[k / 64] |= 1 << (k % 64);
-                                    any = true;
-                                }
-                            };
                             let limit = reach_cone.unwrap_or(0.0) + cone_half;
-                            if limit >= std::f64::consts::PI {
-                                (0..nd).for_each(&mut test);
-                            } else {
-                                index.within(cone.axis, limit).for_each(&mut test);
-                            }
+                            let cap = if limit >= std::f64::consts::PI { index.cap(cone.axis, -2.0, 0.0) } else { index.cap(cone.axis, limit.cos(), limit.sin()) };
+                            let (tests, hit) = near.mark_hits(&cap, &mut bits);
+                            out.tests += tests;
+                            any = hit;
                             if any {
                                 out.targets.push(b as u32);
                                 out.bits.extend_from_slice(&bits);

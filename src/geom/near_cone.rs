@@ -6,7 +6,8 @@
 
 use glam::DVec3;
 
-use super::NozzleShape;
+use super::cull::INDEX_LANES;
+use super::{CapSlice, NozzleShape};
 
 /// P's central projection, prepared for per-orientation tests.
 #[derive(Debug, Clone, Copy)]
@@ -102,6 +103,55 @@ impl NearCone {
     }
 }
 
+impl NearCone {
+    /// Sets in `bits` the orientations of `cap` in which the cone reaches P and returns
+    /// how many were tested and whether any was hit: [`NearCone::hits`] four orientations
+    /// at a time, without branches (AVX2 where the CPU has it, no fused multiply-add).
+    pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2, checked just above.
+                return unsafe { self.mark_hits_avx2(cap, bits) };
+            }
+        }
+        self.mark_hits_lanes(cap, bits)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn mark_hits_avx2(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
+        self.mark_hits_lanes(cap, bits)
+    }
+
+    #[inline(always)]
+    fn mark_hits_lanes(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
+        let mut any = false;
+        for (chunk, block) in cap.blocks.iter().enumerate() {
+            let mut mask = 0u32;
+            for l in 0..INDEX_LANES {
+                let dot = |p: DVec3| p.x * block.x[l] + p.y * block.y[l] + p.z * block.z[l];
+                let mut inside = true;
+                let mut near = false;
+                for i in 0..4 {
+                    inside &= dot(self.inward[i]) >= 0.0;
+                    near |= dot(self.u[i]) >= self.cos_a;
+                    near |= (dot(self.n[i]).abs() <= self.sin_a) & (dot(self.g[i]) >= 0.0) & (dot(self.h[i]) >= 0.0);
+                }
+                mask |= ((inside | near) as u32) << l;
+            }
+            let mut mask = mask & ((1u32 << INDEX_LANES.min(cap.len - chunk * INDEX_LANES)) - 1);
+            any |= mask != 0;
+            while mask != 0 {
+                let k = block.ids[mask.trailing_zeros() as usize] as usize;
+                bits[k / 64] |= 1 << (k % 64);
+                mask &= mask - 1;
+            }
+        }
+        (cap.len as u64, any)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -134,6 +184,38 @@ mod tests {
             }
         }
         assert!(applied > 500, "applied {applied}");
+    }
+
+    /// The lanes mark what [`NearCone::hits`] says, with and without AVX2.
+    #[test]
+    fn lanes_mark_what_hits_says() {
+        let shape = NozzleShape::planning(&Printer::default().nozzle);
+        let dirs = Printer::default().orientations();
+        let index = crate::geom::DirIndex::new(dirs.dirs(), 16);
+        let words = dirs.len().div_ceil(64);
+        let mut seed = 43u64;
+        let mut rnd = |lo: f64, hi: f64| {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let mut marked = 0;
+        for _ in 0..300 {
+            let b0 = DVec3::new(rnd(-8.0, 8.0), rnd(-8.0, 8.0), rnd(-2.0, 10.0));
+            let b1 = b0 + DVec3::new(rnd(-4.0, 4.0), rnd(-4.0, 4.0), rnd(-4.0, 4.0));
+            let (a0, a1) = (DVec3::ZERO, DVec3::new(rnd(-3.0, 3.0), rnd(-3.0, 3.0), rnd(-3.0, 3.0)));
+            let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
+            let Some(nc) = NearCone::unbounded(&shape, &corners) else { continue };
+            let cap = index.cap(DVec3::Z, -2.0, 0.0);
+            let (mut fast, mut plain) = (vec![0u64; words], vec![0u64; words]);
+            nc.mark_hits(&cap, &mut fast);
+            nc.mark_hits_lanes(&cap, &mut plain);
+            assert_eq!(fast, plain);
+            for (k, w) in dirs.dirs().iter().enumerate() {
+                assert_eq!(fast[k / 64] >> (k % 64) & 1 == 1, nc.hits(*w), "orientation {k}");
+            }
+            marked += fast.iter().map(|w| w.count_ones()).sum::<u32>();
+        }
+        assert!(marked > 5_000, "{marked}");
     }
     #[test]
     fn unbounded_holds_every_orientation_where_the_cone_reaches() {
