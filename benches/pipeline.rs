@@ -60,17 +60,19 @@ fn main() {
         ("icosphere_642v", data.join("icosphere_642v.obj"), "+y"),
         ("quad sphere n=20", sphere.clone(), "+z"),
     ];
-    println!("| mesh | edges | exact (s) | exact peak MiB | arcs | reference 3-sample (s) | speed-up |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| mesh | edges | exact best of 5 (s) | exact median (s) | exact peak MiB | arcs | reference 3-sample (s) | speed-up (best) |");
+    println!("|---|---|---|---|---|---|---|---|");
     let mut sizes = Vec::new();
     for (name, file, up) in &cases {
-        let mut best = f64::INFINITY;
+        let mut times = Vec::new();
         let mut last = Value::Null;
-        for _ in 0..3 {
+        for _ in 0..5 {
             let v = collide(file, up, "exact", &[]);
-            best = best.min(v["millis"].as_f64().unwrap() / 1000.0);
+            times.push(v["millis"].as_f64().unwrap() / 1000.0);
             last = v;
         }
+        times.sort_by(f64::total_cmp);
+        let (best, median) = (times[0], times[times.len() / 2]);
         let edges = last["nodes"].as_u64().unwrap();
         let peak = last["peak_memory_bytes"].as_f64().unwrap_or(0.0) / (1u64 << 20) as f64;
         let reference = if quick && edges > 2500 {
@@ -82,12 +84,12 @@ fn main() {
             Some(r) => (format!("{r:.2}"), format!("{:.1}x", r / best)),
             None => ("skipped (--quick)".into(), "-".into()),
         };
-        println!("| {name} | {edges} | {best:.3} | {peak:.0} | {} | {rs} | {sp} |", last["arcs"]);
-        sizes.push((edges as f64, best));
+        println!("| {name} | {edges} | {best:.3} | {median:.3} | {peak:.0} | {} | {rs} | {sp} |", last["arcs"]);
+        sizes.push((edges as f64, median));
     }
     for w in sizes.windows(2) {
         let k = (w[1].1 / w[0].1).ln() / (w[1].0 / w[0].0).ln();
-        println!("cost exponent {:.0} → {:.0} edges: {k:.2}", w[0].0, w[1].0);
+        println!("cost exponent (medians) {:.0} → {:.0} edges: {k:.2}", w[0].0, w[1].0);
     }
     println!();
     println!("| mesh | status | peel ms | prune ms | order ms | orient ms | plan after graph ms |");
