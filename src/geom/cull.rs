@@ -152,6 +152,8 @@ impl DirectionCone {
 #[derive(Debug, Clone)]
 pub struct DirIndex {
     grid: usize,
+    /// Lowest z of an indexed orientation: a cap wholly below it holds none.
+    z_min: f64,
     /// Blocks per cell.
     per_cell: usize,
     blocks: Vec<DirBlock>,
@@ -216,7 +218,8 @@ impl DirIndex {
         let grid = grid.max(1);
         let cells = 6 * grid * grid;
         let per_cell = dirs.len().div_ceil(INDEX_LANES).max(1);
-        let mut index = DirIndex { grid, per_cell, blocks: vec![EMPTY_BLOCK; cells * per_cell], radius: Vec::with_capacity(cells) };
+        let z_min = dirs.iter().map(|d| d.z).fold(f64::INFINITY, f64::min);
+        let mut index = DirIndex { grid, z_min, per_cell, blocks: vec![EMPTY_BLOCK; cells * per_cell], radius: Vec::with_capacity(cells) };
         // Cells in parallel (the lists are sorted), then laid out in cell order.
         use rayon::prelude::*;
         let cell_lists: Vec<(Vec<(f32, u16)>, f64)> = (0..cells)
@@ -266,6 +269,14 @@ impl DirIndex {
     /// The prefix of the axis's cell list that holds the cap of cosine `cos`, sine
     /// `sin` (cos below −1: every orientation): cos(angle + the cell's radius).
     fn cap_prefix(&self, axis: DVec3, cos: f64, sin: f64) -> CapSlice<'_> {
+        // The highest point of the cap, cos(angle(axis, z) − angle), below every indexed
+        // orientation (pairs whose P points well down, half of a model's pairs): empty.
+        if cos >= -1.0 && axis.z < cos {
+            let top = axis.z * cos + (1.0 - axis.z * axis.z).max(0.0).sqrt() * sin;
+            if top < self.z_min - COS_SLACK {
+                return CapSlice { len: 0, blocks: &[] };
+            }
+        }
         let cell = self.cell_of(axis);
         let (cr, sr) = self.radius[cell];
         let limit = if cos < -1.0 || cos <= -cr { -2.0 } else { cos * cr - sin * sr - COS_SLACK };
