@@ -203,6 +203,16 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         pairs: u64,
         tests: u64,
         kernels: u64,
+        /// Orientations over all arcs (for the mean), counted here, in parallel.
+        bits_set: u64,
+    }
+
+    impl NodeOut {
+        fn push_arc(&mut self, b: usize, bits: &[u64]) {
+            self.targets.push(b as u32);
+            self.bits.extend_from_slice(bits);
+            self.bits_set += bits.iter().map(|w| w.count_ones() as u64).sum::<u64>();
+        }
     }
 
     let node_out = |a: usize| -> Option<NodeOut> {
@@ -210,7 +220,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                 return None;
             }
             let (a0, a1) = mesh.segment(a);
-            let mut out = NodeOut { targets: Vec::new(), bits: Vec::new(), self_bits: vec![0; 2 * words], platform: vec![0; words], pairs: 0, tests: 0, kernels: 0 };
+            let mut out = NodeOut { targets: Vec::new(), bits: Vec::new(), self_bits: vec![0; 2 * words], platform: vec![0; words], pairs: 0, tests: 0, kernels: 0, bits_set: 0 };
             // Self and platform sets.
             let low = a0.z.min(a1.z);
             for (k, f) in frames.iter().enumerate() {
@@ -268,8 +278,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                             let (tests, hit) = far.mark_hits(&index.cap(axis, cos_limit, sin_limit), &mut bits);
                             out.tests += tests;
                             if hit {
-                                out.targets.push(b as u32);
-                                out.bits.extend_from_slice(&bits);
+                                out.push_arc(b, &bits);
                             }
                             continue;
                         }
@@ -294,8 +303,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                             out.tests += tests;
                             any = hit;
                             if any {
-                                out.targets.push(b as u32);
-                                out.bits.extend_from_slice(&bits);
+                                out.push_arc(b, &bits);
                             }
                             continue;
                         }
@@ -330,8 +338,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                             out.tests += tests;
                             any = hit;
                             if any {
-                                out.targets.push(b as u32);
-                                out.bits.extend_from_slice(&bits);
+                                out.push_arc(b, &bits);
                             }
                             continue;
                         }
@@ -384,8 +391,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                     }
                 }
                 if any {
-                    out.targets.push(b as u32);
-                    out.bits.extend_from_slice(&bits);
+                    out.push_arc(b, &bits);
                 }
             }
             let c = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -405,7 +411,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     let mut arc_bits: Vec<u64> = Vec::new();
     let mut self_bits = Vec::with_capacity(2 * n * words);
     let mut platform_bits = Vec::with_capacity(n * words);
-    let (mut pairs, mut tests, mut kernels) = (0u64, 0u64, 0u64);
+    let (mut pairs, mut tests, mut kernels, mut total_bits) = (0u64, 0u64, 0u64, 0u64);
     out_start.push(0u32);
     let block = 256;
     for start in (0..n).step_by(block) {
@@ -428,6 +434,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
             pairs += o.pairs;
             tests += o.tests;
             kernels += o.kernels;
+            total_bits += o.bits_set;
         }
     }
     let total_arcs = arc_target.len();
@@ -447,7 +454,6 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         fill[b as usize] += 1;
     }
 
-    let total_bits: usize = arc_bits.iter().map(|w| w.count_ones() as usize).sum();
     let full = full_set(nd);
     let mut closed = 0;
     for e in 0..n {
