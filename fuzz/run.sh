@@ -6,7 +6,8 @@
 #   fuzz/run.sh [SECONDS] [TARGET...]
 #
 # Environment: FUZZ_SANITIZER (default `address`; `none` builds faster and runs faster),
-# CARGO_TARGET_DIR (where to build; .ci/run keeps it outside the clone).
+# FUZZ_JOBS (targets run at once, default 1), CARGO_TARGET_DIR (where to build; .ci/run
+# keeps it outside the clone).
 set -euo pipefail
 cd "$(dirname "$0")"
 secs=${1:-30}
@@ -21,18 +22,37 @@ export RUSTC_BOOTSTRAP=1
 export RAYON_NUM_THREADS=1
 sanitizer=${FUZZ_SANITIZER:-address}
 ./seed.sh >/dev/null
-log=$(mktemp)
-trap 'rm -f "$log"' EXIT
-failed=()
-for t in "${targets[@]}"; do
-    echo "== $t: ${secs} s (sanitizer $sanitizer)"
+logs=$(mktemp -d)
+trap 'rm -rf "$logs"' EXIT
+# FUZZ_JOBS targets at a time (default 1; .ci/run uses the machine's cores). The build
+# comes first, once, so the parallel runs only run.
+jobs=${FUZZ_JOBS:-1}
+cargo fuzz build --sanitizer "$sanitizer" >/dev/null 2>"$logs/build" || { cat "$logs/build"; exit 1; }
+run_one() {
+    local t=$1 log=$logs/$1
     # -timeout: one input taking longer than 10 s counts as a crash (a hang).
     if cargo fuzz run --sanitizer "$sanitizer" "$t" "corpus/$t" -- \
         -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 >"$log" 2>&1; then
-        rc=0
+        echo 0 >"$log.rc"
     else
-        rc=$?
+        echo $? >"$log.rc"
     fi
+}
+running=0
+for t in "${targets[@]}"; do
+    run_one "$t" &
+    running=$((running + 1))
+    if [ "$running" -ge "$jobs" ]; then
+        wait -n || true
+        running=$((running - 1))
+    fi
+done
+wait
+failed=()
+for t in "${targets[@]}"; do
+    log=$logs/$t
+    rc=$(cat "$log.rc")
+    echo "== $t: ${secs} s (sanitizer $sanitizer)"
     # The final lines: executions, speed, memory; on a crash the message and the artifact.
     grep -E '^(#[0-9]+ +DONE|Done [0-9]+ runs|stat::number_of_executed_units|stat::average_exec_per_sec|stat::peak_rss_mb|thread .* panicked|SUMMARY|==[0-9]+==ERROR|.*(deadly signal|Test unit written))' "$log" || true
     if [ "$rc" -ne 0 ]; then
