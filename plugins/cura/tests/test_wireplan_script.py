@@ -4,6 +4,7 @@ execute() on G-code that CuraEngine 4.13 slices here, and checked against what t
 wireplan CLI writes for the same model."""
 
 import json
+import math
 import os
 import re
 import struct
@@ -366,12 +367,22 @@ def test_the_clis_error_message_is_reported(post_processing, cura_app, box, wire
     assert out[0].endswith(data[0] + ";POSTPROCESSED\n") and out[1:] == data[1:]
 
 
-def test_a_time_out_is_reported(post_processing, cura_app, box, wireplan):
-    """The 1281-edge bunny takes several seconds to plan; a limit of 1 s stops it."""
-    from conftest import REPO
+def test_a_time_out_is_reported(post_processing, cura_app, box, wireplan, work):
+    """A wavy 50 x 50 quad grid (5,100 edges) takes several seconds to plan (its collision
+    graph alone about 5 s on the 2-core machine); a limit of 1 s stops it."""
     _, data = box
-    bunny = os.path.join(REPO, "tests", "data", "meshes", "bunny_tri_iso.obj")
-    out = run_script(post_processing, cura_app, data, wireplan_path=wireplan, model_path=bunny, height_mm=80.0, timeout_s=1)
+    n = 50
+    lines = []
+    for j in range(n + 1):
+        for i in range(n + 1):
+            lines.append("v %g %g %g" % (i * 1.6, j * 1.6, 4.0 + 3.0 * math.sin(i * 0.3) * math.cos(j * 0.25)))
+    for j in range(n):
+        for i in range(n):
+            a = j * (n + 1) + i + 1
+            lines.append("f %d %d %d %d" % (a, a + 1, a + n + 2, a + n + 1))
+    grid = work / "grid.obj"
+    grid.write_text("\n".join(lines) + "\n")
+    out = run_script(post_processing, cura_app, data, wireplan_path=wireplan, model_path=str(grid), timeout_s=1)
     assert out[0].startswith(";WIREPLAN ERROR\n;WIREPLAN ERROR: wireplan plan did not finish within 1 s")
     assert out[1:] == data[1:]
 
