@@ -208,6 +208,16 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     }
 
     impl NodeOut {
+        /// Tests a far pair over its cap and keeps the arc when it has orientations.
+        fn far_arc(&mut self, b: usize, far: &geom::FarHead, index: &DirIndex, bits: &mut [u64]) {
+            let (axis, cos_limit, sin_limit) = far.cap();
+            let (tests, hit) = far.mark_hits(&index.cap(axis, cos_limit, sin_limit), bits);
+            self.tests += tests;
+            if hit {
+                self.push_arc(b, bits);
+            }
+        }
+
         fn push_arc(&mut self, b: usize, bits: &[u64]) {
             self.targets.push(b as u32);
             self.bits.extend_from_slice(bits);
@@ -274,12 +284,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         let cone = DirectionCone { axis: centre / dist, cos_half: (1.0 - sin_half * sin_half).max(0.0).sqrt() };
                         if let Some(far) = geom::FarHead::new(&shape, &corners, &cone, lo, hi) {
                             out.pairs += 1;
-                            let (axis, cos_limit, sin_limit) = far.cap();
-                            let (tests, hit) = far.mark_hits(&index.cap(axis, cos_limit, sin_limit), &mut bits);
-                            out.tests += tests;
-                            if hit {
-                                out.push_arc(b, &bits);
-                            }
+                            out.far_arc(b, &far, &index, &mut bits);
                             continue;
                         }
                     }
@@ -298,13 +303,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         // Far pairs: only the head's radius matters, a few dot products
                         // per orientation decide.
                         if let Some(far) = geom::FarHead::new(&shape, &corners, &cone, d, d_max) {
-                            let (axis, cos_limit, sin_limit) = far.cap();
-                            let (tests, hit) = far.mark_hits(&index.cap(axis, cos_limit, sin_limit), &mut bits);
-                            out.tests += tests;
-                            any = hit;
-                            if any {
-                                out.push_arc(b, &bits);
-                            }
+                            out.far_arc(b, &far, &index, &mut bits);
                             continue;
                         }
                         let cone_half = cone.half_angle();
@@ -333,7 +332,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         // Near pairs: decided exactly on the sphere of directions.
                         if let Some(near) = geom::NearCone::new(&shape, &corners, d, d_max) {
                             let limit = reach_cone.unwrap_or(0.0) + cone_half;
-                            let cap = if limit >= std::f64::consts::PI { index.cap(cone.axis, -2.0, 0.0) } else { index.cap(cone.axis, limit.cos(), limit.sin()) };
+                            let cap = index.cap_within(cone.axis, limit);
                             let (tests, hit) = near.mark_hits(&cap, &mut bits);
                             out.tests += tests;
                             any = hit;
@@ -345,7 +344,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         // Which parts may reach, and the probes, four orientations at a
                         // time; the exact tests for what the probes leave open.
                         let lanes = geom::ProbeLanes::new(&shape, &corners, cone.axis, cos_cone, cos_head);
-                        let cap = if limit >= std::f64::consts::PI { index.cap(cone.axis, -2.0, 0.0) } else { index.cap(cone.axis, limit.cos(), limit.sin()) };
+                        let cap = index.cap_within(cone.axis, limit);
                         lanes.classify(&cap, &mut flags);
                         for (i, &fl) in flags[..cap.len].iter().enumerate() {
                             let (cone_on, head_on) = (fl & geom::CONE_ON != 0, fl & geom::HEAD_ON != 0);

@@ -266,9 +266,10 @@ impl DirIndex {
         CapSlice { len, blocks: &blocks[..len.div_ceil(INDEX_LANES)] }
     }
 
-    /// The prefix of the axis's cell list that holds the cap of cosine `cos`, sine
-    /// `sin` (cos below −1: every orientation): cos(angle + the cell's radius).
-    fn cap_prefix(&self, axis: DVec3, cos: f64, sin: f64) -> CapSlice<'_> {
+    /// The orientations within the angle of cosine `cos`, sine `sin` (≥ 0) of `axis`
+    /// with their coordinates, for tests in lanes (cos below −1: every orientation): the
+    /// prefix of the axis's cell list down to cos(angle + the cell's radius).
+    pub fn cap(&self, axis: DVec3, cos: f64, sin: f64) -> CapSlice<'_> {
         // The highest point of the cap, cos(angle(axis, z) − angle), below every indexed
         // orientation (pairs whose P points well down, half of a model's pairs): empty.
         if cos >= -1.0 && axis.z < cos {
@@ -286,21 +287,17 @@ impl DirIndex {
     /// Orientation ids within `angle` radians of `axis` (a superset: ids up to the cell's
     /// radius farther may be included), in no particular order.
     pub fn within(&self, axis: DVec3, angle: f64) -> impl Iterator<Item = usize> + '_ {
-        let (c, s) = if angle >= std::f64::consts::PI { (-2.0, 0.0) } else { (angle.cos(), angle.sin().max(0.0)) };
-        self.within_cos(axis, c, s)
-    }
-
-    /// As [`DirIndex::within`] for the angle with cosine `cos` and sine `sin` (≥ 0);
-    /// `cos` below −1 means every orientation.
-    pub fn within_cos(&self, axis: DVec3, cos: f64, sin: f64) -> impl Iterator<Item = usize> + '_ {
-        let cap = self.cap_prefix(axis, cos, sin);
+        let cap = self.cap_within(axis, angle);
         (0..cap.len).map(move |i| cap.id(i))
     }
 
-    /// The orientations of [`DirIndex::within_cos`] with their coordinates, for tests in
-    /// lanes.
-    pub fn cap(&self, axis: DVec3, cos: f64, sin: f64) -> CapSlice<'_> {
-        self.cap_prefix(axis, cos, sin)
+    /// [`DirIndex::cap`] for an angle in radians (π or more: every orientation).
+    pub fn cap_within(&self, axis: DVec3, angle: f64) -> CapSlice<'_> {
+        if angle >= std::f64::consts::PI {
+            self.cap(axis, -2.0, 0.0)
+        } else {
+            self.cap(axis, angle.cos(), angle.sin().max(0.0))
+        }
     }
 
     /// Orientation ids surely within `angle` radians of `axis` (a subset: those within
