@@ -40,6 +40,7 @@ pub mod generate;
 pub mod geom;
 pub mod io;
 pub mod machine;
+pub mod motion;
 pub mod mesh;
 pub mod place;
 pub mod plan;

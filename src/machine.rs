@@ -12,6 +12,7 @@
 use glam::{DMat3, DVec3};
 
 use crate::printer::Kinematics;
+use crate::schedule::{PlatformAngles, Schedule};
 use crate::tolerance::{B_LIMIT_SLACK_DEG, VERTICAL_SINE};
 
 /// A platform pose, degrees, before the profile's signs.
@@ -40,6 +41,18 @@ impl Pose {
     /// The axis values the G-code carries: (`b_sign·b`, `c_sign·c`).
     pub fn axis_values(self, k: &Kinematics) -> (f64, f64) {
         (k.b_sign * self.b_deg, k.c_sign * self.c_deg)
+    }
+}
+
+impl From<Pose> for PlatformAngles {
+    fn from(p: Pose) -> PlatformAngles {
+        PlatformAngles { b_deg: p.b_deg, c_deg: p.c_deg }
+    }
+}
+
+impl From<PlatformAngles> for Pose {
+    fn from(p: PlatformAngles) -> Pose {
+        Pose { b_deg: p.b_deg, c_deg: p.c_deg }
     }
 }
 
@@ -92,10 +105,7 @@ pub fn pose_for(k: &Kinematics, w: [f64; 3], prev: Pose) -> Result<Pose, Machine
         let unwrap = |c: f64| prev.c_deg + wrap180(c - prev.c_deg);
         (tilt, vec![Pose { b_deg: -tilt, c_deg: unwrap(-azimuth) }, Pose { b_deg: tilt, c_deg: unwrap(180.0 - azimuth) }])
     };
-    let within = |p: &Pose| {
-        let b = k.b_sign * p.b_deg;
-        b >= k.b_min_deg - B_LIMIT_SLACK_DEG && b <= k.b_max_deg + B_LIMIT_SLACK_DEG
-    };
+    let within = |p: &Pose| within_limits(k, *p);
     let cost = |p: &Pose| (p.b_deg - prev.b_deg).abs() + (p.c_deg - prev.c_deg).abs();
     let mut best: Option<Pose> = None;
     for p in candidates.iter().filter(|p| within(p)) {
@@ -110,6 +120,37 @@ pub fn pose_for(k: &Kinematics, w: [f64; 3], prev: Pose) -> Result<Pose, Machine
         b_min: k.b_min_deg,
         b_max: k.b_max_deg,
     })
+}
+
+/// The poses of a sequence of orientations, each chosen by [`pose_for`] from the one
+/// before (the first from [`Pose::HOME`]): the poses the G-code drives, which every
+/// schedule carries as `steps[k].platform`. An orientation that no pose reaches within the
+/// B limits gets the unlimited pose (b = −tilt), so that writing G-code names its step.
+pub fn poses(k: &Kinematics, orientations: impl IntoIterator<Item = [f64; 3]>) -> Vec<Pose> {
+    let unlimited = Kinematics { b_min_deg: f64::NEG_INFINITY, b_max_deg: f64::INFINITY, ..k.clone() };
+    let mut prev = Pose::HOME;
+    orientations
+        .into_iter()
+        .map(|w| {
+            let p = pose_for(k, w, prev).or_else(|_| pose_for(&unlimited, w, prev)).unwrap_or(prev);
+            prev = p;
+            p
+        })
+        .collect()
+}
+
+/// Sets every `steps[k].platform` of `s` to the pose of [`poses`] under its profile.
+pub fn assign_poses(s: &mut Schedule) {
+    let ps = poses(&s.printer.kinematics, s.steps.iter().map(|st| st.orientation));
+    for (st, p) in s.steps.iter_mut().zip(ps) {
+        st.platform = p.into();
+    }
+}
+
+/// Whether pose `p`'s written B lies within the profile's limits.
+pub fn within_limits(k: &Kinematics, p: Pose) -> bool {
+    let b = k.b_sign * p.b_deg;
+    b >= k.b_min_deg - B_LIMIT_SLACK_DEG && b <= k.b_max_deg + B_LIMIT_SLACK_DEG
 }
 
 #[cfg(test)]

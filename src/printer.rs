@@ -40,6 +40,18 @@ pub struct Kinematics {
     pub b_min_deg: f64,
     /// Highest B the machine accepts, degrees.
     pub b_max_deg: f64,
+    /// Highest machine Z the tool point (the nozzle tip) can reach, mm: a print whose safe
+    /// moves need more is refused, naming the step.
+    #[serde(default = "default_z_max_mm")]
+    pub z_max_mm: f64,
+}
+
+fn default_z_max_mm() -> f64 {
+    300.0
+}
+
+fn default_rotary_feed() -> f64 {
+    3000.0
 }
 
 /// Settings of the G-code writer.
@@ -54,7 +66,11 @@ pub struct Gcode {
     pub wire_feed_mm_min: f64,
     /// Feed for travel moves, mm/min.
     pub travel_feed_mm_min: f64,
-    /// Lift along the orientation before and after each strand, mm.
+    /// Feed for platform turns (B and C together), degrees per minute.
+    #[serde(default = "default_rotary_feed")]
+    pub rotary_feed_deg_min: f64,
+    /// Shortest lift along the orientation before a travel, mm (the moves between strands
+    /// lift higher where the print is in the way).
     pub lift_mm: f64,
     /// Cooling dwell at the end of each strand, ms.
     pub dwell_ms: f64,
@@ -121,12 +137,14 @@ impl Default for Printer {
                 c_sign: 1.0,
                 b_min_deg: -90.0,
                 b_max_deg: 90.0,
+                z_max_mm: default_z_max_mm(),
             },
             gcode: Gcode {
                 filament_diameter_mm: 1.75,
                 wire_diameter_mm: 0.8,
                 wire_feed_mm_min: 300.0,
                 travel_feed_mm_min: 3000.0,
+                rotary_feed_deg_min: default_rotary_feed(),
                 lift_mm: 2.0,
                 dwell_ms: 500.0,
                 max_strand_mm: 30.0,
@@ -190,6 +208,7 @@ impl Printer {
         if k.b_min_deg.partial_cmp(&k.b_max_deg).is_none_or(|o| o == std::cmp::Ordering::Greater) {
             return Err(bad("kinematics.b_min_deg", k.b_min_deg, "must not exceed b_max_deg"));
         }
+        pos("kinematics.z_max_mm", k.z_max_mm)?;
         for (key, s) in [("kinematics.b_axis", &k.b_axis), ("kinematics.c_axis", &k.c_axis)] {
             if s.len() != 1 || !s.chars().all(|c| c.is_ascii_uppercase()) || "XYZEFGMNST".contains(s.as_str()) {
                 return Err(PrinterError::BadValue { key, value: s.clone(), why: "must be one upper-case axis letter not used by XYZ, E, F or commands" });
@@ -200,6 +219,7 @@ impl Printer {
         pos("gcode.wire_diameter_mm", g.wire_diameter_mm)?;
         pos("gcode.wire_feed_mm_min", g.wire_feed_mm_min)?;
         pos("gcode.travel_feed_mm_min", g.travel_feed_mm_min)?;
+        pos("gcode.rotary_feed_deg_min", g.rotary_feed_deg_min)?;
         nonneg("gcode.lift_mm", g.lift_mm)?;
         nonneg("gcode.dwell_ms", g.dwell_ms)?;
         pos("gcode.max_strand_mm", g.max_strand_mm)?;

@@ -33,8 +33,10 @@ impl std::fmt::Display for Status {
     }
 }
 
-/// Platform angles for a step (machine B and C before sign conventions), degrees.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// A step's platform pose (machine B and C before the profile's signs), degrees: exactly the
+/// pose the G-code drives for the step (`machine::poses`: within the B limits, C unwrapped,
+/// the least turn from the step before), with `R_B(b)·R_C(c)·orientation = +Z`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct PlatformAngles {
     /// Tilt about machine Y.
     pub b_deg: f64,
@@ -56,7 +58,7 @@ pub struct Step {
     pub orientation: [f64; 3],
     /// Strip number: consecutive steps of one strip join end to start.
     pub strip: usize,
-    /// Platform angles that bring `orientation` to machine +Z.
+    /// The platform pose the G-code drives for this step.
     pub platform: PlatformAngles,
 }
 
@@ -214,40 +216,14 @@ impl Schedule {
     }
 }
 
-/// Platform angles that bring `w` to +Z: C about the platform normal first, then B about
-/// machine Y (`R_B(b)·R_C(c)·w = +Z`). For a vertical `w`, C keeps `prev_c_deg`.
-pub fn platform_angles(w: [f64; 3], prev_c_deg: f64) -> PlatformAngles {
-    let [x, y, z] = w;
-    let h = (x * x + y * y).sqrt();
-    let tilt = h.atan2(z).to_degrees();
-    if h < 1e-12 {
-        return PlatformAngles { b_deg: 0.0, c_deg: prev_c_deg };
-    }
-    // R_C(c) turns w into the +x half of the xz plane: c = -azimuth.
-    let c = -y.atan2(x).to_degrees();
-    // R_B(b) about +Y maps (sin t, 0, cos t) to +Z when b = -t.
-    PlatformAngles { b_deg: -tilt, c_deg: c }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::{DMat3, DVec3};
-
-    #[test]
-    fn platform_angles_bring_orientation_to_up() {
-        for w in [[0.3, 0.4, 0.866], [-0.7, 0.1, 0.2], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]] {
-            let v = DVec3::from(w).normalize();
-            let a = platform_angles(v.to_array(), 17.0);
-            let r = DMat3::from_rotation_y(a.b_deg.to_radians()) * DMat3::from_rotation_z(a.c_deg.to_radians());
-            assert!((r * v - DVec3::Z).length() < 1e-9, "{w:?} -> {a:?}");
-        }
-    }
 
     #[test]
     fn json_round_trip_and_refusals() {
         let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0; 3], [1.0, 0.0, 0.0]], vec![[0, 1]], vec![]);
-        s.steps.push(Step { edge: 0, from: 0, to: 1, orientation: [0.0, 0.0, 1.0], strip: 0, platform: platform_angles([0.0, 0.0, 1.0], 0.0) });
+        s.steps.push(Step { edge: 0, from: 0, to: 1, orientation: [0.0, 0.0, 1.0], strip: 0, platform: PlatformAngles::default() });
         s.extra.insert("source".into(), Value::String("x.obj".into()));
         let text = s.to_json();
         assert_eq!(Schedule::from_json(&text).unwrap(), s);

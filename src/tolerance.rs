@@ -88,3 +88,16 @@ pub const PREP_SNAP_MM: f64 = 1e-6;
 /// Mesh preparation: angular margin (radians) below which two edge directions around a
 /// vertex count as the same in the face-recovery corner test.
 pub const PREP_ANGLE_EPS_RAD: f64 = 1e-9;
+
+/// Motion between strands: a platform turn is safe when the tool point is this far (mm)
+/// above the highest point any printed vertex can reach during the turn.
+pub const TURN_CLEARANCE_MM: f64 = 0.5;
+
+/// Motion between strands: the platform plane is tested along a turn at poses close enough
+/// that the nozzle's lowest point moves by at most this much (mm) between them, and each
+/// tested pose must clear the plane by as much.
+pub const PLATFORM_SAMPLE_MM: f64 = 0.05;
+
+/// A step's platform pose must bring its orientation to machine +Z within this (the length
+/// of the difference of unit vectors) for the G-code to drive it.
+pub const POSE_UP: f64 = 1e-6;

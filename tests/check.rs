@@ -5,13 +5,13 @@
 use std::path::PathBuf;
 use std::process::Command;
 
-use wireplan::schedule::{platform_angles, Unprinted};
+use wireplan::schedule::Unprinted;
 use wireplan::{check_schedule, CheckReport, Printer, Schedule, Status, Step, ViolationKind};
 
 const UP: [f64; 3] = [0.0, 0.0, 1.0];
 
 fn step(edge: usize, from: usize, to: usize, orientation: [f64; 3]) -> Step {
-    Step { edge, from, to, orientation, strip: 0, platform: platform_angles(orientation, 0.0) }
+    Step { edge, from, to, orientation, strip: 0, platform: Default::default() }
 }
 
 /// Tilted `deg` from +z towards the direction (x, y) in the platform plane.

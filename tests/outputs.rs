@@ -15,7 +15,6 @@ use wireplan::collide::{collide, CollideOptions};
 use wireplan::io::{self, ReadLimits};
 use wireplan::plan::{plan, PlanOptions};
 use wireplan::render::{render_html, render_png, render_svg, Colouring, View};
-use wireplan::schedule::platform_angles;
 use wireplan::{generate, place, PlaceOptions, Printer, RawMesh, Schedule, Status, Step, UpAxis, WireMesh};
 
 fn plan_raw(raw: RawMesh, up: UpAxis, height: Option<f64>, printer: &Printer, source: &str) -> Schedule {
@@ -148,7 +147,7 @@ fn check_gcode(s: &Schedule, text: &str) {
             assert_eq!(m.code, "G0", "B/C change on a non-travel move: {}", m.text);
             assert!(!w.contains_key(&'E') && !w.contains_key(&'X') && !w.contains_key(&'Y') && !w.contains_key(&'Z'), "{}", m.text);
             if let Some(nz) = last_node_z {
-                assert!((z - (nz + s.printer.gcode.lift_mm)).abs() < 1.5e-3, "turned at Z {z}, not lifted above the node at {nz}: {}", m.text);
+                assert!(z >= nz + s.printer.gcode.lift_mm - 1.5e-3, "turned at Z {z}, not lifted above the node at {nz}: {}", m.text);
             }
         }
         let start = DVec3::new(x, y, z);
@@ -210,6 +209,9 @@ fn gcode_inverts_with_a_pivot_signs_and_other_letters() {
     k.b_max_deg = 0.0;
     s.printer.gcode.lift_mm = 3.5;
     s.printer.gcode.dwell_ms = 250.0;
+    // The poses belong to the profile: a plan carries those of the machine it was made for.
+    assert!(io::write_gcode(&s).is_err(), "poses of another machine's limits must be refused");
+    wireplan::machine::assign_poses(&mut s);
     let text = io::write_gcode(&s).unwrap();
     check_gcode(&s, &text);
     let moves = parse_gcode(&text, 'A', 'W');
@@ -260,8 +262,9 @@ fn gcode_keeps_c_continuous_and_vertical_keeps_c() {
         } else {
             [0.0, 0.0, 1.0]
         };
-        s.steps.push(Step { edge: k, from: a, to: b, orientation: w, strip: 0, platform: platform_angles(w, 0.0) });
+        s.steps.push(Step { edge: k, from: a, to: b, orientation: w, strip: 0, platform: Default::default() });
     }
+    wireplan::machine::assign_poses(&mut s);
     let text = io::write_gcode(&s).unwrap();
     check_gcode(&s, &text);
     let cs: Vec<f64> = parse_gcode(&text, 'B', 'C').iter().filter_map(|m| m.words.get(&'C').copied()).collect();

@@ -13,7 +13,6 @@ use std::process::Command;
 use glam::{DMat4, DQuat, DVec3};
 use serde_json::{json, Value};
 use wireplan::io::{self, Format, ReadErrorKind, ReadLimits};
-use wireplan::schedule::platform_angles;
 use wireplan::{Printer, Schedule, Status, Step, WireMesh};
 
 pub(crate) fn data(name: &str) -> PathBuf {
@@ -733,8 +732,9 @@ pub(crate) fn tetra_schedule() -> Schedule {
     let up = [0.0, 0.0, 1.0];
     for (k, (edge, from, to, strip)) in [(0, 0, 1, 0), (3, 1, 2, 0), (1, 2, 0, 0), (2, 0, 3, 1), (4, 1, 3, 2), (5, 2, 3, 3)].into_iter().enumerate() {
         let orientation = if k < 3 { up } else { [0.0, 0.6, 0.8] };
-        s.steps.push(Step { edge, from, to, orientation, strip, platform: platform_angles(orientation, 0.0) });
+        s.steps.push(Step { edge, from, to, orientation, strip, platform: Default::default() });
     }
+    wireplan::machine::assign_poses(&mut s);
     s.extra.insert("source".into(), json!("generated tetrahedron (tests/readers.rs)"));
     s
 }

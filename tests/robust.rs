@@ -547,7 +547,7 @@ fn vertices_exactly_at_the_platform_tolerance() {
     // The checker agrees at the boundary: a step from the vertex a hair above is unsupported.
     let mut forced = s.clone();
     let up = [0.0, 0.0, 1.0];
-    forced.steps.push(wireplan::Step { edge: off, from: 7, to: 8, orientation: up, strip: 99, platform: wireplan::schedule::platform_angles(up, 0.0) });
+    forced.steps.push(wireplan::Step { edge: off, from: 7, to: 8, orientation: up, strip: 99, platform: Default::default() });
     forced.unprinted.clear();
     forced.status = Status::Complete;
     let r = check_schedule(&forced);

@@ -35,7 +35,7 @@ use serde_json::{json, Map};
 use crate::collide::{full_set, CollisionGraph};
 use crate::mesh::{EdgeId, VertexId, WireMesh};
 use crate::printer::{Orientations, Printer};
-use crate::schedule::{platform_angles, Schedule, Status, Step, Unprinted};
+use crate::schedule::{PlatformAngles, Schedule, Status, Step, Unprinted};
 
 /// One entry of a baseline's order: the edge and, optionally, the end it should be drawn
 /// from (tried first; the other end is tried when that one is unsupported or closed).
@@ -88,7 +88,6 @@ pub fn execute(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &
     let (mut no_orientation, mut unsupported, mut deferred) = (0usize, 0usize, 0usize);
     let mut prev_w = DVec3::Z;
     let mut prev_to: Option<VertexId> = None;
-    let mut prev_c = 0.0;
     let mut strip = 0usize;
     let mut total_rotation = 0.0;
     while let Some((turn, retried)) = queue.pop_front() {
@@ -156,9 +155,7 @@ pub fn execute(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &
         if !steps.is_empty() {
             total_rotation += prev_w.dot(w).clamp(-1.0, 1.0).acos().to_degrees();
         }
-        let pa = platform_angles(w.to_array(), prev_c);
-        prev_c = pa.c_deg;
-        steps.push(Step { edge: e, from, to, orientation: w.to_array(), strip, platform: pa });
+        steps.push(Step { edge: e, from, to, orientation: w.to_array(), strip, platform: PlatformAngles { b_deg: 0.0, c_deg: 0.0 } });
         prev_w = w;
         prev_to = Some(to);
         printed[e] = true;
@@ -188,6 +185,7 @@ pub fn execute(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &
     stats.insert("total_rotation_deg".into(), json!((total_rotation * 1000.0).round() / 1000.0));
     s.stats = stats;
     s.steps = steps;
+    crate::machine::assign_poses(&mut s);
     s.unprinted = unprinted;
     s
 }

@@ -167,7 +167,7 @@ struct Drawn {
 /// use wireplan::{check_schedule, Printer, Schedule, Status, Step};
 /// let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0; 3], [0.0, 0.0, 10.0]], vec![[0, 1]], vec![]);
 /// let up = [0.0, 0.0, 1.0];
-/// s.steps.push(Step { edge: 0, from: 0, to: 1, orientation: up, strip: 0, platform: wireplan::schedule::platform_angles(up, 0.0) });
+/// s.steps.push(Step { edge: 0, from: 0, to: 1, orientation: up, strip: 0, platform: Default::default() });
 /// let report = check_schedule(&s);
 /// assert!(report.valid && report.complete, "{:?}", report.violations);
 /// ```

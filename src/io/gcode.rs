@@ -1,18 +1,20 @@
 //! G-code for a schedule: machine XYZ and B/C from the profile's kinematics
-//! (`crate::machine`), relative extrusion, one extruding move per strand, safe travel
-//! (lift, rotate, move, approach) and a cooling dwell at each node. Returns text; writes
-//! no file and plans nothing.
+//! (`crate::machine`), relative extrusion, one extruding move per strand, the safe moves
+//! between strands that `crate::motion` chooses, and a cooling dwell at each node. Returns
+//! text; writes no file, and plans neither strands nor moves.
 //!
-//! Per step: lift `lift_mm` straight up (machine +Z, which is the previous orientation),
-//! turn B/C (only ever on this non-extruding move, at the lifted height), move above the
-//! `from` vertex, approach down to it, one `G1` to the `to` vertex with
-//! `E = length × (wire diameter / filament diameter)²` at `wire_feed_mm_min`, then
-//! `G4 P<dwell_ms>`. A step that starts where the previous one ended, in the same pose,
-//! continues the strand without travel. Numbers have three decimals, never `-0.000`.
+//! Per step, unless the strip goes on from the same vertex in the same pose: `G0 Z ; lift`
+//! (straight up), `G0 B C ; turn the platform` (only when the pose changes, the tool point
+//! fixed), `G0 X Y Z ; travel` (one straight move at a fixed pose), `G0 Z ; approach`
+//! (straight down onto the start vertex); then one `G1` to the end vertex with
+//! `E = length × (wire diameter / filament diameter)²` at `wire_feed_mm_min`, and
+//! `G4 P<dwell_ms>`. The B/C words are exactly `steps[k].platform` times the profile's
+//! signs. Numbers have three decimals, never `-0.000`.
 
 use glam::DVec3;
 
-use crate::machine::{pose_for, MachineError, Pose};
+use crate::machine::{within_limits, MachineError, Pose};
+use crate::motion::{plan_motion, totals, MotionError, MotionPlan, Move};
 use crate::printer::PrinterError;
 use crate::schedule::Schedule;
 
@@ -30,6 +32,9 @@ pub enum GcodeError {
     /// A step's orientation has no platform pose within the machine's limits.
     #[error("step {step} (edge {edge}): {source}")]
     Pose { step: usize, edge: usize, source: MachineError },
+    /// No safe move between two strands.
+    #[error(transparent)]
+    Motion(#[from] MotionError),
 }
 
 /// A number with three decimals, no exponent and no negative zero.
@@ -73,16 +78,33 @@ fn has_code(block: &str, code: &str) -> bool {
 /// The G-code of a schedule (the printed steps, whatever the status), byte-stable.
 ///
 /// # Errors
-/// An invalid profile or schedule; a step whose tilt needs a B outside the profile's
-/// limits (named by its index and edge, never clamped).
+/// An invalid profile or schedule; a step whose pose needs a B outside the profile's
+/// limits (named by its index and edge, never clamped) or does not bring its orientation
+/// up; a step that no safe move reaches within `kinematics.z_max_mm`.
 pub fn write_gcode(s: &Schedule) -> Result<String, GcodeError> {
     s.printer.validate()?;
     s.validate()?;
+    let k = &s.printer.kinematics;
+    for (i, st) in s.steps.iter().enumerate() {
+        let pose = Pose::from(st.platform);
+        if !within_limits(k, pose) {
+            let tilt = pose.b_deg.abs();
+            let source = MachineError::BeyondLimits { tilt_deg: tilt, b_first: -k.b_sign * tilt, b_second: k.b_sign * tilt, b_min: k.b_min_deg, b_max: k.b_max_deg };
+            return Err(GcodeError::Pose { step: i, edge: st.edge, source });
+        }
+    }
+    let motion = plan_motion(s)?;
+    Ok(gcode_text(s, &motion))
+}
+
+/// The text of a schedule's G-code with its motion plan.
+fn gcode_text(s: &Schedule, motion: &MotionPlan) -> String {
     let k = &s.printer.kinematics;
     let g = &s.printer.gcode;
     let e_per_mm = (g.wire_diameter_mm / g.filament_diameter_mm).powi(2);
     let source = s.extra.get("source").and_then(|v| v.as_str()).unwrap_or("unknown");
     let (bl, cl) = (&k.b_axis, &k.c_axis);
+    let t = totals(s, motion);
     let mut out = String::new();
     let mut line = |text: String| {
         out.push_str(&text);
@@ -107,6 +129,17 @@ pub fn write_gcode(s: &Schedule) -> Result<String, GcodeError> {
         fmt3(g.filament_diameter_mm),
         format_args!("{e_per_mm:.5}")
     ));
+    line(format!(
+        "; estimated time {:.1} min: strands {:.1}, dwells {:.1}, moves between strands {:.1} ({} starts, {} mm lifted, {} mm travelled, {} deg turned)",
+        t.total_s() / 60.0,
+        t.extrude_s / 60.0,
+        t.dwell_s / 60.0,
+        t.motion_s / 60.0,
+        t.starts,
+        fmt1(t.lift_mm),
+        fmt1(t.travel_mm),
+        fmt1(t.rotation_deg)
+    ));
     for l in g.start.lines() {
         line(l.to_string());
     }
@@ -117,49 +150,45 @@ pub fn write_gcode(s: &Schedule) -> Result<String, GcodeError> {
         line("M83 ; relative extrusion".into());
     }
     let travel = feed(g.travel_feed_mm_min);
+    let rotary = feed(g.rotary_feed_deg_min);
     let wire = feed(g.wire_feed_mm_min);
     let xyz = |m: DVec3| format!("X{} Y{} Z{}", fmt3(m.x), fmt3(m.y), fmt3(m.z));
-    let mut pose = Pose::HOME;
-    // The machine position of the tip and whether the head is at a node (after a strand).
-    let mut at: Option<(usize, DVec3)> = None;
-    for (i, st) in s.steps.iter().enumerate() {
-        let next = pose_for(k, st.orientation, pose).map_err(|source| GcodeError::Pose { step: i, edge: st.edge, source })?;
-        let (b, c) = next.axis_values(k);
-        let (pb, pc) = pose.axis_values(k);
-        let turns = fmt3(b) != fmt3(pb) || fmt3(c) != fmt3(pc);
-        let p = DVec3::from(s.vertices[st.from]);
-        let q = DVec3::from(s.vertices[st.to]);
-        let from_m = next.to_machine(k, p);
-        let to_m = next.to_machine(k, q);
-        line(format!("; step {i}: edge {}, vertex {} -> {}, strip {}", st.edge, st.from, st.to, st.strip));
-        let continues = matches!(at, Some((v, _)) if v == st.from) && !turns;
-        if !continues {
-            if let Some((_, m)) = at {
-                line(format!("G0 Z{} F{travel} ; lift", fmt3(m.z + g.lift_mm)));
+    let emit = |moves: &[Move], line: &mut dyn FnMut(String)| {
+        for m in moves {
+            match *m {
+                Move::Lift(p) => line(format!("G0 Z{} F{travel} ; lift", fmt3(p.z))),
+                Move::Turn(pose) => {
+                    let (b, c) = pose.axis_values(k);
+                    line(format!("G0 {bl}{} {cl}{} F{rotary} ; turn the platform", fmt3(b), fmt3(c)));
+                }
+                Move::Travel(p) => line(format!("G0 {} F{travel} ; travel", xyz(p))),
+                Move::Approach(p) => line(format!("G0 Z{} F{travel} ; approach", fmt3(p.z))),
             }
-            if turns || at.is_none() {
-                line(format!("G0 {bl}{} {cl}{} F{travel} ; turn the platform", fmt3(b), fmt3(c)));
-            }
-            line(format!("G0 {} F{travel}", xyz(from_m + DVec3::Z * g.lift_mm)));
-            line(format!("G0 Z{} F{travel} ; approach", fmt3(from_m.z)));
         }
-        let e = p.distance(q) * e_per_mm;
-        line(format!("G1 {} E{} F{wire}", xyz(to_m), fmt3(e)));
+    };
+    for (i, st) in s.steps.iter().enumerate() {
+        let pose = motion.poses[i];
+        let q = DVec3::from(s.vertices[st.to]);
+        line(format!("; step {i}: edge {}, vertex {} -> {}, strip {}", st.edge, st.from, st.to, st.strip));
+        emit(&motion.before[i], &mut line);
+        let e = DVec3::from(s.vertices[st.from]).distance(q) * e_per_mm;
+        line(format!("G1 {} E{} F{wire}", xyz(pose.to_machine(k, q)), fmt3(e)));
         let dwell = g.dwell_ms.round();
         if dwell > 0.0 {
             line(format!("G4 P{dwell:.0} ; cool the node"));
         }
-        pose = next;
-        at = Some((st.to, to_m));
     }
-    if let Some((_, m)) = at {
-        line(format!("G0 Z{} F{travel} ; lift", fmt3(m.z + g.lift_mm)));
-    }
+    emit(&motion.after, &mut line);
     for l in g.end.lines() {
         line(l.to_string());
     }
     out.push_str("; end of wireplan G-code\n");
-    Ok(out)
+    out
+}
+
+/// A length with one decimal, for comments.
+fn fmt1(x: f64) -> String {
+    format!("{x:.1}")
 }
 
 /// A profile or file name safe inside a one-line comment.
@@ -171,13 +200,15 @@ fn one_line(s: &str) -> String {
 mod tests {
     use super::*;
     use crate::printer::Printer;
-    use crate::schedule::{platform_angles, Status, Step};
+    use crate::machine::assign_poses;
+    use crate::schedule::{PlatformAngles, Status, Step};
 
     fn schedule(orientations: &[[f64; 3]]) -> Schedule {
         let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0; 3], [10.0, 0.0, 0.0], [10.0, 0.0, 10.0]], vec![[0, 1], [1, 2]], vec![]);
         for (i, w) in orientations.iter().enumerate() {
-            s.steps.push(Step { edge: i, from: i, to: i + 1, orientation: *w, strip: 0, platform: platform_angles(*w, 0.0) });
+            s.steps.push(Step { edge: i, from: i, to: i + 1, orientation: *w, strip: 0, platform: PlatformAngles::default() });
         }
+        assign_poses(&mut s);
         s
     }
 
@@ -194,9 +225,15 @@ mod tests {
     fn a_continued_strip_has_no_travel_and_a_turn_does() {
         let text = write_gcode(&schedule(&[[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])).unwrap();
         assert_eq!(text.matches("; lift").count(), 1, "{text}");
+        // Level first: no turn from home. Then one turn, with the tool point above the
+        // printed strand (z = 0) by the turn clearance at least.
         let text = write_gcode(&schedule(&[[0.0, 0.0, 1.0], [0.5, 0.0, 0.866]])).unwrap();
         assert_eq!(text.matches("; lift").count(), 2, "{text}");
-        assert_eq!(text.matches("; turn the platform").count(), 2, "{text}");
+        assert_eq!(text.matches("; turn the platform").count(), 1, "{text}");
+        let lines: Vec<&str> = text.lines().collect();
+        let turn = lines.iter().position(|l| l.ends_with("; turn the platform")).unwrap();
+        let z_at_turn = lines[..turn].iter().rev().find_map(|l| l.split_whitespace().find_map(|w| w.strip_prefix('Z'))).unwrap();
+        assert!(z_at_turn.parse::<f64>().unwrap() >= crate::tolerance::TURN_CLEARANCE_MM, "{text}");
     }
 
     #[test]

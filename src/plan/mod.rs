@@ -17,7 +17,7 @@ use serde_json::{json, Map, Value};
 use crate::collide::CollisionGraph;
 use crate::mesh::{EdgeId, WireMesh};
 use crate::printer::{Orientations, Printer};
-use crate::schedule::{platform_angles, Schedule, Status, Step, Unprinted};
+use crate::schedule::{PlatformAngles, Schedule, Status, Step, Unprinted};
 
 use order::Traversal;
 use strips::RawStep;
@@ -328,13 +328,12 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     }
     // Steps with orientations and platform angles.
     let mut steps = Vec::with_capacity(state.steps.len());
-    let mut c_prev = 0.0;
     let mut total_rotation = 0.0;
     let mut prev_dir: Option<glam::DVec3> = None;
-    for (s, &k) in state.steps.iter().zip(&chosen) {
+    let poses = crate::machine::poses(&printer.kinematics, chosen.iter().map(|&k| dirs.dirs()[k].to_array()));
+    for ((s, &k), pose) in state.steps.iter().zip(&chosen).zip(poses) {
         let w = dirs.dirs()[k];
-        let pa = platform_angles(w.to_array(), c_prev);
-        c_prev = pa.c_deg;
+        let pa = PlatformAngles::from(pose);
         if let Some(p) = prev_dir {
             total_rotation += p.dot(w).clamp(-1.0, 1.0).acos().to_degrees();
         }

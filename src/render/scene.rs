@@ -193,14 +193,14 @@ pub fn scene(s: &Schedule, view: &View) -> Result<Scene, RenderError> {
 mod tests {
     use super::*;
     use crate::printer::Printer;
-    use crate::schedule::{platform_angles, Status, Step};
+    use crate::schedule::{PlatformAngles, Status, Step};
 
     #[test]
     fn painter_order_is_far_to_near_and_colours_follow_the_order() {
         // Two parallel edges, one at y = -10 (nearer a camera at azimuth 270°), one at y = +10.
         let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0, -10.0, 0.0], [10.0, -10.0, 0.0], [0.0, 10.0, 0.0], [10.0, 10.0, 0.0]], vec![[0, 1], [2, 3]], vec![]);
         for (k, [a, b]) in [[0, 1], [2, 3]].into_iter().enumerate() {
-            s.steps.push(Step { edge: k, from: a, to: b, orientation: [0.0, 0.0, 1.0], strip: k, platform: platform_angles([0.0, 0.0, 1.0], 0.0) });
+            s.steps.push(Step { edge: k, from: a, to: b, orientation: [0.0, 0.0, 1.0], strip: k, platform: PlatformAngles::default() });
         }
         let view = View { azimuth_deg: 270.0, elevation_deg: 10.0, ..View::default() };
         let sc = scene(&s, &view).unwrap();

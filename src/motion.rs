@@ -1,0 +1,511 @@
+//! The machine's moves between strands: lift, platform turn, travel and approach, chosen so
+//! that the nozzle never meets a printed strand or goes below the platform plane while the
+//! firmware interpolates X Y Z B C linearly, and as short as the checks allow. Orders no
+//! strands, chooses no orientations (the steps' platform poses are given) and writes no
+//! text: `io::gcode` prints what this module decides.
+//!
+//! # The moves
+//!
+//! After strand i the tip rests on its end vertex v, in the pose P_i of that strand; strand
+//! j = i + 1 starts at vertex u in pose P_j. When u = v and P_j = P_i the strip goes on and
+//! nothing moves. Otherwise (machine coordinates, the head vertical, every move at one
+//! pose or one pure turn):
+//!
+//! - **lift**: the tip straight up (machine +Z, which is ω_i) from v;
+//! - **turn** (only when P_j ≠ P_i): B and C together, the tool point fixed;
+//! - **travel**: one straight move at a fixed pose, level or descending, to a point above u;
+//! - **approach**: straight down (ω_j) onto u.
+//!
+//! Every candidate sequence of these is tested against the strands printed so far, the
+//! cheapest safe one wins (time at the profile's feeds: mm/min for X Y Z, deg/min for B C),
+//! and a step that needs the tool point above `kinematics.z_max_mm` is an error.
+//!
+//! # Why each move is safe
+//!
+//! Tests use the planner's conservative kernels (`geom`), with the nozzle grown by the
+//! planning margin, against every printed strand (a broad phase skips strands wholly below
+//! the tool point, since every nozzle point is at or above the tip, and strands
+//! horizontally out of reach of the nozzle's widest radius).
+//!
+//! - *Lift and approach* are swept-nozzle tests along the vertical segment, with the tip
+//!   clearance ball. They pass whenever the pose at the vertex is collision-free (the
+//!   strand's own check) and `head_radius ≥ cone_length·tan(half_angle)`: the nozzle raised
+//!   by λ along its axis lies inside the nozzle at the vertex and the head cylinder extended
+//!   upward by λ, so nothing new can enter but through the top of the head. A point within
+//!   the tip clearance of the moving tip is then within it of the vertex too, so the moving
+//!   ball forgives exactly what the fixed ball at the vertex forgives.
+//! - *Travel* is the swept-nozzle test along the straight segment with no clearance ball: it
+//!   starts and ends at least [`min_lift`] above a vertex, where the cone's apex is above
+//!   the vertex's clearance ball. A level travel above the highest printed point in the
+//!   current pose is always safe (every nozzle point is at or above the tip), so that height
+//!   is the fallback.
+//! - *Turn*: the tool point stays fixed while the platform turns, so a printed point p moves
+//!   on the orbit `pivot + R_B(b)·R_C(c)·p`. With q = R_C(c)·p, its machine height is
+//!   `pivot_z − q_x·sin b + p_z·cos b ≤ pivot_z + ρ·|sin b| + p_z·cos b` (ρ = |p_xy|), whose
+//!   maximum over the B interval of the turn has a closed form; the turn is safe when the tip
+//!   is above the highest such bound of every printed vertex by [`TURN_CLEARANCE_MM`]
+//!   (a segment's points are convex combinations of its ends and the bound is convex in p).
+//!   The platform plane during the turn is sampled finely enough that the nozzle's lowest
+//!   point cannot move by more than [`PLATFORM_SAMPLE_MM`] between samples, and each sample
+//!   must clear the plane by that much.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::geom::{collides_nozzle_platform, collides_swept_nozzle_segment, distance_segment_segment, DirFrame, NozzleShape};
+use crate::machine::Pose;
+use crate::printer::Printer;
+use crate::schedule::Schedule;
+use crate::tolerance::{PLATFORM_SAMPLE_MM, POSE_UP, TURN_CLEARANCE_MM};
+
+/// One non-extruding move; positions are the tool point (nozzle tip) in machine
+/// coordinates, mm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Move {
+    /// Straight up (machine +Z) to this position.
+    Lift(DVec3),
+    /// The platform to this pose, the tool point fixed.
+    Turn(Pose),
+    /// Straight to this position at a fixed pose.
+    Travel(DVec3),
+    /// Straight down onto the next strand's start vertex.
+    Approach(DVec3),
+}
+
+/// The moves of a whole schedule.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionPlan {
+    /// The platform pose of each step (`steps[k].platform`).
+    pub poses: Vec<Pose>,
+    /// The moves before each step; empty where the strip goes on without lifting.
+    pub before: Vec<Vec<Move>>,
+    /// The moves after the last strand (a lift clear of the print).
+    pub after: Vec<Move>,
+}
+
+/// Totals of a motion plan, at the profile's feeds.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MotionTotals {
+    /// Extruding moves that follow a non-extruding one.
+    pub starts: usize,
+    /// Upward tool-point travel of the non-extruding moves, mm.
+    pub lift_mm: f64,
+    /// Tool-point path length of the non-extruding moves, mm.
+    pub travel_mm: f64,
+    /// Platform rotation, degrees (|ΔB| and |ΔC| combined per turn as the firmware's feed
+    /// sees them: the length of the (ΔB, ΔC) vector).
+    pub rotation_deg: f64,
+    /// Time of the non-extruding moves, s.
+    pub motion_s: f64,
+    /// Time extruding strands, s.
+    pub extrude_s: f64,
+    /// Cooling dwells, s.
+    pub dwell_s: f64,
+}
+
+impl MotionTotals {
+    /// The whole estimated print time, s.
+    pub fn total_s(&self) -> f64 {
+        self.motion_s + self.extrude_s + self.dwell_s
+    }
+}
+
+/// Why no safe motion was found.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+#[allow(missing_docs)] // variant fields are described by the messages
+pub enum MotionError {
+    /// A step's pose is not one that brings its orientation to machine +Z.
+    #[error("step {step} (edge {edge}): its platform pose (B {b_deg:.3}°, C {c_deg:.3}°) does not bring its orientation to machine +Z")]
+    PoseMismatch { step: usize, edge: usize, b_deg: f64, c_deg: f64 },
+    /// Every safe way to the step needs the tool point higher than the machine goes.
+    #[error("step {step} (edge {edge}): the safe move to its start needs the tool point at Z {needed_mm:.3} mm, above kinematics.z_max_mm = {z_max_mm:.3}")]
+    TooHigh { step: usize, edge: usize, needed_mm: f64, z_max_mm: f64 },
+    /// Not even a lift off the vertex is free (the plan itself is not collision-free).
+    #[error("step {step} (edge {edge}): no safe way to leave vertex {vertex} (is the plan checked?)")]
+    NoExit { step: usize, edge: usize, vertex: usize },
+}
+
+/// The shortest lift before a travel, mm: the profile's `lift_mm`, and at least twice the tip
+/// clearance so that a travel starts and ends with the cone's apex above the vertex's
+/// clearance ball.
+pub fn min_lift(p: &Printer) -> f64 {
+    p.gcode.lift_mm.max(2.0 * p.nozzle.tip_clearance_mm).max(0.5)
+}
+
+/// The printed strands and the geometry the tests share.
+struct Scene<'a> {
+    s: &'a Schedule,
+    pivot: DVec3,
+    /// The planning nozzle with its tip clearance (lift, approach).
+    shape: NozzleShape,
+    /// The planning nozzle without clearance (travel).
+    bare: NozzleShape,
+    /// Widest horizontal reach of the nozzle from its axis, with the margin.
+    reach_xy: f64,
+    lift: f64,
+    z_max: f64,
+}
+
+impl Scene<'_> {
+    fn model(&self, v: usize) -> DVec3 {
+        DVec3::from(self.s.vertices[v])
+    }
+
+    fn strand(&self, k: usize) -> (DVec3, DVec3) {
+        let st = &self.s.steps[k];
+        (self.model(st.from), self.model(st.to))
+    }
+
+    /// Is the straight tool-point move `a → b` (machine) at `pose` clear of the first
+    /// `printed` strands and of the platform?
+    fn segment_clear(&self, pose: Pose, a: DVec3, b: DVec3, printed: usize, with_clearance: bool) -> bool {
+        let rot = pose.rotation();
+        let inv = rot.transpose();
+        let w = inv * DVec3::Z;
+        let shape = if with_clearance { &self.shape } else { &self.bare };
+        let (ma, mb) = (inv * (a - self.pivot), inv * (b - self.pivot));
+        if collides_nozzle_platform(shape, w, ma.z.min(mb.z)) {
+            return false;
+        }
+        let frame = DirFrame::new(w);
+        let z_lo = a.z.min(b.z) - 1e-3;
+        let (a_xy, b_xy) = (a.with_z(0.0), b.with_z(0.0));
+        (0..printed).all(|k| {
+            let (p, q) = self.strand(k);
+            let (pm, qm) = (self.pivot + rot * p, self.pivot + rot * q);
+            if pm.z.max(qm.z) < z_lo {
+                return true;
+            }
+            if distance_segment_segment(a_xy, b_xy, pm.with_z(0.0), qm.with_z(0.0)) > self.reach_xy {
+                return true;
+            }
+            !collides_swept_nozzle_segment(shape, &frame, ma, mb, p, q)
+        })
+    }
+
+    /// The highest machine Z of the printed points at `pose`.
+    fn top(&self, pose: Pose, printed: usize) -> f64 {
+        let rot = pose.rotation();
+        (0..printed)
+            .flat_map(|k| {
+                let (p, q) = self.strand(k);
+                [p, q]
+            })
+            .map(|p| (self.pivot + rot * p).z)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The lowest tool-point Z at which turning from `from` to `to` is safe from the first
+    /// `printed` strands (the closed-form bound of the module docs).
+    fn turn_height(&self, from: Pose, to: Pose, printed: usize) -> f64 {
+        let (b0, b1) = (from.b_deg.min(to.b_deg).to_radians(), from.b_deg.max(to.b_deg).to_radians());
+        let mut top = f64::NEG_INFINITY;
+        for k in 0..printed {
+            let (p, q) = self.strand(k);
+            for v in [p, q] {
+                top = top.max(highest_on_tilt(v.x.hypot(v.y), v.z, b0, b1));
+            }
+        }
+        self.pivot.z + top + TURN_CLEARANCE_MM
+    }
+
+    /// Is the turn `from → to` with the tool point fixed at `tool` clear of the platform?
+    fn turn_platform_clear(&self, from: Pose, to: Pose, tool: DVec3) -> bool {
+        let rel = tool - self.pivot;
+        let reach = rel.length() + self.shape.reach();
+        let sweep = (to.b_deg - from.b_deg).abs().to_radians() + (to.c_deg - from.c_deg).abs().to_radians();
+        let n = ((reach * sweep / PLATFORM_SAMPLE_MM).ceil() as usize).clamp(1, 1_000_000);
+        (0..=n).all(|i| {
+            let t = i as f64 / n as f64;
+            let pose = Pose { b_deg: from.b_deg + t * (to.b_deg - from.b_deg), c_deg: from.c_deg + t * (to.c_deg - from.c_deg) };
+            let inv = pose.rotation().transpose();
+            !collides_nozzle_platform(&self.shape, inv * DVec3::Z, (inv * rel).z - PLATFORM_SAMPLE_MM)
+        })
+    }
+}
+
+/// The largest `ρ·|sin b| + z·cos b` over `b ∈ [b0, b1]` (radians, |b| ≤ π).
+fn highest_on_tilt(rho: f64, z: f64, b0: f64, b1: f64) -> f64 {
+    let f = |b: f64| rho * b.sin().abs() + z * b.cos();
+    let theta = rho.atan2(z);
+    let mut best = f(b0).max(f(b1));
+    for b in [theta, -theta] {
+        if b > b0 && b < b1 {
+            best = best.max(f(b));
+        }
+    }
+    best
+}
+
+/// One candidate way from the end of a strand to the start of the next.
+#[derive(Debug, Clone)]
+struct Candidate {
+    moves: Vec<Move>,
+    /// Time at the profile's feeds, s.
+    cost: f64,
+}
+
+/// The motion of a whole schedule, its poses taken from `steps[k].platform`.
+///
+/// # Errors
+/// A step whose pose does not bring its orientation up; a step that needs the tool point
+/// above `z_max_mm`; a vertex with no safe exit.
+pub fn plan_motion(s: &Schedule) -> Result<MotionPlan, MotionError> {
+    let p = &s.printer;
+    let poses: Vec<Pose> = s.steps.iter().map(|st| Pose { b_deg: st.platform.b_deg, c_deg: st.platform.c_deg }).collect();
+    for (i, (st, pose)) in s.steps.iter().zip(&poses).enumerate() {
+        let up = pose.rotation() * DVec3::from(st.orientation).normalize();
+        let off = (up - DVec3::Z).length();
+        if off.is_nan() || off >= POSE_UP {
+            return Err(MotionError::PoseMismatch { step: i, edge: st.edge, b_deg: pose.b_deg, c_deg: pose.c_deg });
+        }
+    }
+    let shape = NozzleShape::planning(&p.nozzle);
+    let bare = NozzleShape { clearance: 0.0, ..shape };
+    let scene = Scene {
+        s,
+        pivot: DVec3::from(p.kinematics.pivot_mm),
+        shape,
+        bare,
+        reach_xy: shape.head_radius.max(shape.cone_len * shape.tan_a) + 1e-3,
+        lift: min_lift(p),
+        z_max: p.kinematics.z_max_mm,
+    };
+    let before: Vec<Vec<Move>> = (0..s.steps.len()).into_par_iter().map(|j| transition(&scene, &poses, j)).collect::<Result<_, _>>()?;
+    let after = match s.steps.len() {
+        0 => Vec::new(),
+        n => {
+            let pose = poses[n - 1];
+            let v = pose.to_machine(&p.kinematics, scene.model(s.steps[n - 1].to));
+            let z = (scene.top(pose, n) + scene.lift).max(v.z + scene.lift).min(scene.z_max.max(v.z));
+            vec![Move::Lift(v.with_z(z))]
+        }
+    };
+    Ok(MotionPlan { poses, before, after })
+}
+
+/// The moves before step `j`.
+fn transition(sc: &Scene<'_>, poses: &[Pose], j: usize) -> Result<Vec<Move>, MotionError> {
+    let s = sc.s;
+    let k = &s.printer.kinematics;
+    let g = &s.printer.gcode;
+    let st = &s.steps[j];
+    let pj = poses[j];
+    let u = pj.to_machine(k, sc.model(st.from));
+    let lin = |d: f64| d / g.travel_feed_mm_min * 60.0;
+    if j == 0 {
+        // From home: turn there (nothing is printed yet), then travel above the start and
+        // come down. The start block is trusted to leave the head high.
+        let above = u + DVec3::Z * sc.lift;
+        let mut moves = Vec::new();
+        if pj != Pose::HOME {
+            moves.push(Move::Turn(pj));
+        }
+        moves.extend([Move::Travel(above), Move::Approach(u)]);
+        return Ok(moves);
+    }
+    let prev = &s.steps[j - 1];
+    let pi = poses[j - 1];
+    if prev.to == st.from && pi == pj {
+        return Ok(Vec::new());
+    }
+    let printed = j;
+    let v = pi.to_machine(k, sc.model(prev.to));
+    let lift = sc.lift;
+    let turn = pi != pj;
+    let turn_s = if turn { (pj.b_deg - pi.b_deg).hypot(pj.c_deg - pi.c_deg) / g.rotary_feed_deg_min * 60.0 } else { 0.0 };
+    let mut candidates: Vec<Candidate> = Vec::new();
+    // Heights to try above the higher end: doubling from the minimum lift up to the level
+    // that clears every printed point.
+    let ladder = |base: f64, top: f64| -> Vec<f64> {
+        let mut hs = Vec::new();
+        let mut h = lift;
+        while base + h < top {
+            hs.push(base + h);
+            h *= 2.0;
+        }
+        hs.push(top.max(base + lift));
+        hs
+    };
+    if !turn {
+        let top = sc.top(pi, printed) + lift;
+        for z in ladder(v.z.max(u.z), top) {
+            let a = v.with_z(z);
+            let b = u.with_z(z);
+            candidates.push(Candidate { moves: vec![Move::Lift(a), Move::Travel(b), Move::Approach(u)], cost: lin((z - v.z) + a.distance(b) + (z - u.z)) });
+        }
+        // Hops: lift by h, straight (perhaps sloping) travel, come down by h.
+        let mut h = lift;
+        while v.z.max(u.z) + h < top {
+            let (a, b) = (v + DVec3::Z * h, u + DVec3::Z * h);
+            candidates.push(Candidate { moves: vec![Move::Lift(a), Move::Travel(b), Move::Approach(u)], cost: lin(2.0 * h + a.distance(b)) });
+            h *= 2.0;
+        }
+    } else {
+        let zt = sc.turn_height(pi, pj, printed);
+        // Turn first, above v, then travel at the new pose.
+        let top_j = sc.top(pj, printed) + lift;
+        let turn_z = zt.max(v.z + lift);
+        let a = v.with_z(turn_z);
+        let mut zs = ladder(u.z, top_j);
+        zs.push(turn_z);
+        for z in zs {
+            let b = u.with_z(z.max(u.z + lift));
+            candidates.push(Candidate {
+                moves: vec![Move::Lift(a), Move::Turn(pj), Move::Travel(b), Move::Approach(u)],
+                cost: lin((turn_z - v.z) + a.distance(b) + (b.z - u.z)) + turn_s,
+            });
+        }
+        // Always safe by the rules: above everything in both poses and above the turn
+        // bound, level.
+        let z = zt.max(top_i_j(sc, pi, pj, printed) + lift).max(v.z + lift).max(u.z + lift);
+        let (a, b) = (v.with_z(z), u.with_z(z));
+        candidates.push(Candidate {
+            moves: vec![Move::Lift(a), Move::Turn(pj), Move::Travel(b), Move::Approach(u)],
+            cost: lin((z - v.z) + a.distance(b) + (z - u.z)) + turn_s,
+        });
+        // Travel first at the old pose, turn above u, then come down.
+        let top_i = sc.top(pi, printed) + lift;
+        let turn_z = zt.max(u.z + lift);
+        let b = u.with_z(turn_z);
+        let mut zs = ladder(v.z, top_i);
+        zs.push(turn_z);
+        for z in zs {
+            let a = v.with_z(z.max(v.z + lift));
+            candidates.push(Candidate {
+                moves: vec![Move::Lift(a), Move::Travel(b), Move::Turn(pj), Move::Approach(u)],
+                cost: lin((a.z - v.z) + a.distance(b) + (turn_z - u.z)) + turn_s,
+            });
+        }
+    }
+    candidates.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+    let mut needed = f64::INFINITY;
+    for c in candidates {
+        let high = highest(&c.moves, v);
+        if high > sc.z_max {
+            if high < needed && safe(sc, &c.moves, pi, v, printed) {
+                needed = high;
+            }
+        } else if safe(sc, &c.moves, pi, v, printed) {
+            return Ok(c.moves);
+        }
+    }
+    if needed.is_finite() {
+        return Err(MotionError::TooHigh { step: j, edge: st.edge, needed_mm: needed, z_max_mm: sc.z_max });
+    }
+    Err(MotionError::NoExit { step: j, edge: st.edge, vertex: prev.to })
+}
+
+/// The higher of the highest printed points in two poses.
+fn top_i_j(sc: &Scene<'_>, a: Pose, b: Pose, printed: usize) -> f64 {
+    sc.top(a, printed).max(sc.top(b, printed))
+}
+
+/// The highest tool-point Z of a sequence starting at `start`.
+fn highest(moves: &[Move], start: DVec3) -> f64 {
+    moves
+        .iter()
+        .map(|m| match m {
+            Move::Lift(p) | Move::Travel(p) | Move::Approach(p) => p.z,
+            Move::Turn(_) => f64::NEG_INFINITY,
+        })
+        .fold(start.z, f64::max)
+}
+
+/// Is every move of the sequence safe, starting at tool point `start` in `pose`?
+fn safe(sc: &Scene<'_>, moves: &[Move], mut pose: Pose, start: DVec3, printed: usize) -> bool {
+    let mut at = start;
+    for m in moves {
+        let ok = match *m {
+            Move::Lift(p) | Move::Approach(p) => {
+                let ok = sc.segment_clear(pose, at, p, printed, true);
+                at = p;
+                ok
+            }
+            Move::Travel(p) => {
+                let ok = sc.segment_clear(pose, at, p, printed, false);
+                at = p;
+                ok
+            }
+            Move::Turn(to) => {
+                let ok = at.z >= sc.turn_height(pose, to, printed) && sc.turn_platform_clear(pose, to, at);
+                pose = to;
+                ok
+            }
+        };
+        if !ok {
+            return false;
+        }
+    }
+    true
+}
+
+/// The totals of a motion plan for its schedule, at the profile's feeds.
+pub fn totals(s: &Schedule, m: &MotionPlan) -> MotionTotals {
+    let g = &s.printer.gcode;
+    let k = &s.printer.kinematics;
+    let mut t = MotionTotals::default();
+    let mut at: Option<DVec3> = None;
+    let mut pose = Pose::HOME;
+    let account = |moves: &[Move], at: &mut Option<DVec3>, pose: &mut Pose, t: &mut MotionTotals| {
+        for mv in moves {
+            match *mv {
+                Move::Lift(p) | Move::Travel(p) | Move::Approach(p) => {
+                    if let Some(a) = *at {
+                        let d = a.distance(p);
+                        t.travel_mm += d;
+                        t.lift_mm += (p.z - a.z).max(0.0);
+                        t.motion_s += d / g.travel_feed_mm_min * 60.0;
+                    }
+                    *at = Some(p);
+                }
+                Move::Turn(to) => {
+                    let d = (to.b_deg - pose.b_deg).hypot(to.c_deg - pose.c_deg);
+                    t.rotation_deg += d;
+                    t.motion_s += d / g.rotary_feed_deg_min * 60.0;
+                    *pose = to;
+                }
+            }
+        }
+    };
+    for (j, st) in s.steps.iter().enumerate() {
+        if !m.before[j].is_empty() {
+            t.starts += 1;
+        }
+        account(&m.before[j], &mut at, &mut pose, &mut t);
+        pose = m.poses[j];
+        let (p, q) = (DVec3::from(s.vertices[st.from]), DVec3::from(s.vertices[st.to]));
+        t.extrude_s += p.distance(q) / g.wire_feed_mm_min * 60.0;
+        t.dwell_s += g.dwell_ms / 1000.0;
+        at = Some(pose.to_machine(k, q));
+    }
+    account(&m.after, &mut at, &mut pose, &mut t);
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tilt_bound_is_the_maximum_of_the_orbit_height() {
+        // Dense sampling of the exact orbit height over B and C never exceeds the bound,
+        // and comes within a hair of it.
+        for &(px, py, pz) in &[(10.0, 0.0, 5.0), (-7.0, 3.0, 20.0), (0.0, 0.0, 30.0), (25.0, -25.0, 0.0)] {
+            for &(b0, b1) in &[(-30.0f64, 10.0f64), (0.0, 0.0), (-90.0, 90.0), (20.0, 60.0)] {
+                let bound = highest_on_tilt(f64::hypot(px, py), pz, b0.to_radians(), b1.to_radians());
+                let mut best = f64::NEG_INFINITY;
+                for i in 0..=200 {
+                    let b = b0 + (b1 - b0) * i as f64 / 200.0;
+                    for c in 0..360 {
+                        let pose = Pose { b_deg: b, c_deg: c as f64 };
+                        best = best.max((pose.rotation() * DVec3::new(px, py, pz)).z);
+                    }
+                }
+                assert!(best <= bound + 1e-9, "{best} > {bound}");
+                assert!(best >= bound - 0.05, "{best} << {bound}");
+            }
+        }
+    }
+}
