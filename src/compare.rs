@@ -99,8 +99,10 @@ pub struct Row {
     /// Filament fed according to the G-code's E axis (skirt included), mm; `None` for
     /// schedules (their material is the wire length in `depiction`).
     pub gcode_filament_mm: Option<f64>,
-    /// Estimated print time, seconds: schedules from the profile's wire feed, travel feed,
-    /// lift and dwell ([`depict::estimate_time_s`]); G-code from its own feeds and dwells.
+    /// Estimated print time, seconds: schedules with their safe moves between strands
+    /// ([`crate::motion`], at the profile's feeds, rotary feed and dwell; where no safe
+    /// motion exists, [`depict::estimate_time_s`]'s plain lift and travel); G-code from its
+    /// own feeds and dwells.
     pub time_s: f64,
     /// The schedule, for schedule rows.
     #[serde(skip)]
@@ -128,6 +130,15 @@ impl Comparison {
     /// The row of a method.
     pub fn row(&self, method: &str) -> Option<&Row> {
         self.rows.iter().find(|r| r.method == method)
+    }
+}
+
+/// A schedule's print time with the G-code's own moves, or the plain estimate where its
+/// motion cannot be planned.
+fn schedule_time_s(s: &Schedule, wires: &[[glam::DVec3; 2]]) -> f64 {
+    match crate::motion::plan_motion(s) {
+        Ok(m) => crate::motion::totals(s, &m).total_s(),
+        Err(_) => depict::estimate_time_s(wires, &s.printer.gcode),
     }
 }
 
@@ -162,7 +173,7 @@ pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, op
             total_rotation_deg: Some(report.total_rotation_deg),
             depiction: depict::depict(&surface, faces, &wires, &opts.depict),
             gcode_filament_mm: None,
-            time_s: depict::estimate_time_s(&wires, &s.printer.gcode),
+            time_s: schedule_time_s(&s, &wires),
             schedule: Some(s),
         }
     };

@@ -175,6 +175,10 @@ fn check_gcode(s: &Schedule, text: &str) {
         assert!(p1.distance(to) < 3e-3, "step {i}: ends at {p1}, vertex {} is at {to}", st.to);
         let want = DVec3::from(st.orientation).normalize();
         assert!(w0.distance(want) < 1e-4, "step {i}: nozzle along {w0}, the plan says {want}");
+        // The pose the G-code drives is the schedule's own `steps[].platform`, to the
+        // three decimals written.
+        let (pb, pc) = (s.printer.kinematics.b_sign * st.platform.b_deg, s.printer.kinematics.c_sign * st.platform.c_deg);
+        assert!((bv - pb).abs() <= 5e-4 + 1e-9 && (cv - pc).abs() <= 5e-4 + 1e-9, "step {i}: G-code drives B {bv} C {cv}, the plan says {pb} {pc}");
         assert!((e - from.distance(to) * ratio).abs() <= 5e-4 + 1e-9, "step {i}: E {e}");
     }
     let dwells = moves.iter().filter(|m| m.code == "G4").count();

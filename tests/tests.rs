@@ -8,6 +8,8 @@
 //!   trip and lib3mf's strict reading of it (needs Python with lib3mf; see
 //!   `WIREPLAN_LIB3MF_PYTHON`), SVG/PNG pictures, and the HTML preview in headless Chromium
 //!   (see `WIREPLAN_CHROMIUM`).
+//! - `motion`: the moves between strands: their cost against the unsafe moves of before,
+//!   the machine's Z limit, no extrusion or turn while travelling.
 //! - `plan`: the planner on the paper's figures and every shared mesh, with the contract check.
 //! - `properties`: property tests on random grids, lattices and polygon tubes: complete
 //!   plans pass `check`, corrupted ones (swap across a collision arc, a step removed, an
@@ -31,6 +33,7 @@ mod check;
 mod cli;
 mod outputs;
 mod compare;
+mod motion;
 mod plan;
 mod properties;
 mod prep;

@@ -1,0 +1,152 @@
+//! The moves between strands (`wireplan::motion`, through the G-code writer): what they cost
+//! against the unsafe moves the writer made before (a 2 mm lift, the turn at that height, one
+//! straight travel, a 2 mm approach), the machine's Z limit, and the printed example's moves.
+//! Whether they are safe is `simulate`'s to judge (tests/simulate.rs).
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use glam::{DMat3, DVec3};
+use wireplan::collide::{collide, CollideOptions};
+use wireplan::io::{self, ReadLimits};
+use wireplan::plan::{plan, PlanOptions};
+use wireplan::{place, PlaceOptions, Printer, Schedule, Status, UpAxis, WireMesh};
+
+/// Every shared mesh at 80 mm (up +y) and every shared frame at its own size (up +z), as
+/// `wireplan plan` plans them with the default profile: (name, schedule).
+pub(crate) fn shared_plans() -> &'static [(String, Schedule)] {
+    static S: OnceLock<Vec<(String, Schedule)>> = OnceLock::new();
+    S.get_or_init(|| {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+        let mut inputs: Vec<(std::path::PathBuf, UpAxis, Option<f64>)> = Vec::new();
+        for (dir, ext, up, height) in [("meshes", "obj", UpAxis::PosY, Some(80.0)), ("frames", "json", UpAxis::PosZ, None)] {
+            let mut files: Vec<_> = std::fs::read_dir(root.join(dir)).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == ext)).collect();
+            files.sort();
+            inputs.extend(files.into_iter().map(|p| (p, up, height)));
+        }
+        let printer = Printer::default();
+        inputs
+            .into_iter()
+            .map(|(path, up, height)| {
+                let (raw, _) = io::read_mesh(&path, &ReadLimits::default()).unwrap();
+                let (mesh, _) = WireMesh::try_new(raw).unwrap();
+                let (mesh, _) = place(&mesh, &PlaceOptions { up, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: height }).unwrap();
+                let dirs = printer.orientations();
+                let g = collide(&mesh, &printer, &dirs, &CollideOptions::default()).unwrap();
+                let s = plan(&mesh, &printer, &dirs, &g, &PlanOptions::default());
+                (path.file_name().unwrap().to_string_lossy().into_owned(), s)
+            })
+            .collect()
+    })
+}
+
+/// The time of a G-code text at its own feeds, read independently of the writer: each move
+/// takes its X Y Z length at the modal F (mm/min), or, when only B and C move, the length of
+/// (ΔB, ΔC) at F (deg/min); `G4 P` dwells in ms.
+fn gcode_time_s(text: &str, b: char, c: char) -> f64 {
+    let (mut pos, mut rot, mut f, mut t) = ([f64::NAN; 3], [0.0f64; 2], 1.0f64, 0.0);
+    for line in text.lines() {
+        let code = line.split(';').next().unwrap().trim();
+        let mut words = code.split_whitespace();
+        let Some(cmd) = words.next() else { continue };
+        let get = |l: char| code.split_whitespace().skip(1).find_map(|w| w.strip_prefix(l).map(|n| n.parse::<f64>().unwrap()));
+        match cmd {
+            "G4" => t += get('P').unwrap_or(0.0) / 1000.0,
+            "G0" | "G1" => {
+                f = get('F').unwrap_or(f);
+                let new = [get('X').unwrap_or(pos[0]), get('Y').unwrap_or(pos[1]), get('Z').unwrap_or(pos[2])];
+                let new_rot = [get(b).unwrap_or(rot[0]), get(c).unwrap_or(rot[1])];
+                let d = if pos.iter().all(|v| v.is_finite()) { DVec3::from(new).distance(DVec3::from(pos)) } else { 0.0 };
+                let r = (new_rot[0] - rot[0]).hypot(new_rot[1] - rot[1]);
+                t += if d > 0.0 { d } else { r } / f * 60.0;
+                (pos, rot) = (new, new_rot);
+            }
+            _ => {}
+        }
+    }
+    t
+}
+
+/// The time of the moves the writer made before they were planned: after each strand that
+/// does not go on, a lift of `lift_mm`, the turn at that height, one straight travel above
+/// the next start and an approach of `lift_mm`; strands at the wire feed and the dwells.
+fn unsafe_reference_time_s(s: &Schedule) -> f64 {
+    let g = &s.printer.gcode;
+    let k = &s.printer.kinematics;
+    let machine = |b: f64, c: f64, v: usize| {
+        let r = DMat3::from_rotation_y(b.to_radians()) * DMat3::from_rotation_z(c.to_radians());
+        DVec3::from(k.pivot_mm) + r * DVec3::from(s.vertices[v])
+    };
+    let mut t = 0.0;
+    let mut prev: Option<(usize, f64, f64)> = None;
+    for st in &s.steps {
+        let (b, c) = (st.platform.b_deg, st.platform.c_deg);
+        let p = machine(b, c, st.from);
+        if let Some((v, pb, pc)) = prev {
+            if v != st.from || (pb, pc) != (b, c) {
+                let at = machine(pb, pc, v);
+                t += (2.0 * g.lift_mm + at.distance(p)) / g.travel_feed_mm_min * 60.0;
+                t += (b - pb).hypot(c - pc) / g.rotary_feed_deg_min * 60.0;
+            }
+        }
+        t += DVec3::from(s.vertices[st.from]).distance(DVec3::from(s.vertices[st.to])) / g.wire_feed_mm_min * 60.0 + g.dwell_ms / 1000.0;
+        prev = Some((st.to, b, c));
+    }
+    t
+}
+
+#[test]
+fn safe_moves_cost_at_most_a_quarter_more_than_the_unsafe_ones() {
+    let mut report = String::new();
+    for (name, s) in shared_plans() {
+        assert_eq!(s.status, Status::Complete, "{name}");
+        let text = io::write_gcode(s).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let safe = gcode_time_s(&text, 'B', 'C');
+        let before = unsafe_reference_time_s(s);
+        // The header's estimate is the same figure.
+        let header = text.lines().find_map(|l| l.strip_prefix("; estimated time ")).unwrap();
+        let minutes: f64 = header.split_whitespace().next().unwrap().parse().unwrap();
+        assert!((minutes - safe / 60.0).abs() <= 0.051, "{name}: header says {minutes} min, the moves take {} min", safe / 60.0);
+        report.push_str(&format!("{name}: {:.1} -> {:.1} min ({:.3}x)\n", before / 60.0, safe / 60.0, safe / before));
+        assert!(safe <= 1.25 * before, "{name}: {safe:.0} s against {before:.0} s before\n{report}");
+        assert!(safe >= before * 0.999, "{name}: safe moves cannot be shorter than the direct ones: {safe:.0} s against {before:.0} s");
+    }
+    eprintln!("{report}");
+}
+
+#[test]
+fn a_print_that_needs_more_z_than_the_machine_has_is_refused_naming_the_step() {
+    let (name, s) = &shared_plans().iter().find(|(n, _)| n == "bunny_quad_im60.obj").unwrap();
+    let mut s = s.clone();
+    let top = s.vertices.iter().map(|v| v[2]).fold(0.0, f64::max);
+    s.printer.kinematics.z_max_mm = top * 0.5;
+    let e = io::write_gcode(&s).unwrap_err().to_string();
+    assert!(e.starts_with("step ") && e.contains("(edge ") && e.contains("above kinematics.z_max_mm"), "{name}: {e}");
+    // With room above the model, the same plan writes.
+    s.printer.kinematics.z_max_mm = top + 200.0;
+    io::write_gcode(&s).unwrap();
+}
+
+#[test]
+fn moves_between_strands_never_extrude_or_turn_while_moving() {
+    let (_, s) = &shared_plans().iter().find(|(n, _)| n == "spot_control_mesh.obj").unwrap();
+    let text = io::write_gcode(s).unwrap();
+    let mut starts = 0;
+    let mut after_extrusion = false;
+    for line in text.lines() {
+        let code = line.split(';').next().unwrap();
+        let has = |l: char| code.split_whitespace().skip(1).any(|w| w.starts_with(l));
+        if code.starts_with("G1") && has('E') {
+            assert!(!has('B') && !has('C'), "{line}");
+            after_extrusion = true;
+        } else if code.starts_with("G0") {
+            assert!(!has('E'), "{line}");
+            assert!(!(has('B') || has('C')) || !(has('X') || has('Y') || has('Z')), "turns and moves in one line: {line}");
+            if after_extrusion {
+                starts += 1;
+                after_extrusion = false;
+            }
+        }
+    }
+    assert!(starts > 0);
+}
