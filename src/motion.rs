@@ -441,6 +441,50 @@ fn safe(sc: &Scene<'_>, moves: &[Move], mut pose: Pose, start: DVec3, printed: u
     true
 }
 
+/// The tool point's path in the printing frame over the moves before each step, for
+/// pictures: from the previous strand's end (for the first step, from above its start)
+/// through every lift, turn (sampled along its arc: the tool point stands still while the
+/// platform turns under it) and travel, down to the step's start. Empty where the strip
+/// goes on.
+pub fn model_paths(s: &Schedule, m: &MotionPlan) -> Vec<Vec<[f64; 3]>> {
+    let k = &s.printer.kinematics;
+    let pivot = DVec3::from(k.pivot_mm);
+    let model = |pose: Pose, t: DVec3| (pose.rotation().transpose() * (t - pivot)).to_array();
+    (0..s.steps.len())
+        .map(|j| {
+            let moves = &m.before[j];
+            if moves.is_empty() {
+                return Vec::new();
+            }
+            let (mut pose, mut at) = if j == 0 {
+                (Pose::HOME, None)
+            } else {
+                let p = m.poses[j - 1];
+                (p, Some(p.to_machine(k, DVec3::from(s.vertices[s.steps[j - 1].to]))))
+            };
+            let mut path: Vec<[f64; 3]> = at.iter().map(|&t| model(pose, t)).collect();
+            for mv in moves {
+                match *mv {
+                    Move::Lift(p) | Move::Travel(p) | Move::Approach(p) => {
+                        at = Some(p);
+                        path.push(model(pose, p));
+                    }
+                    Move::Turn(to) => {
+                        if let Some(t) = at {
+                            for i in 1..=16 {
+                                let f = i as f64 / 16.0;
+                                path.push(model(Pose { b_deg: pose.b_deg + f * (to.b_deg - pose.b_deg), c_deg: pose.c_deg + f * (to.c_deg - pose.c_deg) }, t));
+                            }
+                        }
+                        pose = to;
+                    }
+                }
+            }
+            path
+        })
+        .collect()
+}
+
 /// The totals of a motion plan for its schedule, at the profile's feeds.
 pub fn totals(s: &Schedule, m: &MotionPlan) -> MotionTotals {
     let g = &s.printer.gcode;

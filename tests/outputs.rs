@@ -672,7 +672,7 @@ fn html_page_is_self_contained() {
     s.extra.insert("source".into(), serde_json::json!("</script><b>@SCRIPT@ & co"));
     let page = render_html(&s).unwrap();
     assert_eq!(page, render_html(&s).unwrap());
-    assert_eq!(page.matches("</script>").count(), 2, "only the two scripts close");
+    assert_eq!(page.matches("</script>").count(), 3, "only the three scripts (schedule, moves, code) close");
     assert!(!page.contains("<script src") && !page.contains("<link"));
     let data_start = page.find(r#"<script id="schedule" type="application/json">"#).unwrap();
     let data_end = data_start + page[data_start..].find("</script>").unwrap();
@@ -742,6 +742,14 @@ fn html_preview_steps_through_the_order_in_chromium() {
     assert_eq!(st["current"]["to"], cur.to);
     let o: Vec<f64> = st["current"]["orientation"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     assert_eq!(o, cur.orientation.to_vec());
+    // The moves before a strand that starts anew are in the page, as a path.
+    let motion = wireplan::motion::plan_motion(s).unwrap();
+    let anew = (1..s.steps.len()).find(|&j| !motion.before[j].is_empty()).unwrap();
+    let st = page_state(&browser, &profile, &url(&format!("?step={}", anew + 1)));
+    assert_eq!(st["motion"], true);
+    assert!(st["current"]["moves"].as_u64().unwrap() >= 3, "lift, travel and approach at least: {st}");
+    let on = (1..s.steps.len()).find(|&j| motion.before[j].is_empty()).unwrap();
+    assert_eq!(page_state(&browser, &profile, &url(&format!("?step={}", on + 1)))["current"]["moves"], 0, "a strip that goes on has no moves");
     // The slider clamps; no parameter shows the whole print.
     assert_eq!(page_state(&browser, &profile, &url("?step=99999"))["step"], s.steps.len());
     assert_eq!(page_state(&browser, &profile, &url("?step=-3"))["current"], serde_json::Value::Null);
@@ -755,10 +763,12 @@ fn html_preview_steps_through_the_order_in_chromium() {
     assert!(reached > 5, "play did not advance: {played}");
     assert_eq!(played["playing"], reached < s.steps.len() as u64);
 
-    // A screenshot part-way: printed edges dark, the current strand orange, the nozzle blue.
+    // A screenshot part-way, at a strand reached by a travel: printed edges dark, the
+    // current strand orange, the nozzle blue, the moves before it green.
     let shot = tmp("preview.png");
     let _ = std::fs::remove_file(&shot);
-    run_chromium(&browser, &profile, &[format!("--screenshot={}", shot.display()), "--window-size=800,600".into(), "--hide-scrollbars".into(), url("?step=200")]);
+    let at = (200..s.steps.len()).find(|&j| motion.before[j].len() >= 3).unwrap() + 1;
+    run_chromium(&browser, &profile, &[format!("--screenshot={}", shot.display()), "--window-size=800,600".into(), "--hide-scrollbars".into(), url(&format!("?step={at}"))]);
     let (w, h, px) = decode_png(&std::fs::read(&shot).unwrap());
     assert_eq!((w, h), (800, 600));
     let count = |f: &dyn Fn(&[u8; 4]) -> bool| px.iter().filter(|p| f(p)).count();
@@ -766,7 +776,8 @@ fn html_preview_steps_through_the_order_in_chromium() {
     let light = count(&|p| (200..=230).contains(&p[0]) && p[0] == p[1] && p[1] == p[2]);
     let orange = count(&|p| p[0] > 220 && (90..=160).contains(&p[1]) && p[2] < 60);
     let blue = count(&|p| p[2] > 150 && p[0] < 90 && (90..=150).contains(&p[1]));
-    assert!(dark > 2000 && light > 1000 && orange > 20 && blue > 50, "dark {dark}, light {light}, orange {orange}, blue {blue}");
+    let green = count(&|p| p[1] > 130 && p[0] < 110 && p[2] < 110 && p[1] > p[0] + 40);
+    assert!(dark > 2000 && light > 1000 && orange > 20 && blue > 50 && green > 10, "dark {dark}, light {light}, orange {orange}, blue {blue}, green {green}");
     let mean = px.iter().map(|p| p[0] as f64).sum::<f64>() / px.len() as f64;
     let var = px.iter().map(|p| (p[0] as f64 - mean).powi(2)).sum::<f64>() / px.len() as f64;
     assert!(var > 100.0, "the screenshot is blank (variance {var})");

@@ -1,7 +1,9 @@
 //! A self-contained HTML preview of a schedule: the schedule JSON embedded in the page, a
 //! small 2D-canvas renderer in inline JavaScript (`preview.js`) with orbit (drag) and
 //! zoom (wheel), a slider and a play button stepping through the print order, and the
-//! nozzle cone drawn along the current step's orientation. No network, no libraries.
+//! nozzle cone drawn along the current step's orientation, and the moves that led to the
+//! current step (lift, platform turn, travel, approach: `crate::motion`, in the printing
+//! frame) as a dashed path. No network, no libraries.
 //!
 //! For tests and scripts the page reads `?step=N` (and `azimuth`, `elevation`, and `play`
 //! to start playing), exposes
@@ -34,6 +36,7 @@ html, body { margin: 0; height: 100%; background: #ffffff; font: 13px system-ui,
 <div id="bar"><button id="play" type="button">Play</button><input id="step" type="range" min="0" max="0" value="0" aria-label="printed steps"><span id="label"></span></div>
 <pre id="state"></pre>
 <script id="schedule" type="application/json">@SCHEDULE@</script>
+<script id="moves" type="application/json">@MOVES@</script>
 <script>
 @SCRIPT@
 </script>
@@ -54,9 +57,15 @@ pub fn render_html(s: &Schedule) -> Result<String, RenderError> {
     let json = serde_json::to_string(s).map_err(|e| RenderError::Encode(e.to_string()))?;
     // Inside <script> nothing may read as markup: escape the three characters that could.
     let json = json.replace('<', "\\u003c").replace('>', "\\u003e").replace('&', "\\u0026");
+    // The moves before each step, rounded to 0.01 mm; none where no safe motion exists
+    // (the page says so).
+    let paths: Option<Vec<Vec<[f64; 3]>>> = crate::motion::plan_motion(s).ok().map(|m| {
+        crate::motion::model_paths(s, &m).into_iter().map(|p| p.into_iter().map(|v| v.map(|x| (x * 100.0).round() / 100.0 + 0.0)).collect()).collect()
+    });
+    let moves = serde_json::to_string(&paths).map_err(|e| RenderError::Encode(e.to_string()))?;
     let name = s.extra.get("source").and_then(|v| v.as_str()).unwrap_or("schedule");
     let title = format!("wireplan preview: {name} ({}, {} steps)", s.status, s.steps.len());
     // Script first (it holds no placeholder), then the data, then the title, whose
     // placeholder comes first in the page: text inside the data is never replaced.
-    Ok(PAGE.replacen("@SCRIPT@", SCRIPT, 1).replacen("@SCHEDULE@", &json, 1).replacen("@TITLE@", &esc(&title), 1))
+    Ok(PAGE.replacen("@SCRIPT@", SCRIPT, 1).replacen("@MOVES@", &moves, 1).replacen("@SCHEDULE@", &json, 1).replacen("@TITLE@", &esc(&title), 1))
 }

@@ -10,6 +10,7 @@
   var playButton = document.getElementById('play');
   var label = document.getElementById('label');
   var stateEl = document.getElementById('state');
+  var movesBefore = JSON.parse(document.getElementById('moves').textContent);
   var nozzle = (data.printer && data.printer.nozzle) || { cone_half_angle_deg: 30, cone_length_mm: 15 };
 
   var stepOf = new Array(E.length).fill(-1);
@@ -45,7 +46,8 @@
       azimuth: azimuth,
       elevation: elevation,
       zoom: zoom,
-      current: cur ? { index: step - 1, edge: cur.edge, from: cur.from, to: cur.to, strip: cur.strip, orientation: cur.orientation } : null
+      motion: movesBefore !== null,
+      current: cur ? { index: step - 1, edge: cur.edge, from: cur.from, to: cur.to, strip: cur.strip, orientation: cur.orientation, moves: movesBefore ? movesBefore[step - 1].length : null } : null
     });
     label.textContent = cur
       ? 'step ' + step + ' / ' + S.length + ': edge ' + cur.edge + ' (' + cur.from + ' \u2192 ' + cur.to + '), strip ' + cur.strip
@@ -115,11 +117,25 @@
     });
     ctx.setLineDash([]);
 
+    if (step > 0 && movesBefore) drawMoves(movesBefore[step - 1], project);
     if (step > 0) drawNozzle(S[step - 1], project);
 
     ctx.fillStyle = '#555';
     ctx.font = '12px system-ui, sans-serif';
     ctx.fillText((data.source || 'schedule') + ' \u2014 ' + data.status + ', ' + S.length + ' of ' + E.length + ' edges', 10, 18);
+  }
+
+  // The moves that led to the current strand (lift, turn, travel, approach), dashed.
+  function drawMoves(path, project) {
+    if (!path.length) return;
+    ctx.save();
+    ctx.strokeStyle = '#2ca02c';
+    ctx.lineWidth = 1.5;
+    ctx.setLineDash([6, 4]);
+    ctx.beginPath();
+    path.forEach(function (p, k) { var q = project(p); if (k === 0) ctx.moveTo(q[0], q[1]); else ctx.lineTo(q[0], q[1]); });
+    ctx.stroke();
+    ctx.restore();
   }
 
   // The nozzle cone from the tip (the current step's end vertex) up along its orientation.
