@@ -2,7 +2,7 @@
 //! built to break it, asserting the exact violation; the command line's exit codes; and a
 //! cross-check of the verdicts with the independent tests/contract/check_plan.py.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use wireplan::schedule::{platform_angles, Unprinted};
@@ -328,10 +328,9 @@ fn cli_exit_codes_and_output() {
 // The cross-check with the independent Python reading of the rules.
 
 /// An interpreter with numpy: `WIREPLAN_PYTHON`, else `python3`, else `/usr/bin/python3`.
-/// None when `WIREPLAN_SKIP_PYTHON=1`; a clear failure when none has numpy.
-fn python() -> Option<String> {
-    if std::env::var("WIREPLAN_SKIP_PYTHON").as_deref() == Ok("1") {
-        eprintln!("WIREPLAN_SKIP_PYTHON=1: the cross-check with check_plan.py is skipped");
+/// None when `WIREPLAN_SKIP_PYTHON=1` (said on stderr); a clear failure when none has numpy.
+pub fn python() -> Option<String> {
+    if crate::common::skip("WIREPLAN_SKIP_PYTHON", "the cross-check with tests/contract/check_plan.py") {
         return None;
     }
     let candidates: Vec<String> = match std::env::var("WIREPLAN_PYTHON") {
@@ -350,13 +349,13 @@ fn python() -> Option<String> {
     );
 }
 
-#[test]
-fn python_contract_checker_agrees() {
-    let Some(py) = python() else { return };
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/contract/check_plan.py");
-    // The stuck plan that forgets to list an edge is not compared: check_plan.py does not
-    // read `unprinted` (it is run with --allow-incomplete on plans that are not complete).
-    let cases: Vec<(&str, Schedule)> = vec![
+const CHECK_PLAN: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/contract/check_plan.py");
+
+/// The hand-made schedules both checkers judge. The stuck plan that forgets to list an
+/// edge is not among them: check_plan.py does not read `unprinted` (it is run with
+/// --allow-incomplete on plans that are not complete).
+fn cross_check_cases() -> Vec<(&'static str, Schedule)> {
+    vec![
         ("ladder", ladder()),
         ("tetrahedron", tetrahedron()),
         ("printed-twice", printed_twice_plan()),
@@ -371,26 +370,75 @@ fn python_contract_checker_agrees() {
         ("platform-clear", platform_plan(40.0)),
         ("missing-complete", missing_plan()),
         ("stuck-honest", stuck_plan(2)),
-    ];
+    ]
+}
+
+/// Runs `script` (check_plan.py or a copy of it) on `s`; its verdict, or `Err` when it
+/// crashed or printed no verdict.
+fn run_check_plan(py: &str, script: &Path, name: &str, s: &Schedule) -> Result<crate::common::Verdict, String> {
+    // One file per script and case: the tests run in parallel.
+    let stem = script.file_stem().unwrap().to_string_lossy();
+    let path = write_plan(&format!("py-{stem}-{name}"), s);
+    let mut cmd = Command::new(py);
+    cmd.arg(script).arg(&path).arg("--platform-tol").arg(s.printer.platform_tolerance_mm.to_string());
+    if s.status != Status::Complete {
+        cmd.arg("--allow-incomplete");
+    }
+    crate::common::check_plan_verdict(&cmd.output().unwrap()).map_err(|e| format!("{name}: {e}"))
+}
+
+#[test]
+fn python_contract_checker_agrees() {
+    let Some(py) = python() else { return };
+    let cases = cross_check_cases();
     let mut disagreements = Vec::new();
     for (name, s) in &cases {
         let ours = check_schedule(s);
-        let path = write_plan(&format!("py-{name}"), s);
-        let mut cmd = Command::new(&py);
-        cmd.arg(script).arg(&path).arg("--platform-tol").arg(s.printer.platform_tolerance_mm.to_string());
-        if s.status != Status::Complete {
-            cmd.arg("--allow-incomplete");
-        }
-        let out = cmd.output().unwrap();
-        let theirs = match out.status.code() {
-            Some(0) => true,
-            Some(1) => false,
-            other => panic!("{name}: check_plan.py exited {other:?}: {}", String::from_utf8_lossy(&out.stderr)),
-        };
-        if ours.valid != theirs {
-            disagreements.push(format!("{name}: wireplan check says valid = {}, check_plan.py says valid = {theirs}\n  ours: {:?}\n  theirs: {}", ours.valid, kinds(&ours), String::from_utf8_lossy(&out.stdout)));
+        let theirs = run_check_plan(&py, Path::new(CHECK_PLAN), name, s).unwrap_or_else(|e| panic!("{e}"));
+        if ours.valid != theirs.valid {
+            disagreements.push(format!(
+                "{name}: wireplan check says valid = {}, check_plan.py says valid = {}\n  ours: {:?}\n  theirs: {:?}",
+                ours.valid,
+                theirs.valid,
+                kinds(&ours),
+                theirs.errors
+            ));
         }
     }
     assert!(cases.iter().filter(|(_, s)| check_schedule(s).valid).count() >= 4);
+    assert!(cases.iter().filter(|(_, s)| !check_schedule(s).valid).count() >= 8);
     assert!(disagreements.is_empty(), "{}", disagreements.join("\n"));
+}
+
+/// A copy of check_plan.py broken two ways, in a temporary folder: with a syntax error, and
+/// failing at run time on its first step (a traceback, exit 1, as an invalid verdict
+/// exits). Neither is a verdict: each case of the cross-check is reported as a crash,
+/// never as "invalid" (which would agree with every rejection).
+#[test]
+fn a_crashing_check_plan_is_a_crash_not_a_verdict() {
+    let Some(py) = python() else { return };
+    let original = std::fs::read_to_string(CHECK_PLAN).unwrap();
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("check").join("broken-check-plan");
+    std::fs::create_dir_all(&dir).unwrap();
+    let anchor = "    for i, s in enumerate(steps):\n";
+    assert!(original.contains(anchor) && original.contains("def main():\n"));
+    let broken = [
+        ("syntax-error.py", original.replacen("def main():\n", "def main(:\n", 1), "SyntaxError"),
+        ("raises.py", original.replacen(anchor, &format!("{anchor}        raise RuntimeError('deliberately broken copy')\n"), 1), "RuntimeError: deliberately broken copy"),
+    ];
+    for (file, text, signature) in broken {
+        let script = dir.join(file);
+        std::fs::write(&script, text).unwrap();
+        for (name, s) in cross_check_cases().iter().filter(|(_, s)| !s.steps.is_empty()) {
+            let e = run_check_plan(&py, &script, name, s).expect_err(&format!("{file} on {name}: a verdict from a broken checker"));
+            assert!(e.contains("crashed or gave no verdict") && e.contains(signature), "{file} on {name}: {e}");
+        }
+    }
+    // An intact copy in the same folder, on the same plans, gives verdicts of both kinds:
+    // the copies fail by their breakage, not by where they lie.
+    let intact = dir.join("intact.py");
+    std::fs::write(&intact, &original).unwrap();
+    let verdicts: Vec<bool> =
+        cross_check_cases().iter().map(|(name, s)| run_check_plan(&py, &intact, name, s).unwrap_or_else(|e| panic!("{e}")).valid).collect();
+    assert!(verdicts.contains(&true) && verdicts.contains(&false), "{verdicts:?}");
 }

@@ -97,8 +97,12 @@ fn fixed_wireprint_layer_and_meshes_without_faces() {
     assert_eq!(e, "wireprint-style slicing: the mesh has no faces to slice");
 }
 
-/// CuraEngine and the path of `fdmprinter.def.json`, or `None` when skipping is allowed.
+/// CuraEngine and the path of `fdmprinter.def.json`; `None` when `WIREPLAN_SKIP_CURA=1`
+/// (said on stderr), a clear failure when either is missing.
 fn cura() -> Option<PathBuf> {
+    if crate::common::skip("WIREPLAN_SKIP_CURA", "slicing with CuraEngine's WirePrint") {
+        return None;
+    }
     let engine = Command::new("CuraEngine").arg("help").output().is_ok();
     let defs = std::env::var("WIREPLAN_CURA_DEFINITIONS")
         .ok()
@@ -108,13 +112,10 @@ fn cura() -> Option<PathBuf> {
         .find(|p| p.is_file());
     match (engine, defs) {
         (true, Some(d)) => Some(d),
-        _ => {
-            assert!(
-                std::env::var("WIREPLAN_SKIP_CURA").is_ok(),
-                "CuraEngine (Debian cura-engine) and fdmprinter.def.json are needed (set WIREPLAN_CURA_DEFINITIONS, see .ci/run, or WIREPLAN_SKIP_CURA=1 to skip)"
-            );
-            None
-        }
+        (engine, defs) => panic!(
+            "CuraEngine (Debian cura-engine) and fdmprinter.def.json are needed (CuraEngine found: {engine}, definitions: {defs:?}; \
+             set WIREPLAN_CURA_DEFINITIONS, see .ci/run, or WIREPLAN_SKIP_CURA=1 to skip)"
+        ),
     }
 }
 

@@ -437,11 +437,10 @@ fn annotated_3mf_refuses_edited_geometry_and_bad_schedules() {
 }
 
 /// The Python interpreter with lib3mf: `WIREPLAN_LIB3MF_PYTHON`, else the project's
-/// `.venv`, else `python3`. `None` when `WIREPLAN_SKIP_LIB3MF=1`; a clear failure when none
+/// `.venv`, else `python3`. `None` when `WIREPLAN_SKIP_LIB3MF=1` (said on stderr); a clear failure when none
 /// has lib3mf.
 fn lib3mf_python() -> Option<String> {
-    if std::env::var("WIREPLAN_SKIP_LIB3MF").as_deref() == Ok("1") {
-        eprintln!("WIREPLAN_SKIP_LIB3MF=1: the lib3mf validation is skipped");
+    if crate::common::skip("WIREPLAN_SKIP_LIB3MF", "the 3MF validation by lib3mf") {
         return None;
     }
     let venv = format!("{}/.venv/bin/python", env!("CARGO_MANIFEST_DIR"));
@@ -678,10 +677,9 @@ fn html_page_is_self_contained() {
 }
 
 /// Headless Chromium: `WIREPLAN_CHROMIUM`, else `chromium`. `None` when
-/// `WIREPLAN_SKIP_CHROMIUM=1`; a clear failure when it is missing.
+/// `WIREPLAN_SKIP_CHROMIUM=1` (said on stderr); a clear failure when it is missing.
 fn chromium() -> Option<String> {
-    if std::env::var("WIREPLAN_SKIP_CHROMIUM").as_deref() == Ok("1") {
-        eprintln!("WIREPLAN_SKIP_CHROMIUM=1: the browser test is skipped");
+    if crate::common::skip("WIREPLAN_SKIP_CHROMIUM", "the HTML preview in headless Chromium") {
         return None;
     }
     let candidates: Vec<String> = match std::env::var("WIREPLAN_CHROMIUM") {

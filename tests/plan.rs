@@ -19,20 +19,11 @@ fn plan_raw(raw: RawMesh, up: UpAxis, height: Option<f64>, printer: &Printer) ->
     plan(&mesh, printer, &dirs, &g, &PlanOptions::default())
 }
 
-/// Runs the contract's Python checker on a schedule; `None` when Python with numpy is not
-/// installed and WIREPLAN_SKIP_PYTHON=1 allows skipping.
-fn contract_check(s: &Schedule, name: &str) -> Option<(bool, String)> {
-    let candidates: Vec<String> = match std::env::var("WIREPLAN_PYTHON") {
-        Ok(p) => vec![p],
-        Err(_) => vec!["python3".into(), "/usr/bin/python3".into()],
-    };
-    let has_numpy = |py: &String| Command::new(py).args(["-c", "import numpy"]).output().map(|o| o.status.success()).unwrap_or(false);
-    let found = candidates.iter().find(|p| has_numpy(p)).cloned();
-    let py = found.clone().unwrap_or_else(|| candidates[0].clone());
-    if found.is_none() {
-        assert!(std::env::var("WIREPLAN_SKIP_PYTHON").is_ok(), "{py} with numpy is needed for the contract check (set WIREPLAN_PYTHON, or WIREPLAN_SKIP_PYTHON=1 to skip)");
-        return None;
-    }
+/// Runs the contract's Python checker on a schedule: its verdict, `None` when
+/// `WIREPLAN_SKIP_PYTHON=1` (said on stderr), a failure when Python with numpy is missing or
+/// when check_plan.py crashes instead of judging.
+fn contract_check(s: &Schedule, name: &str) -> Option<crate::common::Verdict> {
+    let py = crate::check::python()?;
     let dir = std::env::temp_dir().join(format!("wireplan-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path: PathBuf = dir.join(format!("{name}.plan.json"));
@@ -44,8 +35,7 @@ fn contract_check(s: &Schedule, name: &str) -> Option<(bool, String)> {
         .args(["--platform-tol", &s.printer.platform_tolerance_mm.to_string(), "--allow-incomplete"])
         .output()
         .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout).into_owned();
-    Some((out.status.success(), text))
+    Some(crate::common::check_plan_verdict(&out).unwrap_or_else(|e| panic!("{name}: {e}")))
 }
 
 fn assert_sound(s: &Schedule, name: &str) {
@@ -68,8 +58,8 @@ fn assert_sound(s: &Schedule, name: &str) {
     if s.status == Status::Complete {
         assert!(report.valid, "{name}: wireplan check: {:?}", report.violations.iter().take(5).collect::<Vec<_>>());
     }
-    if let Some((ok, text)) = contract_check(s, name) {
-        assert!(ok, "{name}: contract check failed:\n{text}");
+    if let Some(v) = contract_check(s, name) {
+        assert!(v.valid, "{name}: contract check failed: {:?}\n{}", v.errors, v.figures);
     }
 }
 

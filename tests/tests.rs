@@ -1,4 +1,6 @@
 //! wireplan's integration tests, built as one binary. Modules:
+//! - `common`: the skip switches (`WIREPLAN_SKIP_*`: unset runs, `1` skips and says so,
+//!   anything else fails) and `check_plan.py`'s verdict told apart from a crash.
 //! - `cli`: the command line on the bundled and shared meshes.
 //! - `compare`: baselines, WirePrint-style slicing, CuraEngine WirePrint G-code (needs
 //!   CuraEngine and fdmprinter.def.json; see `WIREPLAN_SKIP_CURA`) and `wireplan compare`.
@@ -27,6 +29,7 @@
 //! - `tidy`: every module opens with `//!`; ARCHITECTURE.md names every top-level module.
 //! - `schema`: `schema/schedule.v1.json`, against which every plan the tests write is validated.
 
+mod common;
 mod check;
 mod cli;
 mod outputs;
