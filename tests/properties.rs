@@ -14,7 +14,7 @@
 //! 0.2 mm longer so that the head starts above the checked head's bottom face): grown by
 //! the planner's 0.1 mm / 0.1° margin it still lies strictly inside the nozzle `check`
 //! tests, so each chosen collision is a real penetration that `check` must see, not a
-//! graze it forgives. Cases: WIREPLAN_PROP_CASES per family (default 100, about 6 s in
+//! graze it forgives. Cases: WIREPLAN_PROP_CASES per family (default 100, more than 0; about 6 s in
 //! all on two cores; 600 per family passed too).
 
 use glam::{DMat3, DVec3};
@@ -27,8 +27,33 @@ use wireplan::collide::{collide, CollideOptions, CollisionGraph};
 use wireplan::plan::{plan, PlanOptions};
 use wireplan::{place, PlaceOptions, Printer, RawMesh, Status, UpAxis, WireMesh};
 
+/// The cases per family: `WIREPLAN_PROP_CASES`, default 100. Zero, or anything but a
+/// whole number, is refused: zero cases would pass while checking nothing.
 fn cases() -> u32 {
-    std::env::var("WIREPLAN_PROP_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(100)
+    cases_from(std::env::var("WIREPLAN_PROP_CASES").ok().as_deref()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn cases_from(value: Option<&str>) -> Result<u32, String> {
+    match value {
+        None => Ok(100),
+        Some(v) => match v.parse::<u32>() {
+            Ok(n) if n > 0 => Ok(n),
+            _ => Err(format!("WIREPLAN_PROP_CASES={v:?}: the property tests need a whole number of cases above 0 (unset: 100)")),
+        },
+    }
+}
+
+#[test]
+fn the_case_count_is_positive() {
+    assert_eq!(cases_from(None), Ok(100));
+    assert_eq!(cases_from(Some("7")), Ok(7));
+    for bad in ["0", "-3", "", "many", "1.5"] {
+        assert!(cases_from(Some(bad)).unwrap_err().starts_with(&format!("WIREPLAN_PROP_CASES={bad:?}:")), "{bad}");
+    }
+    // Through the test binary: zero cases fails the property test instead of passing it.
+    let out = crate::common::run_test_binary("properties::perturbed_grids", &[("WIREPLAN_PROP_CASES", "0")]);
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(!out.status.success() && text.contains("1 failed") && text.contains("WIREPLAN_PROP_CASES=\"0\""), "{text}");
 }
 
 /// splitmix64: a tiny deterministic generator for mesh jitter.
@@ -294,6 +319,8 @@ fn run<S: Strategy>(name: &str, strategy: S, make: impl Fn(&S::Value) -> (RawMes
     }
     let c = |a: &AtomicUsize| a.load(Ordering::Relaxed);
     let (cases, complete) = (c(&counts.cases), c(&counts.complete));
+    // Every case asked for was run (shrinking would only add to them).
+    assert!(cases >= runner.config().cases as usize && cases > 0, "{name}: {cases} cases run, {} asked for", runner.config().cases);
     eprintln!(
         "{name}: {cases} cases, {complete} complete, {} swaps, {} removals, {} re-orientations",
         c(&counts.swaps),
