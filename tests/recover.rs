@@ -32,18 +32,31 @@ fn cube_with_blind_hole_plans_with_orient_auto() {
     assert!(r.schedule.stats["recovery"].as_array().unwrap().len() == r.attempts.len());
 }
 
+/// README: "The cube with a blind hole upright stays `stuck` under every constraint
+/// choice". It does: every attempt is tried and is stuck, and the plan kept is the best of
+/// them, stuck, with its blocking cut named and every unprinted edge listed.
 #[test]
-fn cube_with_blind_hole_upright_reports_every_attempt() {
+fn cube_with_blind_hole_upright_stays_stuck_under_every_constraint_choice() {
     let p = Printer::default();
     let r = run(generate::cube_with_blind_hole(4, 1, 2, 10.0), &p, &RecoverOptions::default());
-    // Upright, no constraint choice crosses the cut for this nozzle: the outcome says so
-    // with the blocking cut, after trying every strategy.
-    assert!(r.attempts.len() >= 3, "{:?}", r.attempts);
-    if r.schedule.status != Status::Complete {
-        assert!(!r.schedule.stats["blocking_cut"].as_array().unwrap().is_empty());
-    } else {
-        assert_checked(&r.schedule);
+    let strategies: Vec<&str> = r.attempts.iter().map(|a| a.strategy.as_str()).collect();
+    for s in ["paper", "traversal-first-pruning", "fine-levels", "seeded-1"] {
+        assert!(strategies.contains(&s), "{s} not tried: {:?}", r.attempts);
     }
+    for a in &r.attempts {
+        assert_eq!((a.orientation.as_str(), a.status), ("as placed", Status::Stuck), "{:?}", r.attempts);
+        assert!(a.printed < a.edges, "{a:?}");
+    }
+    let s = &r.schedule;
+    assert_eq!(s.status, Status::Stuck, "{:?}", r.attempts);
+    assert_eq!(s.steps.len(), r.attempts.iter().map(|a| a.printed).max().unwrap());
+    assert!(!s.stats["blocking_cut"].as_array().unwrap().is_empty());
+    assert_eq!(s.steps.len() + s.unprinted.len(), s.edges.len());
+    assert_eq!(s.stats["recovery"].as_array().unwrap().len(), r.attempts.len());
+    // What it prints it prints soundly: `check` finds nothing but the edges it left out.
+    let report = wireplan::check::check_schedule(s);
+    let other: Vec<_> = report.violations.iter().filter(|v| v.kind != wireplan::check::ViolationKind::MissingEdge).collect();
+    assert!(other.is_empty(), "{other:?}");
 }
 
 #[test]
