@@ -4,10 +4,10 @@ execute() on G-code that CuraEngine 4.13 slices here, and checked against what t
 wireplan CLI writes for the same model."""
 
 import json
-import math
 import os
 import re
 import struct
+import time
 
 import pytest
 
@@ -367,24 +367,32 @@ def test_the_clis_error_message_is_reported(post_processing, cura_app, box, wire
     assert out[0].endswith(data[0] + ";POSTPROCESSED\n") and out[1:] == data[1:]
 
 
-def test_a_time_out_is_reported(post_processing, cura_app, box, wireplan, work):
-    """A wavy 50 x 50 quad grid (5,100 edges) takes several seconds to plan (its collision
-    graph alone about 5 s on the 2-core machine); a limit of 1 s stops it."""
-    _, data = box
-    n = 50
-    lines = []
-    for j in range(n + 1):
-        for i in range(n + 1):
-            lines.append("v %g %g %g" % (i * 1.6, j * 1.6, 4.0 + 3.0 * math.sin(i * 0.3) * math.cos(j * 0.25)))
-    for j in range(n):
-        for i in range(n):
-            a = j * (n + 1) + i + 1
-            lines.append("f %d %d %d %d" % (a, a + 1, a + n + 2, a + n + 1))
-    grid = work / "grid.obj"
-    grid.write_text("\n".join(lines) + "\n")
-    out = run_script(post_processing, cura_app, data, wireplan_path=wireplan, model_path=str(grid), timeout_s=1)
+SLOW_CLI = """#!/bin/sh
+# Stands in for a wireplan CLI that is still planning: notes its arguments, then sleeps far
+# past the time limit (exec, so that the script's kill stops the sleep itself).
+printf '%s\\n' "$*" >> "{log}"
+exec sleep {seconds}
+"""
+
+
+def test_a_time_out_is_reported(post_processing, cura_app, box, work):
+    """The CLI is a stand-in that sleeps 60 s, so the 1 s limit is what ends the run however
+    fast planning gets: the script stops it, reports the time-out and keeps Cura's G-code."""
+    stl, data = box
+    log = work / "slow-cli.log"
+    slow = work / "slow-wireplan"
+    slow.write_text(SLOW_CLI.format(log=log, seconds=60))
+    slow.chmod(0o755)
+    started = time.monotonic()
+    out = run_script(post_processing, cura_app, data, wireplan_path=str(slow), model_path=str(stl), timeout_s=1)
+    elapsed = time.monotonic() - started
     assert out[0].startswith(";WIREPLAN ERROR\n;WIREPLAN ERROR: wireplan plan did not finish within 1 s")
-    assert out[1:] == data[1:]
+    assert out[0].endswith(data[0] + ";POSTPROCESSED\n") and out[1:] == data[1:]
+    # The stand-in was asked to plan the model, once, and was stopped at the limit, not
+    # waited for.
+    (call,) = log.read_text().splitlines()
+    assert call.startswith("plan {} --quiet".format(stl)), call
+    assert 1.0 <= elapsed < 30.0, elapsed
 
 
 def test_a_stuck_plan_is_an_error_unless_allowed(post_processing, cura_app, box, wireplan, work):
