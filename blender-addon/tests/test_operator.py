@@ -349,16 +349,53 @@ def test_gcode_and_3mf_with_the_installed_cli(scene, wireplan, tmp_path):
         assert any("annotated 3MF not written: this wireplan has no --3mf" in n for n in notes)
 
 
-def test_wireprint_comparison_with_the_installed_cli(scene, wireplan):
-    caps = mod("cli").capabilities(wireplan)
+TEE = r'''#!{python}
+"""The installed wireplan, unchanged, with what `compare` prints kept in a file."""
+import os, subprocess, sys
+REAL, KEEP = {real!r}, {keep!r}
+args = sys.argv[1:]
+if args[:1] == ["compare"] and "--help" not in args:
+    proc = subprocess.run([REAL] + args, capture_output=True)
+    with open(KEEP, "wb") as f:
+        f.write(proc.stdout)
+    sys.stdout.buffer.write(proc.stdout)
+    sys.stderr.buffer.write(proc.stderr)
+    sys.exit(proc.returncode)
+os.execv(REAL, [REAL] + args)
+'''
+
+
+def test_wireprint_comparison_with_the_installed_cli(scene, prefs, wireplan, tmp_path):
+    """The CLI built here has `compare --json`: the add-on builds `cube.wireprint` from its
+    `wireprint_wireframe`, edge for edge, beside the cube (offset 1.2 × its width along X),
+    with the print order the CLI gave."""
+    assert mod("cli").capabilities(wireplan).compare, "the wireplan built here has `compare --json`"
+    keep = tmp_path / "compare.json"
+    tee = tmp_path / "wireplan-tee"
+    tee.write_text(TEE.format(python=sys.executable, real=wireplan, keep=str(keep)))
+    tee.chmod(tee.stat().st_mode | stat.S_IXUSR)
+    prefs.executable = str(tee)
     wpmesh.cube("cube")
     assert plan(height=40.0, compare_wireprint=True) == {"FINISHED"}
     assert "cube.wireplan" in bpy.data.objects
-    notes = " | ".join(m for k, m in reports() if k == "WARNING")
-    if not caps.compare:
-        assert "WirePrint comparison unavailable: this wireplan has no `compare` command" in notes
-    elif "cube.wireprint" not in bpy.data.objects:
-        assert "WirePrint comparison unavailable" in notes or "WirePrint comparison failed" in notes
+    assert not [m for k, m in reports() if k == "WARNING"], reports()
+    assert "cube.wireprint" in bpy.data.objects, reports()
+    wp = bpy.data.objects["cube.wireprint"]
+    assert wp["wireplan_role"] == "wireprint" and "wireplan reveal" in wp.modifiers
+
+    wf = json.loads(keep.read_text())["wireprint_wireframe"]
+    assert len(wf["edges"]) > 0
+    assert len(wp.data.edges) == len(wf["edges"]) and len(wp.data.vertices) == len(wf["vertices"])
+    assert [tuple(e.vertices) for e in wp.data.edges] == [tuple(e) for e in wf["edges"]]
+    order = np.full(len(wf["edges"]), -1)
+    for k, st in enumerate(wf["steps"]):
+        order[st["edge"]] = k
+    assert (edge_attr(wp.data, "print_order") == order).all()
+    assert wp["wireplan_printed"] == len(wf["steps"]) and wp["wireplan_edges"] == len(wf["edges"])
+    # Slice points and zigzags lie on the surface of the cube (side 2 at the origin), which
+    # the wireframe stands beside.
+    pts = world_points(wp) - np.array([2.0 * 1.2, 0.0, 0.0])
+    assert np.allclose(np.abs(pts).max(axis=1), 1.0, atol=1e-4), np.abs(pts).max(axis=1)
 
 
 STUB = r'''#!{python}
