@@ -24,8 +24,8 @@ sanitizer=${FUZZ_SANITIZER:-address}
 ./seed.sh >/dev/null
 logs=$(mktemp -d)
 trap 'rm -rf "$logs"' EXIT
-# FUZZ_JOBS targets at a time (default 1; .ci/run uses the machine's cores). The build
-# comes first, once, so the parallel runs only run.
+# FUZZ_JOBS targets at a time (default 1; .ci/run sets its own). The build comes first,
+# once, so the parallel runs only run.
 jobs=${FUZZ_JOBS:-1}
 cargo fuzz build --sanitizer "$sanitizer" >/dev/null 2>"$logs/build" || { cat "$logs/build"; exit 1; }
 run_one() {
