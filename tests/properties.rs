@@ -14,8 +14,8 @@
 //! 0.2 mm longer so that the head starts above the checked head's bottom face): grown by
 //! the planner's 0.1 mm / 0.1° margin it still lies strictly inside the nozzle `check`
 //! tests, so each chosen collision is a real penetration that `check` must see, not a
-//! graze it forgives. Cases: WIREPLAN_PROP_CASES per family (default 100, more than 0; about 6 s in
-//! all on two cores; 600 per family passed too).
+//! graze it forgives. Cases: WIREPLAN_PROP_CASES per family (default 100, about 6 s in
+//! all on two cores; 600 per family passed too; 0 is refused, as it would check nothing).
 
 use glam::{DMat3, DVec3};
 use proptest::prelude::*;
