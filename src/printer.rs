@@ -54,6 +54,10 @@ fn default_rotary_feed() -> f64 {
     3000.0
 }
 
+fn default_hotend_c() -> f64 {
+    210.0
+}
+
 /// Settings of the G-code writer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -74,6 +78,10 @@ pub struct Gcode {
     pub lift_mm: f64,
     /// Cooling dwell at the end of each strand, ms.
     pub dwell_ms: f64,
+    /// Hotend temperature, °C: the G-code heats to it and waits (`M109`) after the start
+    /// block, unless the start block already heats (M104, M109, G10 or M568).
+    #[serde(default = "default_hotend_c")]
+    pub hotend_temperature_c: f64,
     /// Longest strand the hardware prints reliably, mm (longer ones are warned about).
     pub max_strand_mm: f64,
     /// Lines written before the first move.
@@ -118,7 +126,7 @@ pub enum PrinterError {
 impl Default for Printer {
     fn default() -> Printer {
         Printer {
-            name: "default-5dof-delta".to_string(),
+            name: "default-5dof".to_string(),
             nozzle: Nozzle {
                 cone_half_angle_deg: 30.0,
                 cone_length_mm: 15.0,
@@ -147,6 +155,7 @@ impl Default for Printer {
                 rotary_feed_deg_min: default_rotary_feed(),
                 lift_mm: 2.0,
                 dwell_ms: 500.0,
+                hotend_temperature_c: default_hotend_c(),
                 max_strand_mm: 30.0,
                 start: "G21 ; millimetres\nG90 ; absolute positions\nM83 ; relative extrusion\nG28 ; home".to_string(),
                 end: "M104 S0 ; hotend off\nM84 ; motors off".to_string(),
@@ -155,7 +164,52 @@ impl Default for Printer {
     }
 }
 
+/// The bundled printer presets: (name, what it is). `Printer::preset` gives each profile.
+pub const PRESETS: &[(&str, &str)] = &[
+    ("default-5dof", "a long-nozzle delta head over a tilt-and-rotate platform, close to the On-the-Fly Print machine (the default)"),
+    ("open5x", "Open5x: a Prusa i3 / Voron 0 with a tilting (U) and rotating (V) bed, RepRapFirmware on a Duet, about 125 mm of Z"),
+    ("paper-delta", "a delta printer with a tilting and rotating platform raised on its stage, as in the paper and On-the-Fly Print"),
+];
+
 impl Printer {
+    /// A bundled preset by name (see [`PRESETS`]), or `None`.
+    pub fn preset(name: &str) -> Option<Printer> {
+        let mut p = Printer::default();
+        match name {
+            "default-5dof" => {}
+            "open5x" => {
+                // Open5x's published config.g: tilt axis U (-200..200 degrees), rotating bed
+                // V (continuous), origin at the centre of the rotating bed, M669 K0
+                // (Cartesian), about 125 mm of Z. The nozzle is an E3D-style hotend under a
+                // part-cooling duct: measure yours.
+                p.name = "open5x".into();
+                p.nozzle = Nozzle { cone_half_angle_deg: 35.0, cone_length_mm: 8.0, head_radius_mm: 22.0, head_height_mm: 100.0, tip_clearance_mm: 1.0 };
+                p.kinematics = Kinematics {
+                    pivot_mm: [0.0, 0.0, 0.0],
+                    b_axis: "U".into(),
+                    c_axis: "V".into(),
+                    b_sign: 1.0,
+                    c_sign: 1.0,
+                    b_min_deg: -200.0,
+                    b_max_deg: 200.0,
+                    z_max_mm: 125.0,
+                };
+                p.gcode.start = "; RepRapFirmware (Duet), Open5x\nG21 ; millimetres\nG90 ; absolute positions\nM83 ; relative extrusion\nT0 ; select the tool, which M109 heats\nG28 ; home all axes".into();
+                p.gcode.end = "M104 S0 ; hotend off\nG0 U0 V0 F3000 ; bed level again\nM84 ; motors off".into();
+            }
+            "paper-delta" => {
+                // A delta head (tall carriage, long nozzle) over a tilt-and-rotate stage whose
+                // platform centre sits 40 mm above the delta's bed, which leaves about 260
+                // mm of Z above it.
+                p.name = "paper-delta".into();
+                p.kinematics.pivot_mm = [0.0, 0.0, 40.0];
+                p.kinematics.z_max_mm = 300.0;
+            }
+            _ => return None,
+        }
+        Some(p)
+    }
+
     /// Parses and validates a TOML profile.
     ///
     /// # Errors
@@ -223,6 +277,9 @@ impl Printer {
         nonneg("gcode.lift_mm", g.lift_mm)?;
         nonneg("gcode.dwell_ms", g.dwell_ms)?;
         pos("gcode.max_strand_mm", g.max_strand_mm)?;
+        if !(g.hotend_temperature_c.is_finite() && (0.0..=500.0).contains(&g.hotend_temperature_c)) {
+            return Err(bad("gcode.hotend_temperature_c", g.hotend_temperature_c, "must be between 0 and 500 °C"));
+        }
         Ok(())
     }
 
@@ -308,6 +365,34 @@ mod tests {
         let p = Printer::default();
         let text = p.to_toml();
         assert_eq!(Printer::from_toml(&text).unwrap(), p);
+    }
+
+    #[test]
+    fn presets_are_valid_named_and_distinct() {
+        let mut seen = Vec::new();
+        for (name, what) in PRESETS {
+            let p = Printer::preset(name).unwrap_or_else(|| panic!("{name} listed but missing"));
+            assert_eq!(&p.name, name);
+            p.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(Printer::from_toml(&p.to_toml()).unwrap(), p, "{name} round-trips");
+            assert!(!what.is_empty());
+            // The moves between strands rely on the head covering the cone's rim.
+            assert!(p.nozzle.head_radius_mm >= p.nozzle.cone_length_mm * p.nozzle.cone_half_angle_deg.to_radians().tan(), "{name}");
+            assert!(!seen.contains(&p), "{name} duplicates another preset");
+            seen.push(p);
+        }
+        assert_eq!(Printer::preset("default-5dof").unwrap(), Printer::default());
+        assert!(Printer::preset("no-such-printer").is_none());
+        let o = Printer::preset("open5x").unwrap();
+        assert_eq!((o.kinematics.b_axis.as_str(), o.kinematics.c_axis.as_str(), o.kinematics.z_max_mm), ("U", "V", 125.0));
+    }
+
+    #[test]
+    fn profiles_written_before_the_new_keys_still_read() {
+        let text = Printer::default().to_toml();
+        let old: String = text.lines().filter(|l| !l.starts_with("z_max_mm") && !l.starts_with("rotary_feed_deg_min") && !l.starts_with("hotend_temperature_c")).map(|l| format!("{l}\n")).collect();
+        assert_ne!(old, text);
+        assert_eq!(Printer::from_toml(&old).unwrap(), Printer::default());
     }
 
     #[test]

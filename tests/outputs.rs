@@ -191,7 +191,7 @@ fn gcode_inverts_to_the_plan_with_default_kinematics() {
     let s = bunny();
     let text = io::write_gcode(s).unwrap();
     check_gcode(s, &text);
-    for want in ["; wireplan 0.1.0", "; source: bunny_quad_im60.obj", "; profile: default-5dof-delta", "; status: complete", "; steps: 468"] {
+    for want in ["; wireplan 0.1.0", "; source: bunny_quad_im60.obj", "; profile: default-5dof", "; status: complete", "; steps: 468"] {
         assert!(text.contains(want), "header lacks {want:?}");
     }
     assert!(text.contains("\nM83"), "relative extrusion");
@@ -497,7 +497,7 @@ fn lib3mf_reads_the_packages_in_strict_mode() {
     assert_eq!(order, s.steps.iter().map(|st| st.edge as u64).collect::<Vec<_>>());
     let wp = io::WP_NS;
     assert_eq!(v["metadata"][format!("{wp}:status")], "complete");
-    assert_eq!(v["metadata"][format!("{wp}:printer")], "default-5dof-delta");
+    assert_eq!(v["metadata"][format!("{wp}:printer")], "default-5dof");
     assert_eq!(v["metadata"][format!("{wp}:version")], env!("CARGO_PKG_VERSION"));
     let att = &v["attachments"][0];
     assert_eq!(att["path"], format!("/{}", io::SCHEDULE_PART));

@@ -149,6 +149,9 @@ fn gcode_text(s: &Schedule, motion: &MotionPlan) -> String {
     if !has_code(&g.start, "M83") {
         line("M83 ; relative extrusion".into());
     }
+    if !["M104", "M109", "G10", "M568"].iter().any(|c| has_code(&g.start, c)) {
+        line(format!("M109 S{} ; heat the hotend and wait", feed(g.hotend_temperature_c)));
+    }
     let travel = feed(g.travel_feed_mm_min);
     let rotary = feed(g.rotary_feed_deg_min);
     let wire = feed(g.wire_feed_mm_min);
@@ -252,6 +255,10 @@ mod tests {
         let mut s = schedule(&[[0.0, 0.0, 1.0]]);
         s.printer.gcode.start = "G28".into();
         let text = write_gcode(&s).unwrap();
-        assert!(text.contains("\nG90 ; absolute positions\nM83 ; relative extrusion\n"), "{text}");
+        assert!(text.contains("\nG90 ; absolute positions\nM83 ; relative extrusion\nM109 S210 ; heat the hotend and wait\n"), "{text}");
+        // A start block that heats is left to do so.
+        s.printer.gcode.start = "G28\nM104 S200".into();
+        let text = write_gcode(&s).unwrap();
+        assert!(!text.contains("M109"), "{text}");
     }
 }
