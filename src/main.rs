@@ -94,6 +94,23 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Replay a plan's G-code as the machine moves and report every move that hits a
+    /// printed strand or the platform. Exit 0 when no move collides, 1 when one does, 2
+    /// when the G-code or the plan is refused.
+    ///
+    /// Each motion line is one move, interpolated linearly in X Y Z B C (as firmware
+    /// without tool-centre-point control moves), its kind read from the motion itself:
+    /// extrude (E > 0), turn (B or C changes), lift (Z up only), approach (ends where the
+    /// next strand starts, or Z down only), travel. Extruding move k must draw step k of
+    /// the plan (both ends within 0.02 mm in the model frame). Strands are tested exactly
+    /// against `check`'s nozzle; turns are sampled soundly (no penetration deeper than
+    /// 0.01 mm is missed). Around the vertex being left and the one being approached the
+    /// tip-clearance ball is excused. The report also gives the lift, travel, rotation and
+    /// the estimated time from the feeds and dwells.
+    ///
+    /// Example: wireplan plan model.obj -o p.json --gcode p.gcode && wireplan simulate
+    /// p.gcode --plan p.json
+    Simulate(SimulateArgs),
     /// Write the G-code of a plan (machine XYZ and B/C from the profile's kinematics).
     Gcode {
         /// The schedule: JSON or an annotated 3MF.
@@ -187,6 +204,19 @@ enum Command {
         #[arg(long, value_name = "FILE", conflicts_with = "default")]
         check: Option<PathBuf>,
     },
+}
+
+/// `wireplan simulate`'s flags.
+#[derive(Args, Clone)]
+struct SimulateArgs {
+    /// The G-code, as `wireplan gcode` or `plan --gcode` wrote it.
+    gcode: PathBuf,
+    /// The plan it was written from: schedule JSON or an annotated 3MF.
+    #[arg(long, value_name = "FILE")]
+    plan: PathBuf,
+    /// Print the report as JSON instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Clone)]
@@ -527,6 +557,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Check { plan, json } => check_cmd(&plan, json),
+        Command::Simulate(a) => {
+            let r = wireplan::simulate::simulate_files(&a.gcode, &a.plan)?;
+            let text = if a.json { serde_json::to_string_pretty(&r)? + "\n" } else { r.text(&a.gcode.display().to_string(), 20) };
+            std::io::Write::write_all(&mut std::io::stdout(), text.as_bytes())?;
+            Ok(ExitCode::from(u8::from(r.colliding_moves > 0)))
+        }
         Command::Gcode { plan, output, quiet } => {
             let s = io::read_schedule(&plan).context("not a readable schedule")?;
             write_gcode_file(&s, &output, quiet)?;

@@ -88,3 +88,14 @@ pub const PREP_SNAP_MM: f64 = 1e-6;
 /// Mesh preparation: angular margin (radians) below which two edge directions around a
 /// vertex count as the same in the face-recovery corner test.
 pub const PREP_ANGLE_EPS_RAD: f64 = 1e-9;
+
+/// `simulate`: an extruding move matches its plan step when its two ends, mapped into the
+/// model frame, lie within this of the step's `from` and `to` vertices (mm). Covers the
+/// G-code's three decimals on X Y Z and on the rotary axes at the size of a print.
+pub const SIM_MATCH_MM: f64 = 0.02;
+
+/// `simulate`: while a printed strand may be within reach of a turning nozzle, it is
+/// tested exactly after at most this much motion relative to the nozzle (mm), so no
+/// penetration deeper than half of it into the forgiven nozzle can pass between two
+/// samples. The platform plane is sampled likewise.
+pub const SIM_STEP_MM: f64 = 0.02;

@@ -6,7 +6,7 @@
 //! argument). It shares no code with the planner (`geom`, `collide`), never plans or
 //! repairs, reads no files and never panics: any schedule gets a [`CheckReport`].
 
-mod geometry;
+pub(crate) mod geometry;
 
 use glam::DVec3;
 use serde::Serialize;
