@@ -25,6 +25,9 @@
 //!   zero-area and repeated faces, T-junctions, non-manifold edges, flipped faces,
 //!   components off the platform, vertices at the platform tolerance).
 //! - `tidy`: every module opens with `//!`; ARCHITECTURE.md names every top-level module.
+//! - `simulate`: `wireplan simulate` on hand-built scenes with exact verdicts, on the
+//!   bundled example's G-code corrupted at known lines, against `check`, with other
+//!   kinematics, on bad input, and its time estimate.
 //! - `schema`: `schema/schedule.v1.json`, against which every plan the tests write is validated.
 
 mod check;
@@ -38,4 +41,5 @@ mod readers;
 mod recover;
 mod robust;
 mod schema;
+mod simulate;
 mod tidy;

@@ -22,7 +22,8 @@
 //!   `pivot + R_B(b)·R_C(c)·p`, b = B / `b_sign`, c = C / `c_sign`, R_B right-handed about
 //!   machine Y, R_C about model z. X Y Z is the nozzle tip and the nozzle axis is machine
 //!   +Z, so in the model frame the tip is `Rᵀ·(XYZ − pivot)` and the axis ω = `Rᵀ·Z`.
-//! - **Moves.** Each motion line is one move, interpolated linearly in joint space
+//! - **Moves.** Each motion line that moves X, Y, Z, B or C is one move (E alone, a
+//!   prime or a retraction, draws nothing), interpolated linearly in joint space
 //!   (X Y Z B C together). Its kind comes from the motion alone: `extrude` (E > 0),
 //!   `turn` (B or C changes), `lift` (only Z changes, upwards), `approach` (ends where the
 //!   next extrusion starts, or only Z changes, downwards), `travel` (any other).
@@ -413,9 +414,7 @@ fn motions(parsed: &parse::Parsed, b_letter: char, c_letter: char) -> Result<(Ve
                 let extrude = amount > 0.0;
                 let moved = xyz != old || (b, c) != oldbc;
                 if !moved {
-                    if extrude {
-                        return Err(error(n, SimErrorKind::Mismatch, "the G-code does not match the plan: this move extrudes without moving, so it draws no strand".into()));
-                    }
+                    // E alone (a prime or a retraction) or F alone: no move, no strand.
                     continue;
                 }
                 let known = |p: [Option<f64>; 3]| Some(DVec3::new(p[0]?, p[1]?, p[2]?));
