@@ -208,7 +208,7 @@ mod tests {
     #[test]
     fn refusals_name_the_line() {
         let cases = [
-            ("G0 X1\n", "no `; wireplan` header", None),
+            ("G0 X1\n", "no `; wireplan` header line before the first move", Some(1)),
             ("; other\n", "no `; wireplan` header", None),
             ("; wireplan\nG0 X1 Q2\n", "the letter Q is not an axis", Some(2)),
             ("; wireplan\nG0 X1 X2\n", "given twice", Some(2)),
