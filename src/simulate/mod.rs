@@ -17,7 +17,8 @@
 //!   counted but not tested, and an extrusion then is refused. B and C start at 0.
 //!   Refused, naming the line: text without a `; wireplan` header line before its first
 //!   move, `G91`, `G20`, arcs, `G92` of an axis other than E, words that do not parse,
-//!   letters the profile does not know, a move with no feed rate given yet.
+//!   letters the profile does not know, a move with no feed rate given yet, a move turning
+//!   B or C by more than ten turns.
 //! - **Kinematics** (README's convention, re-derived here): model point p sits at machine
 //!   `pivot + R_B(b)·R_C(c)·p`, b = B / `b_sign`, c = C / `c_sign`, R_B right-handed about
 //!   machine Y, R_C about model z. X Y Z is the nozzle tip and the nozzle axis is machine
@@ -53,7 +54,7 @@
 //!   included. Every instant is then within `SIM_STEP_MM / 2` of a tested one, so a
 //!   penetration of the forgiven nozzle deeper than 0.01 mm (0.02 mm into the nozzle
 //!   itself) is never missed. The platform is sampled the same way, with the speed bound
-//!   of the nozzle's lowest point and the same 0.01 mm.
+//!   of the nozzle's heights above it (C never changes them) and the same 0.01 mm.
 //! - **Platform and the fixed balls.** Near a vertex the part of the nozzle within
 //!   `r − δ` of the tip is excused (r the ball's radius, δ the tip's distance from the
 //!   vertex): that ball lies inside the fixed one, so this is never laxer than the rule.
@@ -83,6 +84,10 @@ use crate::schedule::Schedule;
 use crate::tolerance::SIM_MATCH_MM;
 use parse::Command;
 use sweep::{Contact, Dims, Found, Joint, Strand};
+
+/// The largest turn of B or C one move may make, degrees: beyond it the text is not a
+/// print, and sampling it would take without end.
+const MAX_TURN_DEG: f64 = 3600.0;
 
 /// How a move moves (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
@@ -419,6 +424,9 @@ fn motions(parsed: &parse::Parsed, b_letter: char, c_letter: char) -> Result<(Ve
                 }
                 let known = |p: [Option<f64>; 3]| Some(DVec3::new(p[0]?, p[1]?, p[2]?));
                 let (from, to) = (known(old), known(xyz));
+                if (b - oldbc.0).abs() > MAX_TURN_DEG || (c - oldbc.1).abs() > MAX_TURN_DEG {
+                    return Err(error(n, SimErrorKind::Unsupported, format!("a move turning the platform by more than {MAX_TURN_DEG}° (ten turns) is not supported")));
+                }
                 if extrude && (b, c) != oldbc {
                     return Err(error(n, SimErrorKind::Motion, "an extruding move turns the platform: a strand is drawn at one pose".into()));
                 }

@@ -308,8 +308,12 @@ pub(crate) fn turn_hit(noz: &ForgivenNozzle, dims: &Dims, pivot: DVec3, j0: Join
 /// non-extruding move, except within the fixed balls of radius `ball_r` around `balls`:
 /// at an instant the points of the nozzle within `ball_r − δ` of the tip are excused, δ
 /// the tip's distance from the nearest ball centre (that smaller ball lies inside the
-/// fixed one, so the test is never laxer than the rule). Sampled by the speed bound of
-/// the nozzle's points and of δ.
+/// fixed one, so the test is never laxer than the rule). Sampled by speed bounds: a
+/// nozzle point x (machine) has model height (x − pivot)·n with n = R_B(b)·Z the platform
+/// normal, so C never moves it and it changes by at most |Δm| + (|m − pivot| + reach)·|Δb|
+/// over the move; the excused ball shrinks (lowering the lowest point by as much) only
+/// while the tip is within `ball_r` of a centre, at most as fast as the tip moves,
+/// |Δm| + |m − pivot|·(|Δb| + |Δc|).
 pub(crate) fn platform_hit(noz: &ForgivenNozzle, dims: &Dims, pivot: DVec3, j0: Joint, j1: Joint, ball_r: f64, balls: &[DVec3]) -> Option<Found> {
     let mut nz = noz.clone();
     nz.clearance = 0.0;
@@ -324,7 +328,8 @@ pub(crate) fn platform_hit(noz: &ForgivenNozzle, dims: &Dims, pivot: DVec3, j0: 
         }
     }
     let rmax = (j0.m - pivot).length().max((j1.m - pivot).length());
-    let v = 2.0 * dm + dth * (2.0 * rmax + dims.reach);
+    let v_height = dm + (j1.b - j0.b).abs() * (rmax + dims.reach);
+    let v_tip = dm + dth * rmax;
     let mut tau: f64 = 0.0;
     loop {
         let (tip, w) = j0.lerp(j1, tau).model(pivot);
@@ -338,6 +343,7 @@ pub(crate) fn platform_hit(noz: &ForgivenNozzle, dims: &Dims, pivot: DVec3, j0: 
             }
             advance = advance.max(g);
         }
+        let v = if delta < ball_r { v_height + v_tip } else { v_height };
         if tau >= 1.0 || v <= 0.0 {
             return None;
         }
@@ -399,6 +405,104 @@ mod tests {
             }
         }
         assert!(tight > 2000, "the bound is too loose to be useful: {tight} of 4000 within a factor 2");
+    }
+
+    /// A small xorshift generator of numbers in [-1, 1).
+    fn rng(seed: u64) -> impl FnMut() -> f64 {
+        let mut x = seed;
+        move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+    }
+
+    /// Turning moves against a few strands: whenever dense sampling (4000 instants) finds
+    /// a strand 0.05 mm deep inside the nozzle (a nozzle forgiven by 0.05 mm instead of
+    /// 0.01), the adaptive sampling finds a contact too; and it finds none on moves where
+    /// dense sampling with the test's own nozzle finds none and the bound keeps every
+    /// piece away.
+    #[test]
+    fn turn_sampling_finds_what_dense_sampling_finds() {
+        let p = Printer::default();
+        let noz = {
+            let mut n = ForgivenNozzle::new(&p.nozzle);
+            n.clearance = 0.0;
+            n
+        };
+        let deep = {
+            let mut n = ForgivenNozzle::with_graze(&p.nozzle, 0.05, 0.05);
+            n.clearance = 0.0;
+            n
+        };
+        let dims = Dims::new(&p.nozzle);
+        let mut r = rng(0x51ab_2c3d);
+        let (mut hits, mut agreed) = (0, 0);
+        for case in 0..300 {
+            let strands: Vec<Strand> = (0..4)
+                .map(|i| {
+                    let a = DVec3::new(r() * 30.0, r() * 30.0, (r() + 1.0) * 20.0);
+                    Strand { step: i, edge: i, a, b: a + DVec3::new(r(), r(), r()) * 12.0 }
+                })
+                .collect();
+            let pieces = clip(&strands, &[], 1.0);
+            let pivot = DVec3::new(r() * 5.0, r() * 5.0, r() * 5.0);
+            let m = DVec3::new(r() * 25.0, r() * 25.0, (r() + 1.2) * 25.0);
+            let j0 = Joint { m, b: r() * 0.8, c: r() * 3.0 };
+            let j1 = Joint { m: m + DVec3::new(r(), r(), r()) * if case % 2 == 0 { 0.0 } else { 10.0 }, b: r() * 0.8, c: r() * 3.0 };
+            let mut work = Work::default();
+            let found = turn_hit(&noz, &dims, pivot, j0, j1, &pieces, &mut work);
+            let dense = (0..=4000).any(|k| {
+                let (tip, w) = j0.lerp(j1, k as f64 / 4000.0).model(pivot);
+                pieces.iter().any(|pc| deep.reach_segment(w, tip, tip, pc.a, pc.b).is_some())
+            });
+            if dense {
+                hits += 1;
+                assert!(found.is_some(), "case {case}: dense sampling finds a deep contact, the adaptive sampling none");
+            }
+            if let Some(f) = found {
+                // The contact reported is real at its instant.
+                let (tip, w) = j0.lerp(j1, f.instant).model(pivot);
+                let Contact::Strand(i) = f.contact else { panic!() };
+                assert!(noz.reach_segment(w, tip, tip, strands[i].a, strands[i].b).is_some(), "case {case}");
+                agreed += 1;
+            }
+        }
+        assert!(hits > 30 && agreed >= hits && agreed < 300, "a useful mix: {hits} deep, {agreed} found");
+    }
+
+    /// The platform sampler against dense sampling, on turns near the plane with balls.
+    #[test]
+    fn platform_sampling_finds_what_dense_sampling_finds() {
+        let p = Printer::default();
+        let noz = ForgivenNozzle::new(&p.nozzle);
+        let mut deep = ForgivenNozzle::with_graze(&p.nozzle, 0.05, 0.05);
+        let dims = Dims::new(&p.nozzle);
+        let mut r = rng(0x7777_1234);
+        let mut hits = 0;
+        for case in 0..400 {
+            let pivot = DVec3::new(r() * 5.0, r() * 5.0, r() * 5.0);
+            let m = DVec3::new(r() * 30.0, r() * 30.0, r() * 8.0 + 6.0);
+            let j0 = Joint { m, b: r() * 1.2, c: r() * 3.0 };
+            let j1 = Joint { m: m + DVec3::new(r(), r(), r()) * 8.0, b: r() * 1.2, c: r() * 3.0 };
+            let balls = [j0.model(pivot).0 + DVec3::new(r(), r(), r()) * 0.5];
+            let found = platform_hit(&noz, &dims, pivot, j0, j1, 1.01, &balls);
+            let dense = (0..=4000).any(|k| {
+                let (tip, w) = j0.lerp(j1, k as f64 / 4000.0).model(pivot);
+                let delta = balls[0].distance(tip);
+                deep.clearance = (1.01 - delta - 0.05).max(0.0);
+                deep.lowest_point(w).is_some_and(|(dz, ..)| tip.z + dz < -0.05)
+            });
+            if dense {
+                hits += 1;
+                assert!(found.is_some(), "case {case}: dense sampling goes below the platform, the adaptive sampling not");
+            }
+            if let Some(f) = found {
+                assert!(f.point.z < 0.0, "case {case}: {:?}", f.point);
+            }
+        }
+        assert!(hits > 40 && hits < 360, "a useful mix: {hits} of 400 below");
     }
 
     #[test]
