@@ -14,7 +14,7 @@ secs=${1:-30}
 shift || true
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-    targets=(read_obj read_stl read_gltf read_3mf read_frame read_schedule read_annotated_3mf)
+    targets=(read_obj read_stl read_gltf read_3mf read_frame read_schedule read_annotated_3mf simulate)
 fi
 export RUSTC_BOOTSTRAP=1
 # One thread for the collision graph of the tiny meshes the targets plan: a pool of

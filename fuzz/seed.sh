@@ -20,6 +20,7 @@ seed read_3mf "$data"/bad/3mf_*.3mf "$data"/seeds/*.3mf "$data"/seeds/*.model
 seed read_frame "$data"/frames/*.json "$data"/bad/frame_*.json
 seed read_schedule "$data"/seeds/*.plan.json "$data"/bad/sched_*.json
 seed read_annotated_3mf "$data"/seeds/*.plan.3mf "$data"/seeds/*.split "$data"/bad/a3mf_*.3mf
+seed simulate "$data"/seeds/*.gcode
 for d in fuzz/corpus/*/; do
     echo "$(ls "$d" | wc -l) seeds in $d"
 done

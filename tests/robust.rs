@@ -46,6 +46,7 @@ fn commands(file: &Path, out: &Path) -> Vec<(&'static str, bool, Vec<std::ffi::O
         ),
         ("compare", true, vec!["compare".into(), f.clone(), "--samples".into(), "50".into(), "--write-stl".into(), o("m.stl")]),
         ("check", false, vec!["check".into(), f.clone()]),
+        ("simulate", false, vec!["simulate".into(), f.clone(), "--plan".into(), f.clone()]),
         ("gcode", false, vec!["gcode".into(), f.clone(), "-o".into(), o("g.gcode")]),
         ("export", false, vec!["export".into(), f.clone(), "--3mf".into(), o("e.3mf"), "--3mf-core".into(), o("e-core.3mf")]),
         ("render", false, vec!["render".into(), f.clone(), "-o".into(), o("r.svg"), "--html".into(), o("r.html")]),
@@ -67,7 +68,7 @@ fn wireplan_help_lists_the_commands_tested() {
         .filter(|c| *c != "help")
         .collect();
     // `example` writes a generated mesh and reads no file.
-    assert_eq!(listed, ["info", "plan", "collide", "check", "gcode", "export", "render", "example", "compare", "printer"], "{help}");
+    assert_eq!(listed, ["info", "plan", "collide", "check", "simulate", "gcode", "export", "render", "example", "compare", "printer"], "{help}");
 }
 
 #[test]

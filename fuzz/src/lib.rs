@@ -145,3 +145,30 @@ pub fn package_annotated(model: &[u8], schedule: &[u8]) -> Vec<u8> {
         (io::SCHEDULE_PART, schedule),
     ])
 }
+
+/// The plan the `simulate` target replays G-code against: the seed tetrahedron of
+/// tests/data/seeds/ (its G-code, written by `wireplan gcode`, is the target's seed).
+fn simulate_plan() -> &'static Schedule {
+    static PLAN: std::sync::OnceLock<Schedule> = std::sync::OnceLock::new();
+    PLAN.get_or_init(|| Schedule::from_json(include_str!("../../tests/data/seeds/tetra.plan.json")).expect("the seed plan reads"))
+}
+
+/// Replays `data` (as text, invalid UTF-8 replaced) as G-code against the seed plan: it
+/// may be refused, never panic, and a report it gives must add up.
+pub fn simulate(data: &[u8]) {
+    let plan = simulate_plan();
+    let text = String::from_utf8_lossy(data);
+    let Ok(r) = wireplan::simulate::simulate_text(&text, plan) else { return };
+    let k = r.by_kind;
+    assert_eq!(k.extrude + k.turn + k.lift + k.approach + k.travel, r.moves);
+    assert_eq!(r.extrusions, plan.steps.len());
+    assert_eq!(k.extrude, r.extrusions);
+    assert_eq!(r.collisions.len(), r.colliding_moves);
+    assert!(r.platform_collisions <= r.colliding_moves && r.extrusion_starts <= r.extrusions);
+    let c = r.colliding_by_kind;
+    assert!(c.extrude <= k.extrude && c.turn <= k.turn && c.lift <= k.lift && c.approach <= k.approach && c.travel <= k.travel);
+    for v in [r.print_time_s, r.dwell_s, r.lift_mm, r.travel_mm, r.rotation_deg] {
+        assert!(v.is_finite() && v >= 0.0, "{v}");
+    }
+    assert!(r.collisions.windows(2).all(|w| w[0].line < w[1].line));
+}
