@@ -756,8 +756,9 @@ fn repackage(zip_bytes: &[u8], edit: impl Fn(&str, &[u8]) -> Option<Vec<u8>>) ->
     package(&refs, zip::CompressionMethod::Deflated)
 }
 
-/// The fuzz seeds in tests/data/seeds/: small good files of every format (fuzz/seed.sh
-/// copies them, with the other test data, into the corpus).
+/// The fuzz seeds in tests/data/seeds/: small good files of every format, and the
+/// tetrahedron plan's G-code for `simulate` (fuzz/seed.sh copies them, with the other test
+/// data, into the corpus).
 pub(crate) fn seed_files() -> Vec<(&'static str, Vec<u8>)> {
     let s = tetra_schedule();
     let tris: Vec<[usize; 3]> = s.faces.iter().map(|f| [f[0], f[1], f[2]]).collect();
@@ -802,6 +803,7 @@ l 4 5
         ("tetra.plan.json", s.to_json().into_bytes()),
         ("tetra.plan.3mf", a3mf),
         ("tetra.plan.split", split),
+        ("tetra.gcode", io::write_gcode(&s).unwrap().into_bytes()),
     ]
 }
 
@@ -838,6 +840,9 @@ fn seed_files_match_generator() {
         if name.ends_with(".plan.json") || name.ends_with(".plan.3mf") {
             let s = io::read_schedule_bytes(bytes, &path, &ReadLimits::default()).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(s, tetra_schedule(), "{name}");
+        } else if name.ends_with(".gcode") {
+            let r = wireplan::simulate::simulate_text(std::str::from_utf8(bytes).unwrap(), &tetra_schedule()).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(r.extrusions, tetra_schedule().steps.len());
         } else if !name.ends_with(".model") && !name.ends_with(".split") {
             let (raw, _) = io::read_mesh_bytes(bytes, &path, &ReadLimits::default()).unwrap_or_else(|e| panic!("{e}"));
             WireMesh::try_new(raw).unwrap_or_else(|e| panic!("{name}: {e}"));
