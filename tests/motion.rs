@@ -150,3 +150,17 @@ fn moves_between_strands_never_extrude_or_turn_while_moving() {
     }
     assert!(starts > 0);
 }
+
+#[test]
+fn simulate_finds_no_colliding_move_on_any_shared_plan() {
+    let mut report = String::new();
+    for (name, s) in shared_plans() {
+        let text = io::write_gcode(s).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let r = wireplan::simulate::simulate_text(&text, s).unwrap_or_else(|e| panic!("{name}: {e}"));
+        report.push_str(&format!("{name}: {} moves, {} starts, {} colliding, lift {:.0} mm, {:.1} min\n", r.moves, r.extrusion_starts, r.colliding_moves, r.lift_mm, r.print_time_s / 60.0));
+        assert_eq!(r.extrusions, s.steps.len(), "{name}");
+        assert_eq!(r.colliding_moves, 0, "{name}: {:?}\n{report}", r.collisions.iter().take(3).collect::<Vec<_>>());
+        assert_eq!(r.untested_moves, 1, "{name}: only the first move, from the unknown home position, goes untested");
+    }
+    eprintln!("{report}");
+}

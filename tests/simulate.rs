@@ -11,7 +11,6 @@ use std::process::Command;
 use std::sync::OnceLock;
 
 use glam::{DMat3, DVec3};
-use wireplan::schedule::platform_angles;
 use wireplan::simulate::{simulate_text, Hit, MoveKind, SimErrorKind, SimReport};
 use wireplan::{Printer, Schedule, Status, Step};
 
@@ -33,7 +32,7 @@ fn plan(vertices: &[[f64; 3]], strands: &[(usize, usize)]) -> Schedule {
     let edges = strands.iter().map(|&(a, b)| [a, b]).collect();
     let mut s = Schedule::new(Status::Complete, Printer::default(), vertices.to_vec(), edges, vec![]);
     for (i, &(a, b)) in strands.iter().enumerate() {
-        s.steps.push(Step { edge: i, from: a, to: b, orientation: UP, strip: i, platform: platform_angles(UP, 0.0) });
+        s.steps.push(Step { edge: i, from: a, to: b, orientation: UP, strip: i, platform: Default::default() });
     }
     s
 }
