@@ -56,7 +56,7 @@ use crate::geom::{collides_nozzle_platform, collides_swept_nozzle_segment, dista
 use crate::machine::Pose;
 use crate::printer::Printer;
 use crate::schedule::Schedule;
-use crate::tolerance::{PLATFORM_SAMPLE_MM, POSE_UP, TURN_CLEARANCE_MM};
+use crate::tolerance::{PLATFORM_SAMPLE_MM, POSE_UP, TURN_CLEARANCE_MM, TURN_STAGE_DEG};
 
 /// One non-extruding move; positions are the tool point (nozzle tip) in machine
 /// coordinates, mm.
@@ -121,9 +121,9 @@ pub enum MotionError {
     /// Every safe way to the step needs the tool point higher than the machine goes.
     #[error("step {step} (edge {edge}): the safe move to its start needs the tool point at Z {needed_mm:.3} mm, above kinematics.z_max_mm = {z_max_mm:.3}")]
     TooHigh { step: usize, edge: usize, needed_mm: f64, z_max_mm: f64 },
-    /// Not even a lift off the vertex is free (the plan itself is not collision-free).
-    #[error("step {step} (edge {edge}): no safe way to leave vertex {vertex} (is the plan checked?)")]
-    NoExit { step: usize, edge: usize, vertex: usize },
+    /// Not even the always-safe way is free: the plan itself is not collision-free there.
+    #[error("step {step} (edge {edge}): no safe way from vertex {vertex}: even a level travel above the print is blocked at its {blocked} (is the plan checked?)")]
+    NoExit { step: usize, edge: usize, vertex: usize, blocked: &'static str },
 }
 
 /// The shortest lift before a travel, mm: the profile's `lift_mm`, and at least twice the tip
@@ -208,6 +208,29 @@ impl Scene<'_> {
             }
         }
         self.pivot.z + top + TURN_CLEARANCE_MM
+    }
+
+    /// Where the tool point waits while the platform turns from `from` to `to`, in stages of
+    /// at most [`TURN_STAGE_DEG`] of B: for each stage, a point on the bisector of the
+    /// platform normals `n(b) = R_B(b)·Z` at its two ends, far enough from the pivot that the
+    /// nozzle (every point at or above the tip, within `reach_xy` of its axis) stays on the
+    /// platform's side of its plane for every B of the stage, since `n(b)·Z = cos b ≥ 0`.
+    /// Returns (station, the pose at the end of its stage).
+    fn turn_stations(&self, from: Pose, to: Pose) -> Vec<(DVec3, Pose)> {
+        let stages = ((to.b_deg - from.b_deg).abs() / TURN_STAGE_DEG).ceil().max(1.0) as usize;
+        let normal = |b: f64| DVec3::new(b.to_radians().sin(), 0.0, b.to_radians().cos());
+        (1..=stages)
+            .map(|i| {
+                let f0 = (i - 1) as f64 / stages as f64;
+                let f1 = i as f64 / stages as f64;
+                let b0 = from.b_deg + f0 * (to.b_deg - from.b_deg);
+                let b1 = from.b_deg + f1 * (to.b_deg - from.b_deg);
+                let u = (normal(b0) + normal(b1)).normalize();
+                let half = ((b1 - b0).abs() / 2.0).to_radians();
+                let d = (self.reach_xy + TURN_CLEARANCE_MM + PLATFORM_SAMPLE_MM) / half.cos() + self.lift;
+                (self.pivot + u * d, Pose { b_deg: b1, c_deg: from.c_deg + f1 * (to.c_deg - from.c_deg) })
+            })
+            .collect()
     }
 
     /// Is the turn `from → to` with the tool point fixed at `tool` clear of the platform?
@@ -328,6 +351,30 @@ fn transition(sc: &Scene<'_>, poses: &[Pose], j: usize) -> Result<Vec<Move>, Mot
         hs.push(top.max(base + lift));
         hs
     };
+    // The way that is safe by the rules alone: level above everything printed in both
+    // poses (and above the turn bound), turning at stations beside the platform (see
+    // `turn_stations`); kept to say what blocks it when nothing is safe.
+    let fallback = {
+        let mut z = (top_i_j(sc, pi, pj, printed) + lift).max(v.z + lift).max(u.z + lift);
+        let stations = if turn { sc.turn_stations(pi, pj) } else { Vec::new() };
+        if turn {
+            z = z.max(sc.turn_height(pi, pj, printed));
+        }
+        z = stations.iter().map(|(t, _)| t.z).fold(z, f64::max);
+        let mut moves = vec![Move::Lift(v.with_z(z))];
+        let mut path = (z - v.z) + (z - u.z);
+        let mut at = v.with_z(z);
+        for (t, pose) in &stations {
+            let t = t.with_z(z);
+            path += at.distance(t);
+            moves.extend([Move::Travel(t), Move::Turn(*pose)]);
+            at = t;
+        }
+        path += at.distance(u.with_z(z));
+        moves.extend([Move::Travel(u.with_z(z)), Move::Approach(u)]);
+        candidates.push(Candidate { moves: moves.clone(), cost: lin(path) + turn_s });
+        moves
+    };
     if !turn {
         let top = sc.top(pi, printed) + lift;
         for z in ladder(v.z.max(u.z), top) {
@@ -357,14 +404,6 @@ fn transition(sc: &Scene<'_>, poses: &[Pose], j: usize) -> Result<Vec<Move>, Mot
                 cost: lin((turn_z - v.z) + a.distance(b) + (b.z - u.z)) + turn_s,
             });
         }
-        // Always safe by the rules: above everything in both poses and above the turn
-        // bound, level.
-        let z = zt.max(top_i_j(sc, pi, pj, printed) + lift).max(v.z + lift).max(u.z + lift);
-        let (a, b) = (v.with_z(z), u.with_z(z));
-        candidates.push(Candidate {
-            moves: vec![Move::Lift(a), Move::Turn(pj), Move::Travel(b), Move::Approach(u)],
-            cost: lin((z - v.z) + a.distance(b) + (z - u.z)) + turn_s,
-        });
         // Travel first at the old pose, turn above u, then come down.
         let top_i = sc.top(pi, printed) + lift;
         let turn_z = zt.max(u.z + lift);
@@ -384,17 +423,18 @@ fn transition(sc: &Scene<'_>, poses: &[Pose], j: usize) -> Result<Vec<Move>, Mot
     for c in candidates {
         let high = highest(&c.moves, v);
         if high > sc.z_max {
-            if high < needed && safe(sc, &c.moves, pi, v, printed) {
+            if high < needed && safe(sc, &c.moves, pi, v, printed).is_ok() {
                 needed = high;
             }
-        } else if safe(sc, &c.moves, pi, v, printed) {
+        } else if safe(sc, &c.moves, pi, v, printed).is_ok() {
             return Ok(c.moves);
         }
     }
     if needed.is_finite() {
         return Err(MotionError::TooHigh { step: j, edge: st.edge, needed_mm: needed, z_max_mm: sc.z_max });
     }
-    Err(MotionError::NoExit { step: j, edge: st.edge, vertex: prev.to })
+    let blocked = safe(sc, &fallback, pi, v, printed).err().unwrap_or("moves");
+    Err(MotionError::NoExit { step: j, edge: st.edge, vertex: prev.to, blocked })
 }
 
 /// The higher of the highest printed points in two poses.
@@ -414,31 +454,34 @@ fn highest(moves: &[Move], start: DVec3) -> f64 {
 }
 
 /// Is every move of the sequence safe, starting at tool point `start` in `pose`?
-fn safe(sc: &Scene<'_>, moves: &[Move], mut pose: Pose, start: DVec3, printed: usize) -> bool {
+/// Whether every move of the sequence is safe, starting at tool point `start` in `pose`;
+/// otherwise what blocks it first.
+fn safe(sc: &Scene<'_>, moves: &[Move], mut pose: Pose, start: DVec3, printed: usize) -> Result<(), &'static str> {
     let mut at = start;
     for m in moves {
-        let ok = match *m {
-            Move::Lift(p) | Move::Approach(p) => {
-                let ok = sc.segment_clear(pose, at, p, printed, true);
-                at = p;
-                ok
-            }
-            Move::Travel(p) => {
-                let ok = sc.segment_clear(pose, at, p, printed, false);
-                at = p;
-                ok
-            }
+        let blocked = match *m {
+            Move::Lift(p) => (!sc.segment_clear(pose, at, p, printed, true)).then_some("lift"),
+            Move::Approach(p) => (!sc.segment_clear(pose, at, p, printed, true)).then_some("approach"),
+            Move::Travel(p) => (!sc.segment_clear(pose, at, p, printed, false)).then_some("travel"),
             Move::Turn(to) => {
-                let ok = at.z >= sc.turn_height(pose, to, printed) && sc.turn_platform_clear(pose, to, at);
-                pose = to;
-                ok
+                if at.z < sc.turn_height(pose, to, printed) {
+                    Some("turn (below the turn height)")
+                } else if !sc.turn_platform_clear(pose, to, at) {
+                    Some("turn (platform)")
+                } else {
+                    None
+                }
             }
         };
-        if !ok {
-            return false;
+        if let Some(b) = blocked {
+            return Err(b);
+        }
+        match *m {
+            Move::Lift(p) | Move::Approach(p) | Move::Travel(p) => at = p,
+            Move::Turn(to) => pose = to,
         }
     }
-    true
+    Ok(())
 }
 
 /// The tool point's path in the printing frame over the moves before each step, for

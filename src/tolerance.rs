@@ -98,6 +98,11 @@ pub const TURN_CLEARANCE_MM: f64 = 0.5;
 /// tested pose must clear the plane by as much.
 pub const PLATFORM_SAMPLE_MM: f64 = 0.05;
 
+/// Motion between strands: a platform turn that tilts B by more than this (degrees) is
+/// made in stages, each with the tool point at a station beside the platform where the
+/// nozzle stays on the platform's side of its plane throughout the stage.
+pub const TURN_STAGE_DEG: f64 = 80.0;
+
 /// A step's platform pose must bring its orientation to machine +Z within this (the length
 /// of the difference of unit vectors) for the G-code to drive it.
 pub const POSE_UP: f64 = 1e-6;
