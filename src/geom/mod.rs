@@ -19,6 +19,7 @@ mod near_cone;
 mod nozzle;
 mod probe;
 mod segment;
+mod simd;
 
 pub use cull::{angular_reach, angular_reach_cone, angular_reach_head, inner_cap, CapSlice, DirBlock, DirIndex, DirectionCone};
 pub use nozzle::{

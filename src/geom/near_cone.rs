@@ -108,20 +108,10 @@ impl NearCone {
     /// how many were tested and whether any was hit: [`NearCone::hits`] four orientations
     /// at a time, without branches (AVX2 where the CPU has it, no fused multiply-add).
     pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2, checked just above.
-                return unsafe { self.mark_hits_avx2(cap, bits) };
-            }
-        }
-        self.mark_hits_lanes(cap, bits)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn mark_hits_avx2(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
-        self.mark_hits_lanes(cap, bits)
+        super::simd::with_avx2(
+            #[inline(always)]
+            move || self.mark_hits_lanes(cap, bits),
+        )
     }
 
     #[inline(always)]
