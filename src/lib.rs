@@ -49,6 +49,8 @@ pub mod recover;
 pub mod render;
 pub mod schedule;
 pub mod tolerance;
+#[cfg(test)]
+mod testutil;
 
 pub use check::{check_schedule, CheckReport, Violation, ViolationKind};
 pub use error::Error;

@@ -348,17 +348,19 @@ fn cell_point(face: usize, s: f64, t: f64) -> DVec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testutil::Lcg;
     use crate::printer::Printer;
 
     #[test]
     fn index_returns_every_direction_inside_a_cap() {
         let d = Printer::default().orientations();
         let idx = DirIndex::new(d.dirs(), 16);
-        let mut seed = 5u64;
+        // The caps were drawn with increment 1; the angle takes the z draw's top bits.
+        let mut rng = Lcg::with_increment(5, 1);
         for _ in 0..500 {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            let seed = rng.next_u64();
             let a = (seed >> 20) as f64 / (1u64 << 44) as f64 * std::f64::consts::TAU;
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            let seed = rng.next_u64();
             let z = (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
             let r = (1.0 - z * z).sqrt();
             let axis = DVec3::new(r * a.cos(), r * a.sin(), z);

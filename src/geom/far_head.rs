@@ -336,6 +336,7 @@ impl Quadratic {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testutil::Lcg;
     use crate::geom::{collides_swept_nozzle_segment, distance_segment_segment, DirFrame, DirectionCone};
     use crate::printer::Printer;
 
@@ -346,11 +347,8 @@ mod tests {
         let shape = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
         let frames: Vec<DirFrame> = dirs.dirs().iter().map(|w| DirFrame::new(*w)).collect();
-        let mut seed = 23u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(23u64);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut applied, mut hits) = (0, 0);
         for case in 0..3000 {
             let a0 = DVec3::new(rnd(-5.0, 5.0), rnd(-5.0, 5.0), rnd(-5.0, 5.0));
@@ -387,11 +385,8 @@ mod tests {
         let frames: Vec<DirFrame> = Printer::default().orientations().dirs().iter().map(|w| DirFrame::new(*w)).collect();
         let s = KERNEL_SLACK_MM;
         let r2 = (shape.head_radius + s).powi(2);
-        let mut seed = 29u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(29u64);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut hits, mut misses) = (0, 0);
         for case in 0..4000 {
             let a0 = DVec3::new(rnd(-3.0, 3.0), rnd(-3.0, 3.0), rnd(-3.0, 3.0));
@@ -427,11 +422,8 @@ mod tests {
         let dirs = Printer::default().orientations();
         let index = DirIndex::new(dirs.dirs(), 16);
         let words = dirs.len().div_ceil(64);
-        let mut seed = 37u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(37u64);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut pairs, mut marked) = (0, 0);
         while pairs < 400 {
             let a0 = DVec3::new(rnd(-5.0, 5.0), rnd(-5.0, 5.0), rnd(-5.0, 5.0));

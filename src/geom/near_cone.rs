@@ -145,6 +145,7 @@ impl NearCone {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testutil::Lcg;
     use crate::geom::{collides_swept_nozzle_segment, DirFrame};
     use crate::printer::Printer;
 
@@ -152,11 +153,8 @@ mod tests {
     fn agrees_with_the_exact_kernel_where_it_applies() {
         let shape = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
-        let mut seed = 11u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(11u64);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let mut applied = 0;
         for _ in 0..3000 {
             let a0 = DVec3::new(rnd(-3.0, 3.0), rnd(-3.0, 3.0), rnd(-3.0, 3.0));
@@ -183,11 +181,8 @@ mod tests {
         let dirs = Printer::default().orientations();
         let index = crate::geom::DirIndex::new(dirs.dirs(), 16);
         let words = dirs.len().div_ceil(64);
-        let mut seed = 43u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(43u64);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let mut marked = 0;
         for _ in 0..300 {
             let b0 = DVec3::new(rnd(-8.0, 8.0), rnd(-8.0, 8.0), rnd(-2.0, 10.0));
@@ -212,11 +207,8 @@ mod tests {
         use crate::geom::collides_swept_nozzle_segment_parts;
         let shape = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
-        let mut seed = 17u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(17u64);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut checked, mut rejected) = (0, 0);
         for _ in 0..2000 {
             let a0 = DVec3::new(rnd(-3.0, 3.0), rnd(-3.0, 3.0), rnd(-3.0, 3.0));

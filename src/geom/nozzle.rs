@@ -531,6 +531,7 @@ pub fn collides_nozzle_platform(shape: &NozzleShape, w: DVec3, tip_z: f64) -> bo
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testutil::Lcg;
     use crate::printer::Printer;
 
     fn shape() -> NozzleShape {
@@ -578,42 +579,23 @@ mod tests {
         best
     }
 
-    struct Lcg(u64);
-    impl Lcg {
-        fn f(&mut self) -> f64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-        fn range(&mut self, lo: f64, hi: f64) -> f64 {
-            lo + (hi - lo) * self.f()
-        }
-        fn dir(&mut self) -> DVec3 {
-            loop {
-                let v = DVec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
-                if v.length() > 0.1 && v.length() <= 1.0 {
-                    return v.normalize();
-                }
-            }
-        }
-    }
-
     /// Agreement with dense sampling on thousands of random configurations. Sampling at
     /// step h can miss a penetration shallower than about h, so cases whose sampled
     /// depth is within GRAZE of zero are not judged (stated tolerance of grazing contact).
     #[test]
     fn swept_kernel_agrees_with_dense_sampling() {
         let sh = shape();
-        let mut rng = Lcg(7);
+        let mut rng = Lcg::new(7);
         let n = 60;
         let mut judged = 0;
         let (mut hits, mut misses) = (0, 0);
         for case in 0..3000 {
             let scale = if case % 3 == 0 { 6.0 } else { 30.0 };
             let a0 = DVec3::new(rng.range(-scale, scale), rng.range(-scale, scale), rng.range(-scale, scale));
-            let a1 = a0 + rng.dir() * rng.range(0.5, 12.0);
+            let a1 = a0 + rng.direction() * rng.range(0.5, 12.0);
             let b0 = DVec3::new(rng.range(-scale, scale), rng.range(-scale, scale), rng.range(-scale, 2.0 * scale));
-            let b1 = if case % 7 == 0 { b0 + (a1 - a0) * rng.range(-1.0, 1.0) } else { b0 + rng.dir() * rng.range(0.5, 20.0) };
-            let mut w = rng.dir();
+            let b1 = if case % 7 == 0 { b0 + (a1 - a0) * rng.range(-1.0, 1.0) } else { b0 + rng.direction() * rng.range(0.5, 20.0) };
+            let mut w = rng.direction();
             w.z = w.z.abs();
             let f = DirFrame::new(w);
             let exact = collides_swept_nozzle_segment(&sh, &f, a0, a1, b0, b1);
@@ -634,13 +616,13 @@ mod tests {
     #[test]
     fn fixed_tip_kernel_agrees_with_dense_sampling() {
         let sh = shape();
-        let mut rng = Lcg(99);
+        let mut rng = Lcg::new(99);
         let mut judged = 0;
         for case in 0..3000 {
             let t = DVec3::ZERO;
             let b0 = DVec3::new(rng.range(-25.0, 25.0), rng.range(-25.0, 25.0), rng.range(-10.0, 40.0));
-            let b1 = b0 + rng.dir() * rng.range(0.1, 30.0);
-            let mut w = rng.dir();
+            let b1 = b0 + rng.direction() * rng.range(0.1, 30.0);
+            let mut w = rng.direction();
             w.z = w.z.abs();
             let f = DirFrame::new(w);
             let exact = collides_nozzle_segment(&sh, &f, t, b0, b1);
@@ -725,7 +707,7 @@ mod tests {
     fn self_collision_closed_form_agrees_with_the_polygon_kernel() {
         let sh = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
-        let mut rng = Lcg(41);
+        let mut rng = Lcg::new(41);
         let (mut hits, mut differ, mut total) = (0, 0, 0);
         for case in 0..3000 {
             let from = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
@@ -747,7 +729,7 @@ mod tests {
     #[test]
     fn platform_test_agrees_with_sampling() {
         let sh = shape();
-        let mut rng = Lcg(3);
+        let mut rng = Lcg::new(3);
         for _ in 0..2000 {
             let phi = rng.range(0.0, 90f64.to_radians());
             let w = DVec3::new(phi.sin(), 0.0, phi.cos());

@@ -94,6 +94,7 @@ impl ProbeLanes {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testutil::Lcg;
     use crate::geom::{DirIndex, DirectionCone};
     use crate::printer::Printer;
 
@@ -103,11 +104,8 @@ mod tests {
         let shape = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
         let index = DirIndex::new(dirs.dirs(), 16);
-        let mut seed = 31u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(31u64);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut hits, mut seen) = (0, 0);
         let mut flags = Vec::new();
         for _ in 0..500 {

@@ -45,14 +45,12 @@ pub fn distance_segment_segment(p0: DVec3, p1: DVec3, q0: DVec3, q1: DVec3) -> f
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testutil::Lcg;
 
     #[test]
     fn matches_dense_sampling() {
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 4.0 - 2.0
-        };
+        let mut rng = Lcg::new(12345);
+        let mut rnd = || rng.range(-2.0, 2.0);
         for _ in 0..300 {
             let p0 = DVec3::new(rnd(), rnd(), rnd());
             let p1 = DVec3::new(rnd(), rnd(), rnd());

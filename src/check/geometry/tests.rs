@@ -9,6 +9,7 @@
 
 use super::*;
 use crate::printer::Printer;
+use crate::testutil::Lcg;
 
 /// Sampled maxima within this of zero (mm) are grazing: not compared.
 const GRAZE_SKIP: f64 = 0.02;
@@ -20,31 +21,6 @@ const SAMPLING_ERROR: f64 = 0.008;
 /// Random cases per test: `base`, times `WIREPLAN_STRESS` when set (for long runs).
 fn cases(base: usize) -> usize {
     base * std::env::var("WIREPLAN_STRESS").ok().and_then(|v| v.parse::<usize>().ok()).unwrap_or(1).max(1)
-}
-
-/// A small deterministic generator (64-bit LCG, high bits).
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-    fn unit(&mut self) -> DVec3 {
-        loop {
-            let v = DVec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
-            let l = v.length();
-            if l > 0.1 && l <= 1.0 {
-                return v / l;
-            }
-        }
-    }
-    fn chance(&mut self, p: f64) -> bool {
-        self.next() < p
-    }
 }
 
 /// The margin of `y` in one piece: positive strictly inside, 1-Lipschitz.
@@ -108,16 +84,16 @@ fn near_nozzle(g: &mut Lcg, n: &ForgivenNozzle, w: DVec3) -> DVec3 {
 
 /// One random configuration (w, y0, e, f) with occasional degenerate shapes.
 fn random_config(g: &mut Lcg, n: &ForgivenNozzle) -> (DVec3, DVec3, DVec3, DVec3) {
-    let w = if g.chance(0.15) { DVec3::Z } else { g.unit() };
+    let w = if g.chance(0.15) { DVec3::Z } else { g.direction() };
     let len = |g: &mut Lcg| if g.chance(0.05) { 0.0 } else { g.range(0.05, 2.5) };
-    let dir_a = g.unit();
+    let dir_a = g.direction();
     let la = len(g);
     let f = -dir_a * la; // f = p − q
     let b0 = near_nozzle(g, n, w);
     let lb = len(g);
-    let mut e = g.unit() * lb;
+    let mut e = g.direction() * lb;
     let mut y0 = b0;
-    match (g.next() * 10.0) as u32 {
+    match (g.uniform() * 10.0) as u32 {
         0 => e = dir_a * lb * if g.chance(0.5) { 1.0 } else { -1.0 }, // parallel
         1 => {
             // Π ⊥ w: both segments perpendicular to the axis.
@@ -145,7 +121,7 @@ fn random_config(g: &mut Lcg, n: &ForgivenNozzle) -> (DVec3, DVec3, DVec3, DVec3
 
 #[test]
 fn parallelogram_test_agrees_with_dense_sampling() {
-    let mut g = Lcg(0x5eed_c0ffee);
+    let mut g = Lcg::new(0x5eed_c0ffee);
     let (mut compared, mut hits, mut skipped) = (0, 0, 0);
     for case in 0..cases(2500) {
         let n = random_nozzle(&mut g);
@@ -174,14 +150,14 @@ fn parallelogram_test_agrees_with_dense_sampling() {
 
 #[test]
 fn self_test_agrees_with_dense_sampling() {
-    let mut g = Lcg(0xabcdef12345);
+    let mut g = Lcg::new(0xabcdef12345);
     let (mut compared, mut hits) = (0, 0);
     for case in 0..cases(2000) {
         let n = random_nozzle(&mut g);
-        let w = g.unit();
+        let w = g.direction();
         let p = DVec3::ZERO;
         // Half the strands run roughly against the nozzle direction, where it can collide.
-        let back = if g.chance(0.5) { (g.unit() - w * 1.5).normalize() } else { g.unit() };
+        let back = if g.chance(0.5) { (g.direction() - w * 1.5).normalize() } else { g.direction() };
         let q = back * g.range(0.0, 4.0);
         let exact = n.reach_self(w, p, q);
         // Brute force: every tip s and every drawn point λ ≤ s (spacing |q − p| / k).
@@ -207,10 +183,10 @@ fn self_test_agrees_with_dense_sampling() {
 
 #[test]
 fn lowest_point_agrees_with_dense_sampling() {
-    let mut g = Lcg(0x1234_5678);
+    let mut g = Lcg::new(0x1234_5678);
     for case in 0..cases(200) {
         let n = random_nozzle(&mut g);
-        let w = if case % 3 == 0 { g.unit() } else { let v = g.unit(); DVec3::new(v.x, v.y, v.z.abs()) };
+        let w = if case % 3 == 0 { g.direction() } else { let v = g.direction(); DVec3::new(v.x, v.y, v.z.abs()) };
         let exact = n.lowest_point(w);
         let (u1, u2) = w.any_orthonormal_pair();
         let top = n.pieces.iter().map(|p| p.a_hi).fold(0.0, f64::max);
