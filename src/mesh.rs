@@ -530,46 +530,57 @@ fn cells_on_segment(p: DVec3, q: DVec3, cell: f64, key: &impl Fn(DVec3) -> [i64;
     }
 }
 
-/// Welds positions closer than the relative tolerance. Returns the old→new index map and
-/// the new positions (the first position of each cluster, in first-seen order).
+/// Welds positions closer than the relative tolerance of the bounding box's diagonal
+/// (see [`weld_points`]).
 fn weld(points: &[DVec3]) -> (Vec<usize>, Vec<DVec3>) {
-    let diag = bbox_diagonal(points);
-    let eps = (tolerance::WELD_RELATIVE * diag).max(f64::MIN_POSITIVE);
-    let cell = eps * 4.0;
-    let key = |p: DVec3| -> (i64, i64, i64) {
-        ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64)
+    let eps = (tolerance::WELD_RELATIVE * bbox_diagonal(points)).max(f64::MIN_POSITIVE);
+    weld_points(points, eps)
+}
+
+/// Welds points within `eps` (> 0) of each other: in input order, each point joins the
+/// earliest kept point within `eps`, or else is kept itself. Returns the old→new index map
+/// and the kept points (the first point of each cluster, in first-seen order). The answer
+/// does not depend on the grid that finds the candidates.
+///
+/// The grid's cells are 4·`eps` wide, with a margin for the rounding of the cell
+/// coordinates, so a point within `eps` is always in one of the 27 cells around. Cells
+/// are counted from the bounding box's low corner, so keys stay small however far the
+/// points are from the origin; a coordinate past the `i64` range saturates, and a
+/// neighbour key past it has no cell (it would hold no point), so nothing overflows.
+pub(crate) fn weld_points(points: &[DVec3], eps: f64) -> (Vec<usize>, Vec<DVec3>) {
+    let (origin, _) = bbox(points);
+    let cell = 4.0 * eps;
+    // `as` saturates at the i64 range (and maps NaN to 0).
+    let key = |p: DVec3| -> [i64; 3] {
+        let q = (p - origin) / cell;
+        [q.x.floor() as i64, q.y.floor() as i64, q.z.floor() as i64]
     };
-    let mut grid: HashMap<(i64, i64, i64), Vec<usize>> = HashMap::new();
+    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
     let mut remap = Vec::with_capacity(points.len());
-    let mut out: Vec<DVec3> = Vec::new();
+    let mut kept: Vec<DVec3> = Vec::new();
     for p in points {
         let k = key(*p);
-        let mut found = None;
-        'search: for dx in -1..=1 {
+        let mut found: Option<usize> = None;
+        for dx in -1..=1 {
             for dy in -1..=1 {
                 for dz in -1..=1 {
-                    if let Some(list) = grid.get(&(k.0.saturating_add(dx), k.1.saturating_add(dy), k.2.saturating_add(dz))) {
-                        for &j in list {
-                            if out[j].distance(*p) <= eps {
-                                found = Some(j);
-                                break 'search;
-                            }
-                        }
+                    let (Some(x), Some(y), Some(z)) = (k[0].checked_add(dx), k[1].checked_add(dy), k[2].checked_add(dz)) else { continue };
+                    // Each cell's list ascends, so its first match is its earliest.
+                    let near = grid.get(&[x, y, z]).and_then(|list| list.iter().copied().find(|&j| kept[j].distance(*p) <= eps));
+                    if let Some(j) = near {
+                        found = Some(found.map_or(j, |f| f.min(j)));
                     }
                 }
             }
         }
-        match found {
-            Some(j) => remap.push(j),
-            None => {
-                let j = out.len();
-                out.push(*p);
-                grid.entry(k).or_default().push(j);
-                remap.push(j);
-            }
-        }
+        let j = found.unwrap_or_else(|| {
+            kept.push(*p);
+            grid.entry(k).or_default().push(kept.len() - 1);
+            kept.len() - 1
+        });
+        remap.push(j);
     }
-    (remap, out)
+    (remap, kept)
 }
 
 #[cfg(test)]
@@ -621,6 +632,74 @@ mod tests {
         r.positions[2].x = f64::NAN;
         assert!(matches!(WireMesh::try_new(r), Err(MeshError::NonFinite { vertex: 2 })));
         assert!(matches!(WireMesh::try_new(RawMesh::default()), Err(MeshError::Empty(_))));
+    }
+
+    /// The earliest kept point within eps, by comparing every pair: what the grid must
+    /// find.
+    fn weld_by_pairs(points: &[DVec3], eps: f64) -> (Vec<usize>, Vec<DVec3>) {
+        let (mut remap, mut kept) = (Vec::new(), Vec::<DVec3>::new());
+        for p in points {
+            match kept.iter().position(|k| k.distance(*p) <= eps) {
+                Some(j) => remap.push(j),
+                None => {
+                    remap.push(kept.len());
+                    kept.push(*p);
+                }
+            }
+        }
+        (remap, kept)
+    }
+
+    /// Clusters of points closer together than eps, some within eps of two kept points:
+    /// the grid welds exactly as the comparison of every pair does.
+    #[test]
+    fn weld_points_equals_welding_by_pairs() {
+        let mut g = crate::testutil::Lcg::new(2024);
+        let eps = 0.1;
+        for offset in [DVec3::ZERO, DVec3::new(-3.0e6, 7.0e5, 1.0e6)] {
+            let mut points = Vec::new();
+            for _ in 0..400 {
+                let c = DVec3::new(g.range(-2.0, 2.0), g.range(-2.0, 2.0), g.range(-2.0, 2.0));
+                for _ in 0..3 {
+                    points.push(offset + c + g.direction() * g.range(0.0, 1.5 * eps));
+                }
+            }
+            let got = weld_points(&points, eps);
+            assert_eq!(got, weld_by_pairs(&points, eps));
+            assert!(got.1.len() < points.len() && got.1.len() > 400);
+        }
+    }
+
+    /// Regression: the two grid welds disagreed on coordinates whose cell keys reach the
+    /// ends of the i64 range (one saturated the neighbour keys, the other overflowed). Far
+    /// from the origin and across the whole f64 range nothing overflows, and points weld
+    /// exactly when they are within eps.
+    #[test]
+    fn weld_points_handles_huge_and_far_coordinates() {
+        let eps = 1e-3;
+        let far = DVec3::new(1e300, -1e300, 1e300);
+        let points = [
+            -far,
+            far,
+            far,
+            DVec3::ZERO,
+            DVec3::new(5e-4, 0.0, 0.0),
+            DVec3::new(f64::MAX, f64::MIN, 0.0),
+            DVec3::new(f64::MAX, f64::MIN, 0.0),
+            DVec3::new(-f64::MAX, f64::MAX, 1.0),
+        ];
+        let (remap, kept) = weld_points(&points, eps);
+        assert_eq!(remap, vec![0, 1, 1, 2, 2, 3, 3, 4]);
+        assert_eq!(kept.len(), 5);
+        assert_eq!((remap, kept), weld_by_pairs(&points, eps));
+
+        // A model 10^12 mm from the origin welds as it does at the origin.
+        let near: Vec<DVec3> = (0..200).map(|i| DVec3::new((i % 7) as f64 * 0.4, (i % 5) as f64 * 0.3 + (i / 35) as f64 * 1e-9, (i % 3) as f64)).collect();
+        let moved: Vec<DVec3> = near.iter().map(|p| *p + DVec3::splat(1e12)).collect();
+        let (r0, _) = weld_points(&near, 1e-6);
+        let (r1, _) = weld_points(&moved, 1e-6);
+        assert_eq!(r0, r1);
+        assert_eq!(r0, weld_by_pairs(&near, 1e-6).0);
     }
 
     #[test]

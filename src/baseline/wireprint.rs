@@ -240,7 +240,7 @@ pub fn wireframe(surface: &WireMesh, platform_tolerance_mm: f64, opts: &Wireprin
 
     // Build the wire mesh without any welding by WireMesh (points that close are merged
     // here first), then map the strands to its edge ids by exact position.
-    let (remap, unique) = merge_close(&verts, 1e-3);
+    let (remap, unique) = crate::mesh::weld_points(&verts, 1e-3);
     let mut lines: Vec<[usize; 2]> = Vec::with_capacity(strands.len());
     for &(a, b) in &strands {
         let (a, b) = (remap[a], remap[b]);
@@ -457,39 +457,6 @@ fn resample(l: &mut Polyline, seg: f64) {
     l.points = out;
 }
 
-/// Merges points closer than `eps` (first one wins); returns the index map and the points.
-fn merge_close(points: &[DVec3], eps: f64) -> (Vec<usize>, Vec<DVec3>) {
-    let key = |p: DVec3| ((p.x / eps).floor() as i64, (p.y / eps).floor() as i64, (p.z / eps).floor() as i64);
-    let mut grid: HashMap<(i64, i64, i64), Vec<usize>> = HashMap::new();
-    let mut remap = Vec::with_capacity(points.len());
-    let mut out: Vec<DVec3> = Vec::new();
-    for p in points {
-        let k = key(*p);
-        let mut found = None;
-        'search: for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    if let Some(list) = grid.get(&(k.0 + dx, k.1 + dy, k.2 + dz)) {
-                        if let Some(&j) = list.iter().find(|&&j| out[j].distance(*p) <= eps) {
-                            found = Some(j);
-                            break 'search;
-                        }
-                    }
-                }
-            }
-        }
-        match found {
-            Some(j) => remap.push(j),
-            None => {
-                grid.entry(k).or_default().push(out.len());
-                remap.push(out.len());
-                out.push(*p);
-            }
-        }
-    }
-    (remap, out)
-}
-
 /// A uniform grid over a subset of points for nearest-point queries within a radius.
 struct PointGrid {
     cell: f64,
@@ -514,7 +481,9 @@ impl PointGrid {
         for dx in -1..=1 {
             for dy in -1..=1 {
                 for dz in -1..=1 {
-                    for &i in self.map.get(&(k.0 + dx, k.1 + dy, k.2 + dz)).into_iter().flatten() {
+                    // Keys saturate at the i64 range; a neighbour past it holds no point.
+                    let (Some(x), Some(y), Some(z)) = (k.0.checked_add(dx), k.1.checked_add(dy), k.2.checked_add(dz)) else { continue };
+                    for &i in self.map.get(&(x, y, z)).into_iter().flatten() {
                         let d = verts[i].distance(p);
                         if d <= radius && best.is_none_or(|(bd, bi)| d < bd || (d == bd && i < bi)) {
                             best = Some((d, i));
