@@ -13,7 +13,7 @@
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
-use glam::{DVec3, Vec3A};
+use glam::Vec3A;
 use obvhs::aabb::Aabb;
 use obvhs::ploc::{PlocBuilder, PlocSearchDistance, SortPrecision};
 use rayon::prelude::*;
@@ -156,11 +156,6 @@ impl CollisionGraph {
     pub fn stats(&self) -> &CollideStats {
         &self.stats
     }
-}
-
-/// Number of set bits.
-pub fn count_bits(words: &[u64]) -> usize {
-    words.iter().map(|w| w.count_ones() as usize).sum()
 }
 
 /// Builds the collision graph of `mesh` (already placed) for `printer`'s nozzle over `dirs`.
@@ -495,18 +490,10 @@ pub fn full_set(n: usize) -> Vec<u64> {
     v
 }
 
-/// Convenience for tests and tools: does printing `a` after `b` collide in orientation `w`?
-/// (Exact kernel, no graph.)
-pub fn pair_collides(mesh: &WireMesh, printer: &Printer, a: EdgeId, b: EdgeId, w: DVec3) -> bool {
-    let shape = NozzleShape::planning(&printer.nozzle);
-    let (a0, a1) = mesh.segment(a);
-    let (b0, b1) = mesh.segment(b);
-    geom::collides_swept_nozzle_segment(&shape, &DirFrame::new(w), a0, a1, b0, b1)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::DVec3;
     use crate::mesh::RawMesh;
     use crate::place::{place, PlaceOptions, UpAxis};
 

@@ -299,15 +299,6 @@ impl WireMesh {
         m
     }
 
-    /// Builds a mesh from parts that are already welded and valid (the schedule reader,
-    /// generated meshes). Runs the same checks as [`WireMesh::try_new`].
-    ///
-    /// # Errors
-    /// As [`WireMesh::try_new`].
-    pub fn from_parts(vertices: Vec<DVec3>, edges: &[[VertexId; 2]], faces: Vec<Vec<VertexId>>) -> Result<(WireMesh, Vec<Warning>), MeshError> {
-        WireMesh::try_new(RawMesh { positions: vertices, faces, lines: edges.to_vec(), ..RawMesh::default() })
-    }
-
     /// Vertex positions.
     pub fn vertices(&self) -> &[DVec3] {
         &self.vertices
