@@ -25,7 +25,7 @@
 //! assert_eq!(mesh.edges().len(), 6);
 //! assert!(warnings.is_empty());
 //! assert_eq!(Printer::default().orientations().len(), 305);
-//! # Ok::<(), wireplan::Error>(())
+//! # Ok::<(), wireplan::MeshError>(())
 //! ```
 
 #![warn(missing_docs)]
@@ -35,7 +35,6 @@ pub mod check;
 pub mod collide;
 pub mod compare;
 pub mod depict;
-mod error;
 pub mod generate;
 pub mod geom;
 pub mod io;
@@ -53,7 +52,6 @@ pub mod tolerance;
 mod testutil;
 
 pub use check::{check_schedule, CheckReport, Violation, ViolationKind};
-pub use error::Error;
 pub use mesh::{EdgeId, MeshError, RawMesh, VertexId, Warning, WireMesh};
 pub use place::{place, PlaceOptions, Placement, UpAxis};
 pub use printer::{Orientations, Printer};
