@@ -146,24 +146,68 @@ impl Default for PlanOptions {
     }
 }
 
-/// Traversal state shared by the ordering and strip modules.
-pub(crate) struct State<'a> {
+/// What the traversal reads about the model: the placed mesh, its collision graph and
+/// what [`plan`] derived from them beforehand. Never changed once built.
+pub(crate) struct Inputs<'a> {
     mesh: &'a WireMesh,
     graph: &'a CollisionGraph,
-    active: Vec<bool>,
+    /// Vertices on the platform: supported from the start.
     platform: Vec<bool>,
-    printed: Vec<bool>,
-    supported: Vec<bool>,
+    /// The guiding field at each vertex.
+    vertex_field: Vec<f64>,
+    /// The guiding field at each edge: the mean of its ends'.
+    edge_field: Vec<f64>,
+}
+
+/// The collision constraints the traversal honours, from peeling and pruning. Never
+/// changed once built.
+pub(crate) struct Precedence {
+    /// Edges that take part: in a component touching the platform, and not in R.
+    active: Vec<bool>,
     /// G' after pruning: `succ[v]` must be printed after v, `pred[v]` before.
     succ: Vec<Vec<u32>>,
     pred: Vec<Vec<u32>>,
-    vertex_field: Vec<f64>,
-    edge_field: Vec<f64>,
-    steps: Vec<RawStep>,
+}
+
+/// How far the traversal has got: what is printed and which vertices hold.
+pub(crate) struct Progress {
+    /// Edges printed so far.
+    printed: Vec<bool>,
+    /// Vertices that hold: on the platform or an end of a printed edge.
+    supported: Vec<bool>,
+}
+
+/// Figures of the traversal for `stats`; no decision reads them.
+#[derive(Default)]
+pub(crate) struct Counters {
+    /// Strips started (the next strip's number).
     strips: usize,
+    /// Rounds of the advancing contour.
     iterations: usize,
+    /// Rounds refined by the minimum cut of 5.2.
     refined_steps: usize,
+    /// Rounds of a mesh with faces where the minimum cut printed nothing and Algorithm 2
+    /// went on alone.
     fallbacks: usize,
+}
+
+/// The traversal shared by the ordering and strip modules: reads `input` and `rules`
+/// (borrowed immutably), writes `progress`, `steps` and `counts`.
+pub(crate) struct Traverser<'a> {
+    input: &'a Inputs<'a>,
+    rules: &'a Precedence,
+    progress: Progress,
+    /// The printed steps in order, orientations not yet chosen.
+    steps: Vec<RawStep>,
+    counts: Counters,
+}
+
+impl<'a> Traverser<'a> {
+    /// Nothing printed yet: only the platform vertices hold.
+    fn new(input: &'a Inputs<'a>, rules: &'a Precedence) -> Traverser<'a> {
+        let progress = Progress { printed: vec![false; input.mesh.edges().len()], supported: input.platform.clone() };
+        Traverser { input, rules, progress, steps: Vec::new(), counts: Counters::default() }
+    }
 }
 
 /// Plans `mesh` (placed in the printing frame) with its collision graph `graph`, built for
@@ -250,28 +294,15 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     let edge_field: Vec<f64> = mesh.edges().iter().map(|&[a, b]| 0.5 * (vertex_field[a] + vertex_field[b])).collect();
 
     let t_order = Instant::now();
-    let mut state = State {
-        mesh,
-        graph,
-        active: traversal_active.clone(),
-        platform: platform.clone(),
-        printed: vec![false; n],
-        supported: platform.clone(),
-        succ,
-        pred,
-        vertex_field,
-        edge_field,
-        steps: Vec::new(),
-        strips: 0,
-        iterations: 0,
-        refined_steps: 0,
-        fallbacks: 0,
-    };
-    let outcome = if traversal_active.iter().any(|a| *a) { state.traverse(opts.min_cut) } else { Traversal::Done };
+    let input = Inputs { mesh, graph, platform: platform.clone(), vertex_field, edge_field };
+    let rules = Precedence { active: traversal_active, succ, pred };
+    let mut traverser = Traverser::new(&input, &rules);
+    let outcome = if rules.active.iter().any(|a| *a) { traverser.traverse(opts.min_cut) } else { Traversal::Done };
+    let Traverser { progress, steps: raw_steps, counts, .. } = traverser;
     let order_ms = t_order.elapsed().as_secs_f64() * 1e3;
 
     let t_orient = Instant::now();
-    let chosen = strips::choose_orientations(&state.steps, dirs.dirs());
+    let chosen = strips::choose_orientations(&raw_steps, dirs.dirs());
     let orient_ms = t_orient.elapsed().as_secs_f64() * 1e3;
 
     // Status and unprinted edges with reasons.
@@ -288,7 +319,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     };
     let mut unprinted = Vec::new();
     for e in 0..n {
-        if state.printed[e] {
+        if progress.printed[e] {
             continue;
         }
         let reason = if !active[e] {
@@ -298,7 +329,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         } else if in_r[e] {
             "in R: closed unless an edge of the cyclic set is printed after it".to_string()
         } else if cut.binary_search(&e).is_ok() {
-            match state.pred[e].iter().find(|&&x| !state.printed[x as usize]) {
+            match rules.pred[e].iter().find(|&&x| !progress.printed[x as usize]) {
                 Some(x) => format!("on the blocking cut: collision constraint needs edge {x} printed first"),
                 None => "on the blocking cut: no collision-free orientation from a supported end".to_string(),
             }
@@ -311,9 +342,9 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     // Physical sanity per step: the cantilever span (length of a strand whose far end
     // joins nothing yet) and the strand's angle to gravity (0° vertical, 90° level).
     let mut held = platform.clone();
-    let mut physics = Vec::with_capacity(state.steps.len());
+    let mut physics = Vec::with_capacity(raw_steps.len());
     let (mut max_span, mut long) = (0.0f64, Vec::new());
-    for (i, st) in state.steps.iter().enumerate() {
+    for (i, st) in raw_steps.iter().enumerate() {
         let (p, q) = (mesh.vertices()[st.from], mesh.vertices()[st.to]);
         let len = p.distance(q);
         let span = if held[st.to] { 0.0 } else { len };
@@ -327,11 +358,11 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         physics.push(json!([round3(span), round3(gravity)]));
     }
     // Steps with orientations and platform angles.
-    let mut steps = Vec::with_capacity(state.steps.len());
+    let mut steps = Vec::with_capacity(raw_steps.len());
     let mut c_prev = 0.0;
     let mut total_rotation = 0.0;
     let mut prev_dir: Option<glam::DVec3> = None;
-    for (s, &k) in state.steps.iter().zip(&chosen) {
+    for (s, &k) in raw_steps.iter().zip(&chosen) {
         let w = dirs.dirs()[k];
         let pa = platform_angles(w.to_array(), c_prev);
         c_prev = pa.c_deg;
@@ -365,10 +396,10 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     stats.insert("remaining_r".into(), json!(peeled.remaining));
     stats.insert("cyclic_core".into(), json!(core));
     stats.insert("blocking_cut".into(), json!(cut));
-    stats.insert("strips".into(), json!(state.strips));
-    stats.insert("contour_iterations".into(), json!(state.iterations));
-    stats.insert("min_cut_steps".into(), json!(state.refined_steps));
-    stats.insert("algorithm2_fallbacks".into(), json!(state.fallbacks));
+    stats.insert("strips".into(), json!(counts.strips));
+    stats.insert("contour_iterations".into(), json!(counts.iterations));
+    stats.insert("min_cut_steps".into(), json!(counts.refined_steps));
+    stats.insert("algorithm2_fallbacks".into(), json!(counts.fallbacks));
     stats.insert("total_rotation_deg".into(), json!(round3(total_rotation)));
     stats.insert("printed".into(), json!(sched.steps.len()));
     stats.insert("max_cantilever_mm".into(), json!(round3(max_span)));

@@ -5,7 +5,7 @@
 //! the same layered traversal on the edge graph without the refinement.
 
 use super::contour::min_cut_faces;
-use super::State;
+use super::Traverser;
 use crate::mesh::{EdgeId, VertexId};
 
 /// How a traversal ended.
@@ -16,21 +16,21 @@ pub(crate) enum Traversal {
     Stuck(Vec<EdgeId>),
 }
 
-impl State<'_> {
+impl Traverser<'_> {
     /// Unprinted active edges that have a G' path from some unprinted active edge
     /// outside `set` (`in_set[e]` marks the set).
     fn constrained(&self, in_set: &[bool]) -> Vec<bool> {
-        let n = self.mesh.edges().len();
+        let n = self.input.mesh.edges().len();
         let mut reached = vec![false; n];
-        let mut stack: Vec<usize> = (0..n).filter(|&e| self.active[e] && !self.printed[e] && !in_set[e]).collect();
+        let mut stack: Vec<usize> = (0..n).filter(|&e| self.rules.active[e] && !self.progress.printed[e] && !in_set[e]).collect();
         let mut seen = vec![false; n];
         for &e in &stack {
             seen[e] = true;
         }
         while let Some(x) = stack.pop() {
-            for &y in &self.succ[x] {
+            for &y in &self.rules.succ[x] {
                 let y = y as usize;
-                if !self.printed[y] && self.active[y] && !reached[y] {
+                if !self.progress.printed[y] && self.rules.active[y] && !reached[y] {
                     reached[y] = true;
                     if !seen[y] {
                         seen[y] = true;
@@ -47,7 +47,7 @@ impl State<'_> {
         if set.is_empty() {
             return 0;
         }
-        let mut in_set = vec![false; self.mesh.edges().len()];
+        let mut in_set = vec![false; self.input.mesh.edges().len()];
         for &e in set {
             in_set[e] = true;
         }
@@ -57,16 +57,16 @@ impl State<'_> {
     }
 
     fn unprinted(&self, e: EdgeId) -> bool {
-        self.active[e] && !self.printed[e]
+        self.rules.active[e] && !self.progress.printed[e]
     }
 
     /// Algorithm 2 with the refinement of 5.2 when `refine`.
     pub(crate) fn traverse(&mut self, refine: bool) -> Traversal {
-        let n = self.mesh.edges().len();
+        let n = self.input.mesh.edges().len();
         let platform_edges: Vec<EdgeId> = (0..n)
             .filter(|&e| {
-                let [a, b] = self.mesh.edges()[e];
-                self.active[e] && self.platform[a] && self.platform[b]
+                let [a, b] = self.input.mesh.edges()[e];
+                self.rules.active[e] && self.input.platform[a] && self.input.platform[b]
             })
             .collect();
         self.print_unconstrained(&platform_edges);
@@ -74,14 +74,14 @@ impl State<'_> {
             if (0..n).all(|e| !self.unprinted(e)) {
                 return Traversal::Done;
             }
-            self.iterations += 1;
-            let nv = self.mesh.vertices().len();
+            self.counts.iterations += 1;
+            let nv = self.input.mesh.vertices().len();
             // V0: supported vertices with an unprinted edge; V1: one unprinted edge away.
             let mut v0 = vec![false; nv];
             for e in 0..n {
                 if self.unprinted(e) {
-                    for v in self.mesh.edges()[e] {
-                        if self.supported[v] {
+                    for v in self.input.mesh.edges()[e] {
+                        if self.progress.supported[v] {
                             v0[v] = true;
                         }
                     }
@@ -90,7 +90,7 @@ impl State<'_> {
             let mut v1 = vec![false; nv];
             for e in 0..n {
                 if self.unprinted(e) {
-                    let [a, b] = self.mesh.edges()[e];
+                    let [a, b] = self.input.mesh.edges()[e];
                     if v0[a] && !v0[b] {
                         v1[b] = true;
                     }
@@ -100,7 +100,7 @@ impl State<'_> {
                 }
             }
             let class = |e: EdgeId| -> Option<u8> {
-                let [a, b] = self.mesh.edges()[e];
+                let [a, b] = self.input.mesh.edges()[e];
                 if v0[a] && v0[b] {
                     Some(0)
                 } else if (v0[a] && v1[b]) || (v1[a] && v0[b]) {
@@ -121,12 +121,12 @@ impl State<'_> {
             }
             let before = self.steps.len();
             self.print_unconstrained(&sets[0]);
-            let refined = refine && !self.mesh.faces().is_empty() && self.refined_step(&v0, &v1, &sets[1], &sets[2]);
+            let refined = refine && !self.input.mesh.faces().is_empty() && self.refined_step(&v0, &v1, &sets[1], &sets[2]);
             if refined {
-                self.refined_steps += 1;
+                self.counts.refined_steps += 1;
             } else {
-                if refine && !self.mesh.faces().is_empty() {
-                    self.fallbacks += 1;
+                if refine && !self.input.mesh.faces().is_empty() {
+                    self.counts.fallbacks += 1;
                 }
                 self.print_unconstrained(&sets[1]);
                 let e2: Vec<EdgeId> = sets[2].iter().copied().filter(|&e| self.unprinted(e)).collect();
@@ -148,42 +148,42 @@ impl State<'_> {
             // No new contour (e.g. the top of a sphere): print E1 directly.
             return self.print_unconstrained(e1) > 0;
         }
-        let nf = self.mesh.faces().len();
+        let nf = self.input.mesh.faces().len();
         let mut band = Vec::new();
         let mut anchored = vec![false; nf];
         for (f, anchor) in anchored.iter_mut().enumerate() {
-            let edges = self.mesh.face_edges(f);
-            if edges.iter().all(|&e| self.printed[e]) || !edges.iter().all(|&e| self.active[e]) {
+            let edges = self.input.mesh.face_edges(f);
+            if edges.iter().all(|&e| self.progress.printed[e]) || !edges.iter().all(|&e| self.rules.active[e]) {
                 continue;
             }
-            let verts = &self.mesh.faces()[f];
+            let verts = &self.input.mesh.faces()[f];
             if verts.iter().all(|&v| in_v01(v)) && verts.iter().any(|&v| v0[v]) {
                 band.push(f);
-                *anchor = edges.iter().any(|&e| self.printed[e]);
+                *anchor = edges.iter().any(|&e| self.progress.printed[e]);
             }
         }
         if band.is_empty() {
             return false;
         }
-        let mut cuttable = vec![None; self.mesh.edges().len()];
+        let mut cuttable = vec![None; self.input.mesh.edges().len()];
         for &e in e1.iter().chain(e2) {
-            let [a, b] = self.mesh.edges()[e];
-            cuttable[e] = Some((self.vertex_field[a] - self.vertex_field[b]).abs());
+            let [a, b] = self.input.mesh.edges()[e];
+            cuttable[e] = Some((self.input.vertex_field[a] - self.input.vertex_field[b]).abs());
         }
-        let chosen = min_cut_faces(self.mesh, &band, &anchored, &|e| cuttable[e]);
+        let chosen = min_cut_faces(self.input.mesh, &band, &anchored, &|e| cuttable[e]);
         if chosen.is_empty() {
             return false;
         }
-        let mut v1p = vec![false; self.mesh.vertices().len()];
+        let mut v1p = vec![false; self.input.mesh.vertices().len()];
         for &f in &chosen {
-            for &v in &self.mesh.faces()[f] {
+            for &v in &self.input.mesh.faces()[f] {
                 if v1[v] {
                     v1p[v] = true;
                 }
             }
         }
-        let e1p: Vec<EdgeId> = e1.iter().copied().filter(|&e| self.mesh.edges()[e].iter().any(|&v| v1p[v])).collect();
-        let cnew: Vec<EdgeId> = e2.iter().copied().filter(|&e| self.mesh.edges()[e].iter().all(|&v| v1p[v])).collect();
+        let e1p: Vec<EdgeId> = e1.iter().copied().filter(|&e| self.input.mesh.edges()[e].iter().any(|&v| v1p[v])).collect();
+        let cnew: Vec<EdgeId> = e2.iter().copied().filter(|&e| self.input.mesh.edges()[e].iter().all(|&v| v1p[v])).collect();
         let mut printed = self.print_unconstrained(&e1p);
         let cnew: Vec<EdgeId> = cnew.into_iter().filter(|&e| self.unprinted(e)).collect();
         printed += self.print_unconstrained(&cnew);

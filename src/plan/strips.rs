@@ -4,7 +4,7 @@
 //! rotation by a shortest path over (edge, orientation) layers. Chooses no edge sets.
 
 use super::peel::bit;
-use super::State;
+use super::Traverser;
 use crate::mesh::{EdgeId, VertexId};
 
 /// A strip extension under consideration: (more to print, far end held), field, edge,
@@ -22,18 +22,18 @@ pub(crate) struct RawStep {
     pub open: Vec<u16>,
 }
 
-impl State<'_> {
+impl Traverser<'_> {
     /// Open orientations for printing `e` from `from` now: outside the self and platform
     /// sets and outside R_c(e, b) for every printed b.
     pub(crate) fn open_now(&self, e: EdgeId, from: VertexId) -> Vec<u16> {
-        let end = if self.mesh.edges()[e][0] == from { 0 } else { 1 };
-        let g = self.graph;
+        let end = if self.input.mesh.edges()[e][0] == from { 0 } else { 1 };
+        let g = self.input.graph;
         let mut blocked = vec![0u64; g.words()];
         for (w, (s, p)) in blocked.iter_mut().zip(g.self_set(e, end).iter().zip(g.platform_set(e))) {
             *w = s | p;
         }
         for (arc, b) in g.out_arcs(e) {
-            if self.printed[b] {
+            if self.progress.printed[b] {
                 for (w, r) in blocked.iter_mut().zip(g.arc_set(arc)) {
                     *w |= r;
                 }
@@ -44,15 +44,15 @@ impl State<'_> {
 
     /// Whether every G' predecessor of `e` is printed.
     pub(crate) fn ready(&self, e: EdgeId) -> bool {
-        self.pred[e].iter().all(|&x| self.printed[x as usize] || !self.active[x as usize])
+        self.rules.pred[e].iter().all(|&x| self.progress.printed[x as usize] || !self.rules.active[x as usize])
     }
 
     /// Prints as much of `set` as can be printed now, in greedy strips. Returns how many
     /// edges were printed.
     pub(crate) fn print_strips(&mut self, set: &[EdgeId]) -> usize {
-        let mut todo: Vec<EdgeId> = set.iter().copied().filter(|&e| !self.printed[e]).collect();
-        todo.sort_by(|&a, &b| self.edge_field[a].total_cmp(&self.edge_field[b]).then(a.cmp(&b)));
-        let mut in_set = vec![false; self.mesh.edges().len()];
+        let mut todo: Vec<EdgeId> = set.iter().copied().filter(|&e| !self.progress.printed[e]).collect();
+        todo.sort_by(|&a, &b| self.input.edge_field[a].total_cmp(&self.input.edge_field[b]).then(a.cmp(&b)));
+        let mut in_set = vec![false; self.input.mesh.edges().len()];
         for &e in &todo {
             in_set[e] = true;
         }
@@ -61,12 +61,12 @@ impl State<'_> {
             // Start: the lowest-field ready edge with a supported end and an open orientation.
             let mut start = None;
             for &e in &todo {
-                if !in_set[e] || self.printed[e] || !self.ready(e) {
+                if !in_set[e] || self.progress.printed[e] || !self.ready(e) {
                     continue;
                 }
-                let [a, b] = self.mesh.edges()[e];
-                let mut ends: Vec<VertexId> = [a, b].into_iter().filter(|&v| self.supported[v]).collect();
-                ends.sort_by(|&x, &y| self.vertex_field[x].total_cmp(&self.vertex_field[y]).then(x.cmp(&y)));
+                let [a, b] = self.input.mesh.edges()[e];
+                let mut ends: Vec<VertexId> = [a, b].into_iter().filter(|&v| self.progress.supported[v]).collect();
+                ends.sort_by(|&x, &y| self.input.vertex_field[x].total_cmp(&self.input.vertex_field[y]).then(x.cmp(&y)));
                 for v in ends {
                     let open = self.open_now(e, v);
                     if !open.is_empty() {
@@ -79,32 +79,32 @@ impl State<'_> {
                 }
             }
             let Some((mut e, mut from, mut open)) = start else { break };
-            let strip = self.strips;
-            self.strips += 1;
+            let strip = self.counts.strips;
+            self.counts.strips += 1;
             loop {
-                let to = self.mesh.other_end(e, from);
-                self.printed[e] = true;
+                let to = self.input.mesh.other_end(e, from);
+                self.progress.printed[e] = true;
                 in_set[e] = false;
-                self.supported[from] = true;
-                self.supported[to] = true;
+                self.progress.supported[from] = true;
+                self.progress.supported[to] = true;
                 self.steps.push(RawStep { edge: e, from, to, strip, open });
                 printed += 1;
                 // Extend from `to`: prefer an edge whose far end has more to print, then
                 // (physical sanity) one whose far end is already held, so the strand
                 // bridges rather than hangs, then the lowest field value.
                 let mut best: Option<Candidate> = None;
-                for &f in self.mesh.vertex_edges(to) {
-                    if !in_set[f] || self.printed[f] || !self.ready(f) {
+                for &f in self.input.mesh.vertex_edges(to) {
+                    if !in_set[f] || self.progress.printed[f] || !self.ready(f) {
                         continue;
                     }
                     let o = self.open_now(f, to);
                     if o.is_empty() {
                         continue;
                     }
-                    let far = self.mesh.other_end(f, to);
-                    let more = self.mesh.vertex_edges(far).iter().filter(|&&h| h != f && in_set[h] && !self.printed[h]).count();
-                    let key = (more.min(1), self.supported[far] as u8);
-                    let fld = self.edge_field[f];
+                    let far = self.input.mesh.other_end(f, to);
+                    let more = self.input.mesh.vertex_edges(far).iter().filter(|&&h| h != f && in_set[h] && !self.progress.printed[h]).count();
+                    let key = (more.min(1), self.progress.supported[far] as u8);
+                    let fld = self.input.edge_field[f];
                     let better = match &best {
                         None => true,
                         Some((k, bf, id, _)) => key > *k || (key == *k && (fld < *bf || (fld == *bf && f < *id))),
