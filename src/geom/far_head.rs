@@ -205,16 +205,14 @@ impl FarHead {
 const LANES: usize = super::cull::INDEX_LANES;
 
 impl FarHead {
-    /// Sets in `bits` the orientations of `cap` in which the head reaches P, and
-    /// returns how many were tested and whether any was hit. Outside P's cap, where −ω
-    /// is not near P's directions either, the head test itself answers no.
-    /// The same arithmetic as [`FarHead::hits`], four orientations at a time (AVX2 where
-    /// the CPU has it; no fused multiply-add, so the results are bit-identical).
-    pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
-        super::simd::with_avx2(
-            #[inline(always)]
-            move || self.mark_hits_lanes(cap, bits),
-        )
+    super::simd::avx2_dispatch! {
+        /// Sets in `bits` the orientations of `cap` in which the head reaches P, and
+        /// returns how many were tested and whether any was hit. Outside P's cap, where −ω
+        /// is not near P's directions either, the head test itself answers no.
+        /// The same arithmetic as [`FarHead::hits`], four orientations at a time (AVX2
+        /// where the CPU has it; no fused multiply-add, so the results are bit-identical).
+        pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool);
+        avx2: mark_hits_avx2, lanes: mark_hits_lanes
     }
 
     #[inline(always)]

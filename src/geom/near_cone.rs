@@ -104,14 +104,13 @@ impl NearCone {
 }
 
 impl NearCone {
-    /// Sets in `bits` the orientations of `cap` in which the cone reaches P and returns
-    /// how many were tested and whether any was hit: [`NearCone::hits`] four orientations
-    /// at a time, without branches (AVX2 where the CPU has it, no fused multiply-add).
-    pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
-        super::simd::with_avx2(
-            #[inline(always)]
-            move || self.mark_hits_lanes(cap, bits),
-        )
+    super::simd::avx2_dispatch! {
+        /// Sets in `bits` the orientations of `cap` in which the cone reaches P and returns
+        /// how many were tested and whether any was hit: [`NearCone::hits`] four
+        /// orientations at a time, without branches (AVX2 where the CPU has it, no fused
+        /// multiply-add).
+        pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool);
+        avx2: mark_hits_avx2, lanes: mark_hits_lanes
     }
 
     #[inline(always)]

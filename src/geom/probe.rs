@@ -47,11 +47,13 @@ impl ProbeLanes {
     pub fn classify(&self, cap: &CapSlice<'_>, out: &mut Vec<u8>) {
         out.clear();
         out.resize(cap.len.div_ceil(LANES) * LANES, 0);
-        let out: &mut [u8] = out;
-        super::simd::with_avx2(
-            #[inline(always)]
-            move || self.classify_lanes(cap, out),
-        );
+        self.classify_into(cap, out);
+    }
+
+    super::simd::avx2_dispatch! {
+        /// [`ProbeLanes::classify`] into `out`, already of whole lanes.
+        fn classify_into(&self, cap: &CapSlice<'_>, out: &mut [u8]);
+        avx2: classify_avx2, lanes: classify_lanes
     }
 
     #[inline(always)]
@@ -61,20 +63,15 @@ impl ProbeLanes {
         let (l, c2, t2) = (sh.cone_len, sh.clearance * sh.clearance, sh.tan_a * sh.tan_a);
         let head_low = sh.head_start - crate::tolerance::KERNEL_SLACK_MM - crate::tolerance::CULL_WIDEN;
         let (y0, u, v, axis) = (self.y0, self.u, self.v, self.axis);
-        let (yys, cos_cone, cos_head) = (self.yy, self.cos_cone, self.cos_head);
         for (flags, block) in out.chunks_exact_mut(LANES).zip(cap.blocks) {
             let (wx, wy, wz) = (block.x, block.y, block.z);
-            // The lanes write a local array, stored once per block: with no store to
-            // memory inside the lane loop, the compiler need not prove that `out`
-            // aliases nothing it reads, and vectorises the loop.
-            let mut lane_flags = [0u8; LANES];
             for l_ in 0..LANES {
                 let dot = |p: DVec3| p.x * wx[l_] + p.y * wy[l_] + p.z * wz[l_];
                 let c = dot(axis);
                 let (a0, au, av) = (dot(y0), dot(u), dot(v));
                 let axial = [a0 + 0.5 * (au + av), a0, a0 + au, a0 + au + av, a0 + av];
                 let mut inside = false;
-                for (a, yy) in axial.into_iter().zip(yys) {
+                for (a, yy) in axial.into_iter().zip(self.yy) {
                     // As NozzleShape::contains_along.
                     let r2 = (yy - a * a).max(0.0);
                     let head = (a >= hs) & (a <= he) & (r2 <= r2h);
@@ -83,10 +80,9 @@ impl ProbeLanes {
                 }
                 // The head starts at z = head_start: P wholly below it is out of its reach.
                 let top = axial[1].max(axial[2]).max(axial[3]).max(axial[4]);
-                let (cone_on, head_on) = (c >= cos_cone, (c >= cos_head) & (top >= head_low));
-                lane_flags[l_] = ((cone_on as u8) * CONE_ON) | ((head_on as u8) * HEAD_ON) | (((inside & (cone_on | head_on)) as u8) * PROBE_HIT);
+                let (cone_on, head_on) = (c >= self.cos_cone, (c >= self.cos_head) & (top >= head_low));
+                flags[l_] = ((cone_on as u8) * CONE_ON) | ((head_on as u8) * HEAD_ON) | (((inside & (cone_on | head_on)) as u8) * PROBE_HIT);
             }
-            flags.copy_from_slice(&lane_flags);
         }
     }
 }
@@ -104,7 +100,7 @@ mod tests {
         let shape = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
         let index = DirIndex::new(dirs.dirs(), 16);
-        let mut rng = Lcg::new(31u64);
+        let mut rng = Lcg::new(31);
         let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut hits, mut seen) = (0, 0);
         let mut flags = Vec::new();

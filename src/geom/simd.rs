@@ -4,50 +4,86 @@
 //! intrinsics: the lanes are plain loops the compiler vectorises, without fused
 //! multiply-add, so both builds give bit-identical results.
 
-/// Runs `lanes` compiled with AVX2 enabled where the CPU has it, and as ordinary code
-/// elsewhere (other CPUs, other architectures).
+/// Defines a method that runs a lane method compiled with AVX2 where the CPU has it, and
+/// as ordinary code elsewhere (other CPUs, other architectures):
 ///
-/// The AVX2 code is generated only if `lanes` is inlined into the `#[target_feature]`
-/// function below: mark the closure `#[inline(always)]`, and the lane method it calls as
-/// well, e.g. `with_avx2(#[inline(always)] move || self.mark_hits_lanes(cap, bits))`.
-#[inline(always)]
-pub(super) fn with_avx2<R>(lanes: impl FnOnce() -> R) -> R {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked just above.
-            return unsafe { run_avx2(lanes) };
+/// ```ignore
+/// avx2_dispatch! {
+///     /// Docs of the public method.
+///     pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool);
+///     avx2: mark_hits_avx2, lanes: mark_hits_lanes
+/// }
+/// ```
+///
+/// defines `mark_hits`, which checks the CPU once per call, and the private
+/// `#[target_feature(enable = "avx2")]` method `mark_hits_avx2`; both call the lane method
+/// `mark_hits_lanes`, which must be `#[inline(always)]` so it is compiled inside each.
+///
+/// A macro rather than a function taking a closure: the `#[target_feature]` method gets
+/// the lane method's own arguments, so the compiler still knows that `&mut` outputs
+/// alias nothing the lanes read. Through a closure's captures it does not, reloads the
+/// inputs after every store and vectorises less (ProbeLanes' lanes stayed scalar, and
+/// `wireplan collide` took 5% longer).
+macro_rules! avx2_dispatch {
+    (
+        $(#[$doc:meta])*
+        $vis:vis fn $name:ident(&self $(, $arg:ident: $ty:ty)* $(,)?) $(-> $ret:ty)?;
+        avx2: $avx2:ident, lanes: $lanes:ident
+    ) => {
+        $(#[$doc])*
+        $vis fn $name(&self $(, $arg: $ty)*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU has AVX2, checked just above.
+                    return unsafe { self.$avx2($($arg),*) };
+                }
+            }
+            self.$lanes($($arg),*)
         }
-    }
-    lanes()
+
+        /// The lanes compiled with AVX2.
+        ///
+        /// # Safety
+        ///
+        /// The CPU must have AVX2.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        unsafe fn $avx2(&self $(, $arg: $ty)*) $(-> $ret)? {
+            self.$lanes($($arg),*)
+        }
+    };
 }
 
-/// `lanes` with AVX2 enabled.
-///
-/// # Safety
-///
-/// The CPU must have AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn run_avx2<R>(lanes: impl FnOnce() -> R) -> R {
-    lanes()
-}
+pub(super) use avx2_dispatch;
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    /// Sums lanes; `sum` dispatches, `sum_lanes` is the plain code.
+    struct Lanes(Vec<f64>);
 
-    /// Both paths run the closure exactly once and pass its value through.
+    impl Lanes {
+        avx2_dispatch! {
+            /// The sum of the lanes times `scale`, into `out`.
+            fn sum(&self, scale: f64, out: &mut f64) -> usize;
+            avx2: sum_avx2, lanes: sum_lanes
+        }
+
+        #[inline(always)]
+        fn sum_lanes(&self, scale: f64, out: &mut f64) -> usize {
+            *out = self.0.iter().map(|x| x * scale).sum();
+            self.0.len()
+        }
+    }
+
+    /// The dispatch passes the arguments through and returns the lanes' value, with and
+    /// without AVX2.
     #[test]
-    fn runs_the_closure_once_and_returns_its_value() {
-        let mut calls = 0;
-        let got = with_avx2(
-            #[inline(always)]
-            || {
-                calls += 1;
-                (0..8u32).map(|k| k as f64 * 0.5).sum::<f64>()
-            },
-        );
-        assert_eq!((got, calls), (14.0, 1));
+    fn dispatch_runs_the_lanes() {
+        let lanes = Lanes((0..8).map(f64::from).collect());
+        let (mut fast, mut plain) = (0.0, 0.0);
+        assert_eq!(lanes.sum(0.5, &mut fast), 8);
+        assert_eq!(lanes.sum_lanes(0.5, &mut plain), 8);
+        assert_eq!((fast, plain), (14.0, 14.0));
     }
 }
