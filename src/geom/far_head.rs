@@ -345,7 +345,7 @@ mod tests {
         let shape = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
         let frames: Vec<DirFrame> = dirs.dirs().iter().map(|w| DirFrame::new(*w)).collect();
-        let mut rng = Lcg::new(23u64);
+        let mut rng = Lcg::new(23);
         let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut applied, mut hits) = (0, 0);
         for case in 0..3000 {
@@ -383,7 +383,7 @@ mod tests {
         let frames: Vec<DirFrame> = Printer::default().orientations().dirs().iter().map(|w| DirFrame::new(*w)).collect();
         let s = KERNEL_SLACK_MM;
         let r2 = (shape.head_radius + s).powi(2);
-        let mut rng = Lcg::new(29u64);
+        let mut rng = Lcg::new(29);
         let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut hits, mut misses) = (0, 0);
         for case in 0..4000 {
@@ -420,7 +420,7 @@ mod tests {
         let dirs = Printer::default().orientations();
         let index = DirIndex::new(dirs.dirs(), 16);
         let words = dirs.len().div_ceil(64);
-        let mut rng = Lcg::new(37u64);
+        let mut rng = Lcg::new(37);
         let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut pairs, mut marked) = (0, 0);
         while pairs < 400 {

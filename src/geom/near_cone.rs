@@ -152,7 +152,7 @@ mod tests {
     fn agrees_with_the_exact_kernel_where_it_applies() {
         let shape = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
-        let mut rng = Lcg::new(11u64);
+        let mut rng = Lcg::new(11);
         let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let mut applied = 0;
         for _ in 0..3000 {
@@ -180,7 +180,7 @@ mod tests {
         let dirs = Printer::default().orientations();
         let index = crate::geom::DirIndex::new(dirs.dirs(), 16);
         let words = dirs.len().div_ceil(64);
-        let mut rng = Lcg::new(43u64);
+        let mut rng = Lcg::new(43);
         let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let mut marked = 0;
         for _ in 0..300 {
@@ -206,7 +206,7 @@ mod tests {
         use crate::geom::collides_swept_nozzle_segment_parts;
         let shape = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
-        let mut rng = Lcg::new(17u64);
+        let mut rng = Lcg::new(17);
         let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut checked, mut rejected) = (0, 0);
         for _ in 0..2000 {
