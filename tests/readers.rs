@@ -731,7 +731,13 @@ pub(crate) fn tetra_schedule() -> Schedule {
     let mut s = Schedule::new(Status::Complete, Printer::default(), vertices, edges, faces);
     let up = [0.0, 0.0, 1.0];
     for (k, (edge, from, to, strip)) in [(0, 0, 1, 0), (3, 1, 2, 0), (1, 2, 0, 0), (2, 0, 3, 1), (4, 1, 3, 2), (5, 2, 3, 3)].into_iter().enumerate() {
-        let orientation = if k < 3 { up } else { [0.0, 0.6, 0.8] };
+        // Tilted for the last three, so that poses and C turns are exercised; a plan that
+        // `check` accepts, so that its G-code (a fuzz seed) has safe moves.
+        let orientation = match k {
+            0..=2 => up,
+            4 => [0.0, -0.6, 0.8],
+            _ => [0.0, 0.6, 0.8],
+        };
         s.steps.push(Step { edge, from, to, orientation, strip, platform: Default::default() });
     }
     wireplan::machine::assign_poses(&mut s);

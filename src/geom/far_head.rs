@@ -205,26 +205,14 @@ impl FarHead {
 const LANES: usize = super::cull::INDEX_LANES;
 
 impl FarHead {
-    /// Sets in `bits` the orientations of `cap` in which the head reaches P, and
-    /// returns how many were tested and whether any was hit. Outside P's cap, where −ω
-    /// is not near P's directions either, the head test itself answers no.
-    /// The same arithmetic as [`FarHead::hits`], four orientations at a time (AVX2 where
-    /// the CPU has it; no fused multiply-add, so the results are bit-identical).
-    pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2, checked just above.
-                return unsafe { self.mark_hits_avx2(cap, bits) };
-            }
-        }
-        self.mark_hits_lanes(cap, bits)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn mark_hits_avx2(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
-        self.mark_hits_lanes(cap, bits)
+    super::simd::avx2_dispatch! {
+        /// Sets in `bits` the orientations of `cap` in which the head reaches P, and
+        /// returns how many were tested and whether any was hit. Outside P's cap, where −ω
+        /// is not near P's directions either, the head test itself answers no.
+        /// The same arithmetic as [`FarHead::hits`], four orientations at a time (AVX2
+        /// where the CPU has it; no fused multiply-add, so the results are bit-identical).
+        pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool);
+        avx2: mark_hits_avx2, lanes: mark_hits_lanes
     }
 
     #[inline(always)]
@@ -346,6 +334,7 @@ impl Quadratic {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testutil::Lcg;
     use crate::geom::{collides_swept_nozzle_segment, distance_segment_segment, DirFrame, DirectionCone};
     use crate::printer::Printer;
 
@@ -356,11 +345,8 @@ mod tests {
         let shape = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
         let frames: Vec<DirFrame> = dirs.dirs().iter().map(|w| DirFrame::new(*w)).collect();
-        let mut seed = 23u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(23);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut applied, mut hits) = (0, 0);
         for case in 0..3000 {
             let a0 = DVec3::new(rnd(-5.0, 5.0), rnd(-5.0, 5.0), rnd(-5.0, 5.0));
@@ -397,11 +383,8 @@ mod tests {
         let frames: Vec<DirFrame> = Printer::default().orientations().dirs().iter().map(|w| DirFrame::new(*w)).collect();
         let s = KERNEL_SLACK_MM;
         let r2 = (shape.head_radius + s).powi(2);
-        let mut seed = 29u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(29);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut hits, mut misses) = (0, 0);
         for case in 0..4000 {
             let a0 = DVec3::new(rnd(-3.0, 3.0), rnd(-3.0, 3.0), rnd(-3.0, 3.0));
@@ -437,11 +420,8 @@ mod tests {
         let dirs = Printer::default().orientations();
         let index = DirIndex::new(dirs.dirs(), 16);
         let words = dirs.len().div_ceil(64);
-        let mut seed = 37u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(37);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut pairs, mut marked) = (0, 0);
         while pairs < 400 {
             let a0 = DVec3::new(rnd(-5.0, 5.0), rnd(-5.0, 5.0), rnd(-5.0, 5.0));

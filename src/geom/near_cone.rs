@@ -104,24 +104,13 @@ impl NearCone {
 }
 
 impl NearCone {
-    /// Sets in `bits` the orientations of `cap` in which the cone reaches P and returns
-    /// how many were tested and whether any was hit: [`NearCone::hits`] four orientations
-    /// at a time, without branches (AVX2 where the CPU has it, no fused multiply-add).
-    pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2, checked just above.
-                return unsafe { self.mark_hits_avx2(cap, bits) };
-            }
-        }
-        self.mark_hits_lanes(cap, bits)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn mark_hits_avx2(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
-        self.mark_hits_lanes(cap, bits)
+    super::simd::avx2_dispatch! {
+        /// Sets in `bits` the orientations of `cap` in which the cone reaches P and returns
+        /// how many were tested and whether any was hit: [`NearCone::hits`] four
+        /// orientations at a time, without branches (AVX2 where the CPU has it, no fused
+        /// multiply-add).
+        pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool);
+        avx2: mark_hits_avx2, lanes: mark_hits_lanes
     }
 
     #[inline(always)]
@@ -155,6 +144,7 @@ impl NearCone {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testutil::Lcg;
     use crate::geom::{collides_swept_nozzle_segment, DirFrame};
     use crate::printer::Printer;
 
@@ -162,11 +152,8 @@ mod tests {
     fn agrees_with_the_exact_kernel_where_it_applies() {
         let shape = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
-        let mut seed = 11u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(11);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let mut applied = 0;
         for _ in 0..3000 {
             let a0 = DVec3::new(rnd(-3.0, 3.0), rnd(-3.0, 3.0), rnd(-3.0, 3.0));
@@ -193,11 +180,8 @@ mod tests {
         let dirs = Printer::default().orientations();
         let index = crate::geom::DirIndex::new(dirs.dirs(), 16);
         let words = dirs.len().div_ceil(64);
-        let mut seed = 43u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(43);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let mut marked = 0;
         for _ in 0..300 {
             let b0 = DVec3::new(rnd(-8.0, 8.0), rnd(-8.0, 8.0), rnd(-2.0, 10.0));
@@ -222,11 +206,8 @@ mod tests {
         use crate::geom::collides_swept_nozzle_segment_parts;
         let shape = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
-        let mut seed = 17u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(17);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut checked, mut rejected) = (0, 0);
         for _ in 0..2000 {
             let a0 = DVec3::new(rnd(-3.0, 3.0), rnd(-3.0, 3.0), rnd(-3.0, 3.0));

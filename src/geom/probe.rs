@@ -47,21 +47,13 @@ impl ProbeLanes {
     pub fn classify(&self, cap: &CapSlice<'_>, out: &mut Vec<u8>) {
         out.clear();
         out.resize(cap.len.div_ceil(LANES) * LANES, 0);
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2, checked just above.
-                unsafe { self.classify_avx2(cap, out) };
-                return;
-            }
-        }
-        self.classify_lanes(cap, out);
+        self.classify_into(cap, out);
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn classify_avx2(&self, cap: &CapSlice<'_>, out: &mut [u8]) {
-        self.classify_lanes(cap, out);
+    super::simd::avx2_dispatch! {
+        /// [`ProbeLanes::classify`] into `out`, already of whole lanes.
+        fn classify_into(&self, cap: &CapSlice<'_>, out: &mut [u8]);
+        avx2: classify_avx2, lanes: classify_lanes
     }
 
     #[inline(always)]
@@ -98,6 +90,7 @@ impl ProbeLanes {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testutil::Lcg;
     use crate::geom::{DirIndex, DirectionCone};
     use crate::printer::Printer;
 
@@ -107,11 +100,8 @@ mod tests {
         let shape = NozzleShape::planning(&Printer::default().nozzle);
         let dirs = Printer::default().orientations();
         let index = DirIndex::new(dirs.dirs(), 16);
-        let mut seed = 31u64;
-        let mut rnd = |lo: f64, hi: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut rng = Lcg::new(31);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut hits, mut seen) = (0, 0);
         let mut flags = Vec::new();
         for _ in 0..500 {

@@ -1,0 +1,89 @@
+//! The one AVX2 dispatch of the lane kernels (`FarHead::mark_hits`,
+//! `NearCone::mark_hits`, `ProbeLanes::classify`): the same Rust code, compiled once with
+//! AVX2 enabled and once without, chosen at run time by the CPU's feature flags. Holds no
+//! intrinsics: the lanes are plain loops the compiler vectorises, without fused
+//! multiply-add, so both builds give bit-identical results.
+
+/// Defines a method that runs a lane method compiled with AVX2 where the CPU has it, and
+/// as ordinary code elsewhere (other CPUs, other architectures):
+///
+/// ```ignore
+/// avx2_dispatch! {
+///     /// Docs of the public method.
+///     pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool);
+///     avx2: mark_hits_avx2, lanes: mark_hits_lanes
+/// }
+/// ```
+///
+/// defines `mark_hits`, which checks the CPU once per call, and the private
+/// `#[target_feature(enable = "avx2")]` method `mark_hits_avx2`; both call the lane method
+/// `mark_hits_lanes`, which must be `#[inline(always)]` so it is compiled inside each.
+///
+/// A macro rather than a function taking a closure: the `#[target_feature]` method gets
+/// the lane method's own arguments, so the compiler still knows that `&mut` outputs
+/// alias nothing the lanes read. Through a closure's captures it does not, reloads the
+/// inputs after every store and vectorises less (ProbeLanes' lanes stayed scalar, and
+/// `wireplan collide` took 5% longer).
+macro_rules! avx2_dispatch {
+    (
+        $(#[$doc:meta])*
+        $vis:vis fn $name:ident(&self $(, $arg:ident: $ty:ty)* $(,)?) $(-> $ret:ty)?;
+        avx2: $avx2:ident, lanes: $lanes:ident
+    ) => {
+        $(#[$doc])*
+        $vis fn $name(&self $(, $arg: $ty)*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU has AVX2, checked just above.
+                    return unsafe { self.$avx2($($arg),*) };
+                }
+            }
+            self.$lanes($($arg),*)
+        }
+
+        /// The lanes compiled with AVX2.
+        ///
+        /// # Safety
+        ///
+        /// The CPU must have AVX2.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        unsafe fn $avx2(&self $(, $arg: $ty)*) $(-> $ret)? {
+            self.$lanes($($arg),*)
+        }
+    };
+}
+
+pub(super) use avx2_dispatch;
+
+#[cfg(test)]
+mod tests {
+    /// Sums lanes; `sum` dispatches, `sum_lanes` is the plain code.
+    struct Lanes(Vec<f64>);
+
+    impl Lanes {
+        avx2_dispatch! {
+            /// The sum of the lanes times `scale`, into `out`.
+            fn sum(&self, scale: f64, out: &mut f64) -> usize;
+            avx2: sum_avx2, lanes: sum_lanes
+        }
+
+        #[inline(always)]
+        fn sum_lanes(&self, scale: f64, out: &mut f64) -> usize {
+            *out = self.0.iter().map(|x| x * scale).sum();
+            self.0.len()
+        }
+    }
+
+    /// The dispatch passes the arguments through and returns the lanes' value, with and
+    /// without AVX2.
+    #[test]
+    fn dispatch_runs_the_lanes() {
+        let lanes = Lanes((0..8).map(f64::from).collect());
+        let (mut fast, mut plain) = (0.0, 0.0);
+        assert_eq!(lanes.sum(0.5, &mut fast), 8);
+        assert_eq!(lanes.sum_lanes(0.5, &mut plain), 8);
+        assert_eq!((fast, plain), (14.0, 14.0));
+    }
+}
