@@ -333,12 +333,15 @@ def test_gcode_and_3mf_with_the_installed_cli(scene, wireplan, tmp_path):
     caps = mod("cli").capabilities(wireplan)
     wpmesh.cube("cube")
     out = tmp_path / "out"
-    assert plan(height=40.0, write_gcode=True, write_3mf=True, output_dir=str(out)) == {"FINISHED"}
+    assert plan(height=40.0, write_gcode=True, write_3mf=True, write_json=True, output_dir=str(out)) == {"FINISHED"}
     assert "cube.wireplan" in bpy.data.objects
     notes = [m for k, m in reports() if k == "WARNING"]
     gcode, threemf = out / "cube.gcode", out / "cube.3mf"
     if caps.gcode:
         assert gcode.stat().st_size > 0 and "G1" in gcode.read_text()
+        # What the machine would run, replayed independently: no move may collide.
+        sim = subprocess.run([wireplan, "simulate", str(gcode), "--plan", str(out / "cube.plan.json")], capture_output=True, text=True)
+        assert sim.returncode == 0 and "No move collides" in sim.stdout, sim.stdout + sim.stderr
     else:
         assert not gcode.exists()
         assert any("G-code not written: this wireplan has no --gcode" in n for n in notes)

@@ -210,6 +210,15 @@ def test_replace_mode_prints_the_plan_between_curas_start_and_end(post_processin
     turns = [l for l in body.splitlines() if l.startswith("G0 ") and "A" in words(l) and "W" in words(l)]
     assert turns and not any("B" in words(l) or "C" in words(l) for l in body.splitlines())
     assert [l for l in body.splitlines() if l[:2] in ("G0", "G1", "G4")] == motion_lines(reference)
+    # What the printer runs between Cura's start and end blocks, replayed independently
+    # against the plan: no move may collide.
+    lines = text.splitlines()
+    first = next(i for i, l in enumerate(lines) if l.startswith(";WIREPLAN: replace mode"))
+    last = next(i for i, l in enumerate(lines) if l.startswith(";WIREPLAN: end of wireplan's paths"))
+    section = work / "box.cura-section.gcode"
+    section.write_text("\n".join(lines[first:last]) + "\n")
+    sim = run([wireplan, "simulate", str(section), "--plan", str(work / "box.plan.json")])
+    assert sim.returncode == 0 and b"No move collides" in sim.stdout, (sim.stdout + sim.stderr).decode()
     for i, layer in enumerate(layers):
         assert {int(m) for m in re.findall(r"; step \d+: .*strip (\d+)", layer)} == {strips[i]}
     # Relative extrusion for the strands, absolute again for Cura's end block.
@@ -263,6 +272,15 @@ def test_replace_mode_plans_the_mesh_of_curas_scene(post_processing, cura_app, w
     body = "".join(out[2:-1])
     assert len(extruding_moves(body)) == len(plan["steps"])
     assert [l for l in body.splitlines() if l[:2] in ("G0", "G1", "G4")] == motion_lines(reference)
+    # What the printer runs between Cura's start and end blocks, replayed independently
+    # against the plan: no move may collide.
+    lines = text.splitlines()
+    first = next(i for i, l in enumerate(lines) if l.startswith(";WIREPLAN: replace mode"))
+    last = next(i for i, l in enumerate(lines) if l.startswith(";WIREPLAN: end of wireplan's paths"))
+    section = work / "box.cura-section.gcode"
+    section.write_text("\n".join(lines[first:last]) + "\n")
+    sim = run([wireplan, "simulate", str(section), "--plan", str(work / "box.plan.json")])
+    assert sim.returncode == 0 and b"No move collides" in sim.stdout, (sim.stdout + sim.stderr).decode()
     assert any(l.startswith("G0 B") and " C" in l for l in body.splitlines())
 
 
