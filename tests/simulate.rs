@@ -465,6 +465,33 @@ fn bad_input_is_refused_with_exit_2_and_the_file_named() {
 }
 
 #[test]
+fn moves_that_cannot_be_replayed_are_refused_at_their_line() {
+    let s = plan(&[[0.0, 0.0, 0.0], [0.0, 0.0, 10.0]], &[(0, 1)]);
+    let cases: [(&[&str], usize, SimErrorKind, &str); 7] = [
+        (&["G0 X0 Y0 Z2", "G0 Z0", "G1 Z10 E1 F300"], 1, SimErrorKind::Motion, "no feed rate"),
+        (&["G0 X0 Y0 Z2 F3000", "G0 Z0", "G1 Z10 B5 E1 F300"], 3, SimErrorKind::Motion, "an extruding move turns the platform"),
+        (&["G0 X0 Y0 Z2 F3000", "G0 C3600.5"], 2, SimErrorKind::Unsupported, "more than 3600°"),
+        (&["G0 X0 Y0 Z2 F0"], 1, SimErrorKind::Syntax, "is not positive"),
+        (&["G0 X0 Y0 Z2 U1 F3000"], 1, SimErrorKind::Syntax, "the letter U is not an axis of the plan's profile (a move takes X Y Z E F B C)"),
+        (&["G0 X0 Y0 Z2 F3000", "G0 Z0", "G1 Z10 E1 F300", "G0 Z12", "G0 Z0", "G1 Z10 E1"], 6, SimErrorKind::Mismatch, "extruding move 2 has no step, the plan has 1 steps"),
+        (&["G0 X0 Y0 Z2 F3000", "G0 Z0", "G1 X0.03 Y0 Z10 E1 F300"], 3, SimErrorKind::Mismatch, "draws (0.000, 0.000, 0.000) → (0.030, 0.000, 10.000) in the model frame, but step 0 draws edge 0"),
+    ];
+    for (body, line, kind, want) in cases {
+        let e = simulate_text(&gcode(body), &s).unwrap_err();
+        assert_eq!((e.line, e.kind), (Some(line_of(line)), kind), "{body:?}: {e}");
+        assert!(e.message.contains(want), "{body:?}: {e}");
+    }
+    // Fewer extrusions than steps: no line to name.
+    let e = simulate_text(&gcode(&["G0 X0 Y0 Z2 F3000"]), &s).unwrap_err();
+    assert_eq!((e.line, e.kind), (None, SimErrorKind::Mismatch), "{e}");
+    assert!(e.message.contains("it has 0 extruding moves, the plan 1 steps"), "{e}");
+    // A plan that is itself invalid.
+    let mut bad = s.clone();
+    bad.steps[0].to = 7;
+    assert_eq!(simulate_text(&gcode(&[]), &bad).unwrap_err().kind, SimErrorKind::Plan);
+}
+
+#[test]
 fn mutated_gcode_never_panics() {
     let s = plan(&[[0.0, 0.0, 0.0], [0.0, 0.0, 10.0], [10.0, 0.0, 10.0]], &[(0, 1), (1, 2)]);
     let text = wireplan::io::write_gcode(&s).unwrap();
