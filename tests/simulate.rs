@@ -352,6 +352,25 @@ fn the_bundled_gcode_replays_and_its_extrusions_agree_with_check() {
 }
 
 #[test]
+fn extrusions_of_plans_check_accepts_are_clean() {
+    use wireplan::collide::{collide, CollideOptions};
+    use wireplan::plan::PlanOptions;
+    use wireplan::{generate, place, PlaceOptions, UpAxis, WireMesh};
+    let p = Printer::default();
+    let dirs = p.orientations();
+    for (name, raw) in [("quad sphere", generate::quad_sphere(4, 30.0)), ("standing torus", generate::torus(25.0, 8.0, 16, 8, true)), ("tube", generate::tube(20.0, 40.0, 12, 6))] {
+        let (mesh, _) = WireMesh::try_new(raw).unwrap();
+        let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: None };
+        let (mesh, _) = place(&mesh, &opts).unwrap();
+        let g = collide(&mesh, &p, &dirs, &CollideOptions::default()).unwrap();
+        let s = wireplan::plan::plan(&mesh, &p, &dirs, &g, &PlanOptions::default());
+        assert!(wireplan::check_schedule(&s).valid, "{name}");
+        let r = simulate_text(&wireplan::io::write_gcode(&s).unwrap(), &s).unwrap();
+        assert_eq!((r.extrusions, r.colliding_by_kind.extrude), (s.steps.len(), 0), "{name}: {}", r.text(name, 5));
+    }
+}
+
+#[test]
 fn corrupted_bundled_gcode_is_caught_at_its_lines() {
     let (json, gc) = bundled();
     let text = std::fs::read_to_string(gc).unwrap();
