@@ -29,9 +29,9 @@
 //!   `turn` (B or C changes), `lift` (only Z changes, upwards), `approach` (ends where the
 //!   next extrusion starts, or only Z changes, downwards), `travel` (any other).
 //! - **Plan.** Extruding move k draws strand k; its model-frame ends must lie within
-//!   [`SIM_MATCH_MM`](crate::tolerance::SIM_MATCH_MM) of `vertices[from]` and `vertices[to]` of `steps[k]`, and the numbers
-//!   of extrusions and steps must agree, or the G-code is refused ("does not match the
-//!   plan"). An extruding move may not turn the platform.
+//!   [`SIM_MATCH_MM`] of `vertices[from]` and `vertices[to]` of `steps[k]`, and the
+//!   numbers of extrusions and steps must agree, or the G-code is refused ("does not match
+//!   the plan"). An extruding move may not turn the platform.
 //! - **Collision.** A move collides when some point of an already printed strand lies
 //!   strictly inside the nozzle (design.md's cone and head; `check`'s forgiven nozzle, so
 //!   grazing contact is not a collision) at some instant of the move, or the nozzle
@@ -39,9 +39,10 @@
 //!   is judged by `check`'s own rule: the clearance ball moves with the tip, and the
 //!   earlier strands, the drawn part and the platform are tested exactly, as `check` does.
 //!   For the other moves the clearance ball is fixed in the model frame: the ball of the
-//!   tip clearance around the vertex being left (the end of the previous extrusion) and
-//!   around the vertex being approached (the start of the next); strands are clipped by
-//!   those balls and the remaining pieces tested with a nozzle of zero clearance.
+//!   tip clearance (`check`'s, grown by its grazing allowance) around the vertex being
+//!   left (the end of the previous extrusion) and around the vertex being approached (the
+//!   start of the next); strands are clipped by those balls and the remaining pieces
+//!   tested with a nozzle of zero clearance.
 //! - **Exact and sampled.** A move at a fixed pose (B and C unchanged) translates the tip
 //!   along a segment with a fixed ω: it is tested exactly by `check`'s swept-nozzle kernel.
 //!   A move that turns the platform is sampled soundly: a printed point moves relative to
@@ -49,11 +50,11 @@
 //!   distance from the pivot), so each strand piece is revisited only after as much motion
 //!   as a lower bound of its distance from the nozzle allows (its signed distance to the
 //!   half-planes that hold the nozzle's profile: below the tip, beside the cone, beside or
-//!   above the head); a piece that may be within [`SIM_STEP_MM`](crate::tolerance::SIM_STEP_MM) is tested exactly at that
-//!   instant and revisited after [`SIM_STEP_MM`](crate::tolerance::SIM_STEP_MM) of relative motion, the move's end
-//!   included. Every instant is then within `SIM_STEP_MM / 2` of a tested one, so a
-//!   penetration of the forgiven nozzle deeper than 0.01 mm (0.02 mm into the nozzle
-//!   itself) is never missed. The platform is sampled the same way, with the speed bound
+//!   above the head); a piece that may be within [`SIM_STEP_MM`] is tested exactly at
+//!   that instant and revisited after [`SIM_STEP_MM`] of relative motion, the move's end
+//!   included. Every instant is then within `SIM_STEP_MM / 2` of relative motion of a
+//!   tested one, so a penetration of the forgiven nozzle deeper than 0.01 mm (0.02 mm into
+//!   the nozzle itself) is never missed. The platform is sampled the same way, with the speed bound
 //!   of the nozzle's heights above it (C never changes them) and the same 0.01 mm.
 //! - **Platform and the fixed balls.** Near a vertex the part of the nozzle within
 //!   `r − δ` of the tip is excused (r the ball's radius, δ the tip's distance from the
@@ -68,6 +69,9 @@
 //! non-extruding moves), the travel (their XYZ length), the rotation (Σ |ΔB| + |ΔC|) and
 //! the estimated time: each move takes its XYZ length / F when it moves XYZ, else
 //! hypot(ΔB, ΔC) / F (F is then degrees per minute), plus the dwells; F is modal.
+//!
+//! [`SIM_MATCH_MM`]: crate::tolerance::SIM_MATCH_MM
+//! [`SIM_STEP_MM`]: crate::tolerance::SIM_STEP_MM
 
 mod parse;
 mod sweep;
