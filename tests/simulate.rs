@@ -351,6 +351,25 @@ fn the_bundled_gcode_replays_and_its_extrusions_agree_with_check() {
 }
 
 #[test]
+fn extrusions_of_plans_check_accepts_are_clean() {
+    use wireplan::collide::{collide, CollideOptions};
+    use wireplan::plan::PlanOptions;
+    use wireplan::{generate, place, PlaceOptions, UpAxis, WireMesh};
+    let p = Printer::default();
+    let dirs = p.orientations();
+    for (name, raw) in [("quad sphere", generate::quad_sphere(4, 30.0)), ("standing torus", generate::torus(25.0, 8.0, 16, 8, true)), ("tube", generate::tube(20.0, 40.0, 12, 6))] {
+        let (mesh, _) = WireMesh::try_new(raw).unwrap();
+        let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: None };
+        let (mesh, _) = place(&mesh, &opts).unwrap();
+        let g = collide(&mesh, &p, &dirs, &CollideOptions::default()).unwrap();
+        let s = wireplan::plan::plan(&mesh, &p, &dirs, &g, &PlanOptions::default());
+        assert!(wireplan::check_schedule(&s).valid, "{name}");
+        let r = simulate_text(&wireplan::io::write_gcode(&s).unwrap(), &s).unwrap();
+        assert_eq!((r.extrusions, r.colliding_by_kind.extrude), (s.steps.len(), 0), "{name}: {}", r.text(name, 5));
+    }
+}
+
+#[test]
 fn corrupted_bundled_gcode_is_caught_at_its_lines() {
     let (json, gc) = bundled();
     let text = std::fs::read_to_string(gc).unwrap();
@@ -461,6 +480,33 @@ fn bad_input_is_refused_with_exit_2_and_the_file_named() {
     // Files that are not there, and a plan that is not one.
     expect(&tmp("nowhere.gcode"), json, "nowhere.gcode");
     expect(gc, gc, "bunny.gcode");
+}
+
+#[test]
+fn moves_that_cannot_be_replayed_are_refused_at_their_line() {
+    let s = plan(&[[0.0, 0.0, 0.0], [0.0, 0.0, 10.0]], &[(0, 1)]);
+    let cases: [(&[&str], usize, SimErrorKind, &str); 7] = [
+        (&["G0 X0 Y0 Z2", "G0 Z0", "G1 Z10 E1 F300"], 1, SimErrorKind::Motion, "no feed rate"),
+        (&["G0 X0 Y0 Z2 F3000", "G0 Z0", "G1 Z10 B5 E1 F300"], 3, SimErrorKind::Motion, "an extruding move turns the platform"),
+        (&["G0 X0 Y0 Z2 F3000", "G0 C3600.5"], 2, SimErrorKind::Unsupported, "more than 3600°"),
+        (&["G0 X0 Y0 Z2 F0"], 1, SimErrorKind::Syntax, "is not positive"),
+        (&["G0 X0 Y0 Z2 U1 F3000"], 1, SimErrorKind::Syntax, "the letter U is not an axis of the plan's profile (a move takes X Y Z E F B C)"),
+        (&["G0 X0 Y0 Z2 F3000", "G0 Z0", "G1 Z10 E1 F300", "G0 Z12", "G0 Z0", "G1 Z10 E1"], 6, SimErrorKind::Mismatch, "extruding move 2 has no step, the plan has 1 steps"),
+        (&["G0 X0 Y0 Z2 F3000", "G0 Z0", "G1 X0.03 Y0 Z10 E1 F300"], 3, SimErrorKind::Mismatch, "draws (0.000, 0.000, 0.000) → (0.030, 0.000, 10.000) in the model frame, but step 0 draws edge 0"),
+    ];
+    for (body, line, kind, want) in cases {
+        let e = simulate_text(&gcode(body), &s).unwrap_err();
+        assert_eq!((e.line, e.kind), (Some(line_of(line)), kind), "{body:?}: {e}");
+        assert!(e.message.contains(want), "{body:?}: {e}");
+    }
+    // Fewer extrusions than steps: no line to name.
+    let e = simulate_text(&gcode(&["G0 X0 Y0 Z2 F3000"]), &s).unwrap_err();
+    assert_eq!((e.line, e.kind), (None, SimErrorKind::Mismatch), "{e}");
+    assert!(e.message.contains("it has 0 extruding moves, the plan 1 steps"), "{e}");
+    // A plan that is itself invalid.
+    let mut bad = s.clone();
+    bad.steps[0].to = 7;
+    assert_eq!(simulate_text(&gcode(&[]), &bad).unwrap_err().kind, SimErrorKind::Plan);
 }
 
 #[test]
