@@ -488,7 +488,7 @@ fn kinds(ms: &[Motion]) -> Vec<MoveKind> {
 /// use wireplan::{Printer, Schedule, Status, Step};
 /// let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0; 3], [0.0, 0.0, 10.0]], vec![[0, 1]], vec![]);
 /// let up = [0.0, 0.0, 1.0];
-/// s.steps.push(Step { edge: 0, from: 0, to: 1, orientation: up, strip: 0, platform: wireplan::schedule::platform_angles(up, 0.0) });
+/// s.steps.push(Step { edge: 0, from: 0, to: 1, orientation: up, strip: 0, platform: Default::default() });
 /// let g = "; wireplan\nG90\nM83\nG0 X0 Y0 Z2 F3000\nG0 Z0\nG1 X0 Y0 Z10 E0.5 F300\nG0 Z12\n";
 /// let r = wireplan::simulate::simulate_text(g, &s).unwrap();
 /// assert_eq!((r.moves, r.colliding_moves, r.by_kind.approach, r.by_kind.lift), (4, 0, 1, 1));
