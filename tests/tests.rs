@@ -24,12 +24,14 @@
 //!   Ctrl-C during the collision stage, and degenerate geometry (duplicate vertices,
 //!   zero-area and repeated faces, T-junctions, non-manifold edges, flipped faces,
 //!   components off the platform, vertices at the platform tolerance).
+//! - `pinned`: the plan JSON of every shared mesh and two frames, and `info`, pinned by hash.
 //! - `tidy`: every module opens with `//!`; ARCHITECTURE.md names every top-level module.
 //! - `schema`: `schema/schedule.v1.json`, against which every plan the tests write is validated.
 
 mod check;
 mod cli;
 mod outputs;
+mod pinned;
 mod compare;
 mod plan;
 mod properties;
