@@ -25,7 +25,7 @@ fn main() {
         for f in fields {
             let s = plan(&mesh, &p, &dirs, &g, &PlanOptions { field: f, ..PlanOptions::default() });
             assert!(wireplan::check::check_schedule(&s).valid || s.status != wireplan::Status::Complete);
-            println!("| {name} | {} | {} | {} | {} | {} |", f.name(), s.status, s.stats["strips"], s.stats["total_rotation_deg"], s.stats["contour_iterations"]);
+            println!("| {name} | {} | {} | {} | {} | {} |", f.name(), s.status, s.stats.strips.unwrap_or(0), s.stats.total_rotation_deg.unwrap_or(0.0), s.stats.contour_iterations.unwrap_or(0));
         }
     }
 }

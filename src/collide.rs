@@ -35,6 +35,30 @@ pub enum Method {
     },
 }
 
+/// Reads `exact` or `sampled` (the `--method` values; `sampled` with the paper's 3 tip
+/// samples per edge, which [`Method::with_samples`] changes).
+impl std::str::FromStr for Method {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Method, String> {
+        match s {
+            "exact" => Ok(Method::Exact),
+            "sampled" => Ok(Method::Sampled { samples: 3 }),
+            _ => Err(format!("`{s}` is not a collision method (exact, sampled)")),
+        }
+    }
+}
+
+impl Method {
+    /// `Sampled` with `samples` tip positions per edge (at least 2); `Exact` unchanged.
+    pub fn with_samples(self, samples: usize) -> Method {
+        match self {
+            Method::Sampled { .. } => Method::Sampled { samples: samples.max(2) },
+            Method::Exact => Method::Exact,
+        }
+    }
+}
+
 /// Options for [`collide`].
 #[derive(Clone, Copy, Default)]
 pub struct CollideOptions<'a> {

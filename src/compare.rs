@@ -59,7 +59,7 @@ pub enum CompareError {
     Wireprint(#[from] wireprint::WireprintError),
     /// Recovery after an incomplete plan failed.
     #[error("recovery: {0}")]
-    Recover(String),
+    Recover(#[source] crate::recover::RecoverError),
 }
 
 /// `check`'s verdict on a row's schedule.
@@ -86,7 +86,7 @@ pub struct Row {
     pub printed: usize,
     /// Edges left unprinted; `None` for G-code (nothing to compare against).
     pub unprinted: Option<usize>,
-    /// Unprinted edges by reason (the reason text up to its first colon).
+    /// Unprinted edges by reason group ([`crate::schedule::Reason::group`]).
     pub unprinted_reasons: BTreeMap<String, usize>,
     /// `check`'s verdict; `None` for G-code (a 3-axis program, not a schedule).
     pub check: Option<CheckSummary>,
@@ -147,8 +147,7 @@ pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, op
         let wires = depict::schedule_wires(&s);
         let mut unprinted_reasons = BTreeMap::new();
         for u in &s.unprinted {
-            let key = u.reason.split(':').next().unwrap_or("").trim().to_string();
-            *unprinted_reasons.entry(key).or_insert(0) += 1;
+            *unprinted_reasons.entry(u.reason.group()).or_insert(0) += 1;
         }
         Row {
             method: method.to_string(),
@@ -177,7 +176,7 @@ pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, op
         let rec = crate::recover::plan_recovering(mesh, &place, printer, &opts.plan, &crate::recover::RecoverOptions::default(), &CollideOptions::default())
             .map_err(|e| match e {
                 crate::recover::RecoverError::Collide(c) => CompareError::from(c),
-                other => CompareError::Recover(other.to_string()),
+                other => CompareError::Recover(other),
             })?;
         rows.push(row("wireplan", "the paper's method, then recovery: alternative constraints and edge splitting", rec.schedule));
         rows.push(row("paper", "peeling, pruning, contour order, min-rotation orientations (no recovery)", planned));
@@ -235,6 +234,45 @@ pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, op
         wireprint_layer_rule: rule,
         rows,
     })
+}
+
+/// The `wireplan compare --json` document: the comparison with the input's name, the
+/// WirePrint-style wireframe itself (vertices, edges and steps, printing frame) for tools
+/// that show it beside the plan (the Blender add-on), and the WirePrint G-code's wires
+/// when a row was made from one. Serialised with every map's keys sorted.
+#[derive(Debug, Clone, Copy)]
+pub struct Document<'a> {
+    /// The comparison.
+    pub comparison: &'a Comparison,
+    /// The input's name, written as `file`.
+    pub file: &'a str,
+    /// The G-code of the `cura-wireprint` row, written as `wireprint_gcode`.
+    pub cura: Option<&'a GcodeWires>,
+}
+
+impl Serialize for Document<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::Error;
+        let mut v = serde_json::to_value(self.comparison).map_err(S::Error::custom)?;
+        v["file"] = self.file.into();
+        if let Some(w) = self.comparison.row("wireprint-style").and_then(|r| r.schedule.as_ref()) {
+            v["wireprint_wireframe"] = serde_json::json!({ "vertices": w.vertices, "edges": w.edges, "steps": w.steps });
+        }
+        if let Some(g) = self.cura {
+            v["wireprint_gcode"] = serde_json::to_value(g).map_err(S::Error::custom)?;
+        }
+        v.serialize(s)
+    }
+}
+
+impl Document<'_> {
+    /// The document as pretty JSON (no trailing newline).
+    ///
+    /// # Errors
+    /// None in practice: every map of the comparison has string keys.
+    pub fn to_json(&self) -> Result<String, serde_json::Error> {
+        serde_json::to_string_pretty(self)
+    }
 }
 
 fn opt(x: Option<f64>, prec: usize) -> String {

@@ -1,11 +1,56 @@
 //! Generated test meshes (the paper's figures and parametric shapes), as [`RawMesh`]es in
-//! millimetres with +z up. Used by tests and benchmarks; reads and writes no files.
+//! millimetres with +z up, and the named [`Example`]s `wireplan example` writes. Used by
+//! tests and benchmarks; reads and writes no files.
 
 use std::collections::BTreeSet;
 
 use glam::DVec3;
 
 use crate::mesh::RawMesh;
+
+/// The examples `wireplan example` writes, by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Example {
+    /// `tetrahedron`: Figure 5, edge 30 mm.
+    Tetrahedron,
+    /// `cube-hole`: Figure 11, a cube with a blind hole.
+    CubeHole,
+    /// `woven-sticks`: Figure 7, sticks that block each other in a cycle.
+    WovenSticks,
+    /// `quad-sphere`: a quad sphere of radius 40 mm.
+    QuadSphere,
+}
+
+impl Example {
+    /// Every example, in the order the help lists them.
+    pub const ALL: [Example; 4] = [Example::Tetrahedron, Example::CubeHole, Example::WovenSticks, Example::QuadSphere];
+    /// Their names, in the same order.
+    pub const NAMES: [&'static str; 4] = ["tetrahedron", "cube-hole", "woven-sticks", "quad-sphere"];
+
+    /// The example's name.
+    pub fn name(self) -> &'static str {
+        Example::NAMES[Example::ALL.iter().position(|e| *e == self).unwrap_or(0)]
+    }
+
+    /// The example's mesh.
+    pub fn mesh(self) -> RawMesh {
+        match self {
+            Example::Tetrahedron => tetrahedron(30.0),
+            Example::CubeHole => cube_with_blind_hole(4, 1, 2, 10.0),
+            Example::WovenSticks => woven_sticks(2.0),
+            Example::QuadSphere => quad_sphere(8, 40.0),
+        }
+    }
+}
+
+/// Reads an example's name.
+impl std::str::FromStr for Example {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Example, String> {
+        Example::NAMES.iter().position(|n| *n == s).map(|i| Example::ALL[i]).ok_or_else(|| format!("`{s}` is not an example ({})", Example::NAMES.join(", ")))
+    }
+}
 
 /// A regular tetrahedron with edge `size` standing on one face (the paper's Figure 5).
 pub fn tetrahedron(size: f64) -> RawMesh {

@@ -5,7 +5,7 @@
 use std::collections::{HashMap, HashSet};
 
 use glam::DVec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::tolerance;
 
@@ -34,12 +34,75 @@ pub struct RawMesh {
 }
 
 /// Something a stage dropped or changed in the input, reported to the user.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Warning {
-    /// A short machine-readable kind, such as `degenerate-edge`.
-    pub kind: &'static str,
+    /// What kind, serialised as a short machine-readable name such as `degenerate-edge`.
+    pub kind: WarningKind,
     /// What happened, for a person.
     pub message: String,
+}
+
+/// The kinds of [`Warning`]. The `prep-*` kinds are notes: summaries of what a
+/// preparation step the user asked for did, not problems with the input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum WarningKind {
+    /// Duplicate vertices were welded.
+    WeldedVertices,
+    /// A face with fewer than three distinct vertices or (near) zero area was dropped.
+    DegenerateFace,
+    /// A face listed twice was dropped.
+    DuplicateFace,
+    /// An edge with coincident endpoints was dropped.
+    DegenerateEdge,
+    /// Vertices used by no edge were dropped.
+    UnusedVertices,
+    /// A vertex lies on another edge without splitting it.
+    TJunction,
+    /// Grounded vertices were put onto the platform by placement.
+    GroundedSnapped,
+    /// Grounded vertices lie too far above the platform to be put onto it.
+    GroundedAbovePlatform,
+    /// Summary of quad recovery.
+    PrepQuads,
+    /// Summary of face recovery.
+    PrepFaces,
+    /// Summary of the base cut.
+    PrepCutBase,
+    /// Summary of base flattening.
+    PrepFlattenBase,
+}
+
+impl WarningKind {
+    /// The name written into JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            WarningKind::WeldedVertices => "welded-vertices",
+            WarningKind::DegenerateFace => "degenerate-face",
+            WarningKind::DuplicateFace => "duplicate-face",
+            WarningKind::DegenerateEdge => "degenerate-edge",
+            WarningKind::UnusedVertices => "unused-vertices",
+            WarningKind::TJunction => "t-junction",
+            WarningKind::GroundedSnapped => "grounded-snapped",
+            WarningKind::GroundedAbovePlatform => "grounded-above-platform",
+            WarningKind::PrepQuads => "prep-quads",
+            WarningKind::PrepFaces => "prep-faces",
+            WarningKind::PrepCutBase => "prep-cut-base",
+            WarningKind::PrepFlattenBase => "prep-flatten-base",
+        }
+    }
+
+    /// Whether this is a note (a summary of what was asked for) rather than a warning.
+    pub fn is_note(self) -> bool {
+        matches!(self, WarningKind::PrepQuads | WarningKind::PrepFaces | WarningKind::PrepCutBase | WarningKind::PrepFlattenBase)
+    }
+}
+
+impl std::fmt::Display for WarningKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// Why a [`RawMesh`] could not become a [`WireMesh`].
@@ -121,7 +184,7 @@ impl WireMesh {
         let welded = n - vertices.len();
         if welded > 0 {
             warnings.push(Warning {
-                kind: "welded-vertices",
+                kind: WarningKind::WeldedVertices,
                 message: format!("{welded} duplicate vertices welded by position"),
             });
         }
@@ -153,7 +216,7 @@ impl WireMesh {
         }
         if dropped_faces > 0 {
             warnings.push(Warning {
-                kind: "degenerate-face",
+                kind: WarningKind::DegenerateFace,
                 message: format!("{dropped_faces} degenerate faces dropped (repeated vertices or zero area)"),
             });
         }
@@ -170,7 +233,7 @@ impl WireMesh {
             .count();
         if repeated > 0 {
             warnings.push(Warning {
-                kind: "duplicate-face",
+                kind: WarningKind::DuplicateFace,
                 message: if repeated == 1 {
                     "1 face repeats the vertices of an earlier face (listed twice or back to back); their edges are printed once".to_string()
                 } else {
@@ -198,7 +261,7 @@ impl WireMesh {
         }
         if dropped_lines > 0 {
             warnings.push(Warning {
-                kind: "degenerate-edge",
+                kind: WarningKind::DegenerateEdge,
                 message: format!("{dropped_lines} zero-length edges dropped"),
             });
         }
@@ -225,7 +288,7 @@ impl WireMesh {
         }
         if unused > 0 {
             warnings.push(Warning {
-                kind: "unused-vertices",
+                kind: WarningKind::UnusedVertices,
                 message: format!("{unused} vertices belong to no edge and were dropped"),
             });
         }
@@ -238,7 +301,7 @@ impl WireMesh {
         let t = t_junctions(&kept, &edges);
         if t > 0 {
             warnings.push(Warning {
-                kind: "t-junction",
+                kind: WarningKind::TJunction,
                 message: if t == 1 {
                     "1 vertex lies inside an edge (a T-junction): the strands there overlap".to_string()
                 } else {
@@ -599,7 +662,7 @@ mod tests {
         assert_eq!(m.edges().len(), 7);
         assert_eq!(m.face_arity(), (0, 2, 0));
         assert_eq!(m.boundary_edges().len(), 6);
-        assert!(w.iter().any(|w| w.kind == "welded-vertices"));
+        assert!(w.iter().any(|w| w.kind == WarningKind::WeldedVertices));
         let shared = m.edge_between(1, 2).unwrap();
         assert_eq!(m.edge_faces(shared).len(), 2);
     }
@@ -611,8 +674,8 @@ mod tests {
         r.lines.push([3, 3]);
         let (m, w) = WireMesh::try_new(r).unwrap();
         assert_eq!(m.faces().len(), 2);
-        assert!(w.iter().any(|w| w.kind == "degenerate-face"));
-        assert!(w.iter().any(|w| w.kind == "degenerate-edge"));
+        assert!(w.iter().any(|w| w.kind == WarningKind::DegenerateFace));
+        assert!(w.iter().any(|w| w.kind == WarningKind::DegenerateEdge));
 
         let mut r = quad_pair();
         r.faces.push(vec![0, 1, 99]);

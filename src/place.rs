@@ -94,7 +94,7 @@ pub struct PlaceOptions {
 }
 
 /// What placement did, written into outputs so they can be traced back to the input.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Placement {
     /// Up axis used.
     pub up: UpAxis,

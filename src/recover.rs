@@ -5,8 +5,7 @@
 //! Reads no files; runs placement, the collision graph and the planner as stages.
 
 use glam::{DMat3, DVec2, DVec3};
-use serde::Serialize;
-use serde_json::json;
+use serde::{Deserialize, Serialize};
 
 use crate::collide::{collide, CollideError, CollideOptions, CollisionGraph};
 use crate::mesh::{EdgeId, MeshError, RawMesh, WireMesh};
@@ -34,19 +33,20 @@ impl Default for RecoverOptions {
     }
 }
 
-/// One planning attempt, as reported in `stats.recovery`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One planning attempt, as reported in `stats.recovery` (fields in sorted order, as the
+/// JSON has them).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Attempt {
-    /// Which orientation of the model (`as placed` or a resting face).
-    pub orientation: String,
-    /// The constraint choice, or `split` with it.
-    pub strategy: String,
-    /// Outcome.
-    pub status: Status,
-    /// Edges printed.
-    pub printed: usize,
     /// Edges of the mesh planned.
     pub edges: usize,
+    /// Which orientation of the model (`as placed` or a resting face).
+    pub orientation: String,
+    /// Edges printed.
+    pub printed: usize,
+    /// Outcome.
+    pub status: Status,
+    /// The constraint choice, or `split` with it.
+    pub strategy: String,
 }
 
 /// The plan kept, with the mesh and placement it is for.
@@ -156,7 +156,7 @@ pub fn plan_recovering(
                 current_graph = collide(&next, printer, &dirs, copts)?;
                 current = next;
                 if let Some(mut s) = try_mesh(&current, &current_graph, &format!("split-{round}"), &mut attempts, &mut best)? {
-                    s.extra.insert("split_vertices".into(), json!(split_vertices));
+                    s.split_vertices = Some(split_vertices);
                     return Ok(finish(s, current, placement, attempts));
                 }
             }
@@ -169,12 +169,12 @@ pub fn plan_recovering(
 }
 
 fn finish(mut s: Schedule, mesh: WireMesh, placement: Placement, attempts: Vec<Attempt>) -> Recovered {
-    s.stats.insert("recovery".into(), serde_json::to_value(&attempts).unwrap_or_default());
+    s.stats.recovery = Some(attempts.clone());
     Recovered { schedule: s, mesh, placement, attempts }
 }
 
 fn core_of(s: &Schedule) -> Vec<EdgeId> {
-    s.stats.get("cyclic_core").and_then(|v| v.as_array()).map(|a| a.iter().filter_map(|x| x.as_u64().map(|x| x as usize)).collect()).unwrap_or_default()
+    s.stats.cyclic_core.clone().unwrap_or_default()
 }
 
 /// Splits each edge in `edges` at its midpoint (faces keep the new vertex). Returns the

@@ -1,10 +1,18 @@
-//! The planner's output type, `Schedule`, and its JSON contract (design.md,
-//! `schema/schedule.v1.json`). Holds and validates data; plans and checks nothing.
+//! The planner's output type, `Schedule`, and its JSON contract
+//! (`schema/schedule.v1.json`; ARCHITECTURE.md, "The schedule contract"): the steps, the
+//! unprinted edges with typed reasons, the typed `stats` and the provenance fields.
+//! Holds and validates data; plans and checks nothing.
 
-use serde::{Deserialize, Serialize};
+use std::fmt;
+
+use serde::{Deserialize, Serialize, Serializer};
 use serde_json::{Map, Value};
 
+use crate::mesh::{EdgeId, Warning};
+use crate::place::Placement;
+use crate::prep::PrepReport;
 use crate::printer::Printer;
+use crate::recover::Attempt;
 
 /// The `format` value of every schedule document.
 pub const FORMAT: &str = "wireplan-schedule";
@@ -65,12 +73,226 @@ pub struct Step {
 pub struct Unprinted {
     /// Edge index.
     pub edge: usize,
-    /// Reason, for a person (for example `cyclic collision set R` or `behind cut`).
-    pub reason: String,
+    /// Why; written as its sentence for a person.
+    pub reason: Reason,
 }
 
-/// A print schedule as the contract in design.md defines it.
+/// Why an edge is not printed. Serialised as the sentence [`fmt::Display`] gives, and read
+/// back from it; a sentence this crate does not write (another tool's) is kept as
+/// [`Reason::Other`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Reason {
+    /// Its connected component does not touch the platform.
+    OffPlatform,
+    /// In the cyclic core of R (Figure 7).
+    CyclicCore,
+    /// In R, outside its cyclic core.
+    InR,
+    /// On the blocking cut, waiting for another edge that must be printed first.
+    CutNeedsFirst {
+        /// The edge its collision constraint needs printed before it.
+        edge: EdgeId,
+    },
+    /// On the blocking cut, with no collision-free orientation from a supported end.
+    CutNoOrientation,
+    /// Beyond the blocking cut.
+    BeyondCut,
+    /// A baseline found no collision-free orientation at its turn.
+    NoFreeOrientation,
+    /// A baseline found it unsupported at its turn and again when retried.
+    Unsupported,
+    /// A reason written by another tool, kept as read.
+    Other(String),
+}
+
+const CUT_NEEDS_PREFIX: &str = "on the blocking cut: collision constraint needs edge ";
+const CUT_NEEDS_SUFFIX: &str = " printed first";
+
+impl Reason {
+    /// The sentences of the reasons without data, in one place for writing and reading.
+    const FIXED: [(Reason, &'static str); 7] = [
+        (Reason::OffPlatform, "its component does not touch the platform"),
+        (Reason::CyclicCore, "cyclic collision set R: each edge of this cycle collides in every orientation unless printed before the next"),
+        (Reason::InR, "in R: closed unless an edge of the cyclic set is printed after it"),
+        (Reason::CutNoOrientation, "on the blocking cut: no collision-free orientation from a supported end"),
+        (Reason::BeyondCut, "beyond the blocking cut (unsupported until the cut is crossed)"),
+        (
+            Reason::NoFreeOrientation,
+            "no collision-free orientation at its turn: the platform, the edge itself and the edges printed before it block every orientation in D",
+        ),
+        (Reason::Unsupported, "unsupported at its turn and again when retried at the end of the order"),
+    ];
+
+    /// The group the reason belongs to in summaries (`compare`'s `unprinted_reasons`): its
+    /// sentence up to the first colon, so both blocking-cut reasons count together.
+    pub fn group(&self) -> String {
+        self.to_string().split(':').next().unwrap_or("").trim().to_string()
+    }
+
+    /// Reads a sentence back; never fails.
+    pub fn parse(text: &str) -> Reason {
+        if let Some((r, _)) = Reason::FIXED.iter().find(|(_, t)| *t == text) {
+            return r.clone();
+        }
+        let needs = text.strip_prefix(CUT_NEEDS_PREFIX).and_then(|t| t.strip_suffix(CUT_NEEDS_SUFFIX)).and_then(|n| n.parse().ok());
+        match needs {
+            Some(edge) => Reason::CutNeedsFirst { edge },
+            None => Reason::Other(text.to_string()),
+        }
+    }
+}
+
+impl fmt::Display for Reason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Reason::CutNeedsFirst { edge } => write!(f, "{CUT_NEEDS_PREFIX}{edge}{CUT_NEEDS_SUFFIX}"),
+            Reason::Other(text) => f.write_str(text),
+            fixed => f.write_str(Reason::FIXED.iter().find(|(r, _)| r == fixed).map_or("", |(_, t)| t)),
+        }
+    }
+}
+
+impl Serialize for Reason {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> Deserialize<'de> for Reason {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Reason, D::Error> {
+        Ok(Reason::parse(&String::deserialize(d)?))
+    }
+}
+
+/// Per-stage counts of a schedule, serialised under `stats` with its keys in sorted order
+/// (the field order below). Every field is optional: the planner, the baselines and
+/// recovery each fill their own, and a schedule read from another tool may have none.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Stats {
+    /// Steps where the contour order fell back to Algorithm 2 alone (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub algorithm2_fallbacks: Option<usize>,
+    /// Arcs of the collision graph (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arcs: Option<usize>,
+    /// Arcs left after peeling (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arcs_after_peeling: Option<usize>,
+    /// Arcs left after pruning (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub arcs_after_pruning: Option<usize>,
+    /// Height band of the fixed-order baseline, mm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub band_mm: Option<f64>,
+    /// Which baseline wrote the schedule.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub baseline: Option<String>,
+    /// The cut the traversal could not cross (planner, `stuck`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub blocking_cut: Option<Vec<EdgeId>>,
+    /// `exact` or `sampled-N` (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub collision_method: Option<String>,
+    /// The constraint choice planned with (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub constraints: Option<String>,
+    /// Contour iterations (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contour_iterations: Option<usize>,
+    /// The cyclic core of R (planner, `infeasible`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cyclic_core: Option<Vec<EdgeId>>,
+    /// Edges a baseline deferred once.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub deferred: Option<usize>,
+    /// Edges of the mesh planned.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub edges: Option<usize>,
+    /// The contour field's name (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    /// Layer height of the WirePrint-style slicing, mm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub layer_mm: Option<f64>,
+    /// Layers of the WirePrint-style slicing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub layers: Option<usize>,
+    /// Peeling levels (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub levels: Option<usize>,
+    /// Longest strand whose far end joins nothing yet, mm (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_cantilever_mm: Option<f64>,
+    /// Steps placed by the minimum cut (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_cut_steps: Option<usize>,
+    /// Edges a baseline found no free orientation for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub no_free_orientation: Option<usize>,
+    /// Orientations in D.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub orientations: Option<usize>,
+    /// Edges printed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub printed: Option<usize>,
+    /// Every planning attempt of recovery, in order.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recovery: Option<Vec<Attempt>>,
+    /// The set R left by peeling (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub remaining_r: Option<Vec<EdgeId>>,
+    /// Zigzag segment length of the WirePrint-style slicing, mm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub segment_mm: Option<f64>,
+    /// Steps whose strand is longer than the profile's `max_strand_mm` (planner).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strands_over_max_strand: Option<Vec<usize>>,
+    /// Strips.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strips: Option<usize>,
+    /// Per-stage wall times (planner, with `--timings`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub timings_ms: Option<Timings>,
+    /// Sum of angles between consecutive orientations, degrees.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub total_rotation_deg: Option<f64>,
+    /// Edges not printed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unprinted: Option<usize>,
+    /// Edges a baseline found unsupported.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unsupported: Option<usize>,
+    /// Keys this crate does not write, kept as read from another tool's file.
+    #[serde(flatten)]
+    pub other: Map<String, Value>,
+}
+
+/// Per-stage wall times of the planner, milliseconds (keys sorted).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[allow(missing_docs)] // one per stage, named as in `plan`
+pub struct Timings {
+    pub collide: f64,
+    pub order: f64,
+    pub orient: f64,
+    pub peel: f64,
+    pub plan_total: f64,
+    pub prune: f64,
+}
+
+/// Serialises `value` through a JSON value, so its maps come out with sorted keys like
+/// every other part of the document (the struct's field order does not show).
+fn sorted<T: Serialize, S: Serializer>(value: &T, s: S) -> Result<S::Ok, S::Error> {
+    serde_json::to_value(value).map_err(serde::ser::Error::custom)?.serialize(s)
+}
+
+/// A print schedule as `schema/schedule.v1.json` defines it.
+///
+/// The provenance fields after `stats` are serialised in sorted order, then any field
+/// this crate does not know, kept as read in `extra`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(from = "ScheduleDoc")]
 pub struct Schedule {
     /// Always [`FORMAT`].
     pub format: String,
@@ -94,22 +316,107 @@ pub struct Schedule {
     /// Edges not printed, with the reason.
     #[serde(default)]
     pub unprinted: Vec<Unprinted>,
-    /// Per-stage counts (and timings with `--timings`); keys sorted.
-    #[serde(default)]
-    pub stats: Map<String, Value>,
-    /// Extra fields (placement, source file, warnings, split vertices), kept as read.
+    /// Per-stage counts (and timings with `--timings`).
+    pub stats: Stats,
+    /// Peeling level of every edge (`None` in R or inactive), planner only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peel_levels: Option<Vec<Option<usize>>>,
+    /// How the model was placed into the printing frame.
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "sorted_option")]
+    pub placement: Option<Placement>,
+    /// What mesh preparation did, when a step ran.
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "sorted_option")]
+    pub prep: Option<PrepReport>,
+    /// The input file's name.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+    /// Vertices recovery added by splitting edges.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub split_vertices: Option<Vec<usize>>,
+    /// Per step: [cantilever span mm, angle to gravity deg], planner only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step_physics: Option<Vec<[f64; 2]>>,
+    /// What reading, placement and preparation reported.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub warnings: Option<Vec<Warning>>,
+    /// Fields this crate does not write, kept as read from another tool's file (and the
+    /// crate's own fields when they do not have its shape).
     #[serde(flatten)]
     pub extra: Map<String, Value>,
 }
 
+fn sorted_option<T: Serialize, S: Serializer>(value: &Option<T>, s: S) -> Result<S::Ok, S::Error> {
+    match value {
+        Some(v) => sorted(v, s),
+        None => s.serialize_none(),
+    }
+}
+
+/// A schedule document as read: the fixed fields, then everything else as JSON. Reading
+/// stays lenient: a provenance field or `stats` of another shape is kept in `extra` (or
+/// `stats.other`) rather than refused.
+#[derive(Deserialize)]
+struct ScheduleDoc {
+    format: String,
+    version: u32,
+    units: String,
+    status: Status,
+    printer: Printer,
+    vertices: Vec<[f64; 3]>,
+    edges: Vec<[usize; 2]>,
+    #[serde(default)]
+    faces: Vec<Vec<usize>>,
+    steps: Vec<Step>,
+    #[serde(default)]
+    unprinted: Vec<Unprinted>,
+    #[serde(default)]
+    stats: Map<String, Value>,
+    #[serde(flatten)]
+    extra: Map<String, Value>,
+}
+
+impl From<ScheduleDoc> for Schedule {
+    fn from(d: ScheduleDoc) -> Schedule {
+        let mut extra = d.extra;
+        fn take<T: serde::de::DeserializeOwned>(extra: &mut Map<String, Value>, key: &str) -> Option<T> {
+            let v = extra.get(key)?;
+            let typed = serde_json::from_value(v.clone()).ok()?;
+            extra.remove(key);
+            Some(typed)
+        }
+        let stats = serde_json::from_value(Value::Object(d.stats.clone())).unwrap_or_else(|_| Stats { other: d.stats, ..Stats::default() });
+        Schedule {
+            format: d.format,
+            version: d.version,
+            units: d.units,
+            status: d.status,
+            printer: d.printer,
+            vertices: d.vertices,
+            edges: d.edges,
+            faces: d.faces,
+            steps: d.steps,
+            unprinted: d.unprinted,
+            stats,
+            peel_levels: take(&mut extra, "peel_levels"),
+            placement: take(&mut extra, "placement"),
+            prep: take(&mut extra, "prep"),
+            source: take(&mut extra, "source"),
+            split_vertices: take(&mut extra, "split_vertices"),
+            step_physics: take(&mut extra, "step_physics"),
+            warnings: take(&mut extra, "warnings"),
+            extra,
+        }
+    }
+}
+
 /// Why a schedule document was refused.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 #[non_exhaustive]
 #[allow(missing_docs)] // variant fields are described by the messages
 pub enum ScheduleError {
     /// Not JSON, or not of the contract's shape.
     #[error("not a schedule: {0}")]
-    Json(String),
+    Json(#[source] std::sync::Arc<serde_json::Error>),
     /// `format` or `version` is not this contract's.
     #[error("not a wireplan-schedule version {VERSION} document (format {format:?}, version {version})")]
     WrongFormat { format: String, version: u64 },
@@ -119,6 +426,25 @@ pub enum ScheduleError {
     /// A coordinate or orientation is not a finite number.
     #[error("{what} {index} has a non-finite number")]
     NonFinite { what: &'static str, index: usize },
+}
+
+/// Equal when of the same kind with the same message (`serde_json`'s error has no
+/// equality of its own).
+impl PartialEq for ScheduleError {
+    fn eq(&self, other: &ScheduleError) -> bool {
+        use ScheduleError::*;
+        match (self, other) {
+            (Json(a), Json(b)) => a.to_string() == b.to_string(),
+            (WrongFormat { .. }, WrongFormat { .. }) | (OutOfRange { .. }, OutOfRange { .. }) | (NonFinite { .. }, NonFinite { .. }) => self.to_string() == other.to_string(),
+            _ => false,
+        }
+    }
+}
+
+impl ScheduleError {
+    fn json(e: serde_json::Error) -> ScheduleError {
+        ScheduleError::Json(std::sync::Arc::new(e))
+    }
 }
 
 impl Schedule {
@@ -135,7 +461,14 @@ impl Schedule {
             faces,
             steps: Vec::new(),
             unprinted: Vec::new(),
-            stats: Map::new(),
+            stats: Stats::default(),
+            peel_levels: None,
+            placement: None,
+            prep: None,
+            source: None,
+            split_vertices: None,
+            step_physics: None,
+            warnings: None,
             extra: Map::new(),
         }
     }
@@ -146,14 +479,14 @@ impl Schedule {
     /// # Errors
     /// Bad JSON, wrong format or version, out-of-range indices, non-finite numbers.
     pub fn from_json(text: &str) -> Result<Schedule, ScheduleError> {
-        let head: Value = serde_json::from_str(text).map_err(|e| ScheduleError::Json(e.to_string()))?;
+        let head: Value = serde_json::from_str(text).map_err(ScheduleError::json)?;
         let format = head.get("format").and_then(Value::as_str).unwrap_or("").to_string();
         // Read as u64: a version past u32 must not wrap around to one this crate knows.
         let version = head.get("version").and_then(Value::as_u64).unwrap_or(0);
         if format != FORMAT || version != u64::from(VERSION) {
             return Err(ScheduleError::WrongFormat { format, version });
         }
-        let s: Schedule = serde_json::from_value(head).map_err(|e| ScheduleError::Json(e.to_string()))?;
+        let s: Schedule = serde_json::from_value(head).map_err(ScheduleError::json)?;
         s.validate()?;
         Ok(s)
     }
@@ -245,10 +578,39 @@ mod tests {
     }
 
     #[test]
+    fn reasons_read_back_and_group_at_the_colon() {
+        for (r, _) in Reason::FIXED {
+            assert_eq!(Reason::parse(&r.to_string()), r);
+        }
+        let needs = Reason::CutNeedsFirst { edge: 12 };
+        assert_eq!(Reason::parse(&needs.to_string()), needs);
+        assert_eq!(needs.group(), "on the blocking cut");
+        assert_eq!(Reason::CutNoOrientation.group(), "on the blocking cut");
+        assert_eq!(Reason::parse("behind cut"), Reason::Other("behind cut".into()));
+    }
+
+    #[test]
+    fn foreign_fields_of_another_shape_stay_in_extra() {
+        let s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0; 3], [1.0, 0.0, 0.0]], vec![[0, 1]], vec![]);
+        let mut v: Value = serde_json::from_str(&s.to_json()).unwrap();
+        v["placement"] = Value::String("on the left".into());
+        v["tool"] = Value::String("other".into());
+        v["stats"] = serde_json::json!({ "edges": "many", "mine": 1 });
+        let r = Schedule::from_json(&v.to_string()).unwrap();
+        assert_eq!(r.placement, None);
+        assert_eq!(r.extra["placement"], "on the left");
+        assert_eq!(r.extra["tool"], "other");
+        assert_eq!(r.stats.edges, None);
+        assert_eq!(r.stats.other["mine"], 1);
+    }
+
+    #[test]
     fn json_round_trip_and_refusals() {
         let mut s = Schedule::new(Status::Complete, Printer::default(), vec![[0.0; 3], [1.0, 0.0, 0.0]], vec![[0, 1]], vec![]);
         s.steps.push(Step { edge: 0, from: 0, to: 1, orientation: [0.0, 0.0, 1.0], strip: 0, platform: platform_angles([0.0, 0.0, 1.0], 0.0) });
-        s.extra.insert("source".into(), Value::String("x.obj".into()));
+        s.source = Some("x.obj".into());
+        s.stats.edges = Some(1);
+        s.unprinted.push(Unprinted { edge: 0, reason: Reason::CutNeedsFirst { edge: 7 } });
         let text = s.to_json();
         assert_eq!(Schedule::from_json(&text).unwrap(), s);
         assert!(matches!(Schedule::from_json(&text.replace("\"version\": 1", "\"version\": 2")), Err(ScheduleError::WrongFormat { .. })));

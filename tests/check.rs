@@ -133,7 +133,7 @@ fn stuck_plan(listed: usize) -> Schedule {
     let mut s = ladder();
     s.steps.truncate(5);
     s.status = Status::Stuck;
-    s.unprinted = (5..5 + listed).map(|edge| Unprinted { edge, reason: "behind cut".into() }).collect();
+    s.unprinted = (5..5 + listed).map(|edge| Unprinted { edge, reason: wireplan::schedule::Reason::Other("behind cut".into()) }).collect();
     s
 }
 
@@ -227,7 +227,7 @@ fn stuck_plan_must_list_its_missing_edges() {
 fn status_contradictions() {
     let mut s = ladder();
     s.status = Status::Infeasible;
-    s.unprinted = vec![Unprinted { edge: 2, reason: "cyclic collision set R".into() }];
+    s.unprinted = vec![Unprinted { edge: 2, reason: wireplan::schedule::Reason::CyclicCore }];
     let r = check_schedule(&s);
     assert_eq!(kinds(&r), [(ViolationKind::StatusMismatch, Some(2), Some(2)), (ViolationKind::StatusMismatch, None, None)]);
 }

@@ -25,7 +25,7 @@ fn plan_raw(raw: RawMesh, up: UpAxis, height: Option<f64>, printer: &Printer, so
     let dirs = printer.orientations();
     let g = collide(&mesh, printer, &dirs, &CollideOptions::default()).unwrap();
     let mut s = plan(&mesh, printer, &dirs, &g, &PlanOptions::default());
-    s.extra.insert("source".into(), serde_json::json!(source));
+    s.source = Some(source.to_string());
     s
 }
 
@@ -366,7 +366,7 @@ fn annotated_3mf_carries_the_order_in_xml() {
         assert_eq!(o, st.orientation.to_vec());
     }
     for u in &s.unprinted {
-        assert_eq!(beams[u.edge]["wp:unprinted"], u.reason);
+        assert_eq!(beams[u.edge]["wp:unprinted"], u.reason.to_string());
         assert!(!beams[u.edge].contains_key("wp:order"));
     }
     // Beamsets in print order: concatenated, they are the steps; the last set is the unprinted.
@@ -662,7 +662,7 @@ fn render_command_writes_svg_png_and_html() {
 fn html_page_is_self_contained() {
     let mut s = sticks().clone();
     // A source name that would break out of the data script if it were not escaped.
-    s.extra.insert("source".into(), serde_json::json!("</script><b>@SCRIPT@ & co"));
+    s.source = Some("</script><b>@SCRIPT@ & co".into());
     let page = render_html(&s).unwrap();
     assert_eq!(page, render_html(&s).unwrap());
     assert_eq!(page.matches("</script>").count(), 2, "only the two scripts close");

@@ -86,10 +86,10 @@ fn tetrahedron_figure_5() {
     }
     // Peeling: the rising edges (label 1) are peeled before the platform edges (label 0),
     // so there are two levels, and the arcs kept after pruning are few.
-    assert_eq!(s.stats["levels"], 2, "{:?}", s.stats);
-    let kept = s.stats["arcs_after_pruning"].as_u64().unwrap();
-    let peeled = s.stats["arcs_after_peeling"].as_u64().unwrap();
-    assert!(kept <= peeled && peeled <= s.stats["arcs"].as_u64().unwrap());
+    assert_eq!(s.stats.levels, Some(2), "{:?}", s.stats);
+    let kept = s.stats.arcs_after_pruning.unwrap();
+    let peeled = s.stats.arcs_after_peeling.unwrap();
+    assert!(kept <= peeled && peeled <= s.stats.arcs.unwrap());
     assert_sound(&s, "tetrahedron");
 }
 
@@ -114,7 +114,7 @@ fn cube_with_blind_hole_figure_11() {
         })
         .count();
     assert!(hole_edges > 0, "{:?}", upright.unprinted);
-    assert!(upright.unprinted.iter().all(|u| !u.reason.is_empty()));
+    assert!(upright.unprinted.iter().all(|u| !u.reason.to_string().is_empty()));
     assert_sound(&upright, "cube-hole-upright");
     // Rotated 90° (the hole on the side) it plans.
     let side = plan_raw(raw, UpAxis::PosX, None, &p);
@@ -131,13 +131,13 @@ fn woven_sticks_figure_7_are_infeasible() {
     assert_eq!(s.status, Status::Infeasible);
     // R holds the sticks and the posts under them (each post is closed while its stick
     // is unprinted); the cyclic core is exactly the three sticks.
-    let r: Vec<u64> = s.stats["cyclic_core"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    let r: Vec<usize> = s.stats.cyclic_core.clone().unwrap();
     assert_eq!(r.len(), 3, "the cycle should be the three sticks: {r:?}");
-    assert_eq!(s.stats["remaining_r"].as_array().unwrap().len(), 9);
+    assert_eq!(s.stats.remaining_r.as_ref().unwrap().len(), 9);
     for &e in &r {
         let [a, b] = s.edges[e as usize];
         assert!(s.vertices[a][2] > 1.0 && s.vertices[b][2] > 1.0, "edge {e} of R is not a stick");
-        assert!(s.unprinted.iter().any(|u| u.edge == e as usize && u.reason.contains("cyclic")));
+        assert!(s.unprinted.iter().any(|u| u.edge == e as usize && u.reason == wireplan::schedule::Reason::CyclicCore));
     }
     assert_sound(&s, "woven-vertical");
 }

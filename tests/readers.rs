@@ -735,7 +735,7 @@ pub(crate) fn tetra_schedule() -> Schedule {
         let orientation = if k < 3 { up } else { [0.0, 0.6, 0.8] };
         s.steps.push(Step { edge, from, to, orientation, strip, platform: platform_angles(orientation, 0.0) });
     }
-    s.extra.insert("source".into(), json!("generated tetrahedron (tests/readers.rs)"));
+    s.source = Some("generated tetrahedron (tests/readers.rs)".into());
     s
 }
 

@@ -29,7 +29,7 @@ fn cube_with_blind_hole_plans_with_orient_auto() {
     // upright with the hole on top.
     assert!(r.placement.rotation != [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], "{:?}", r.attempts);
     assert!(r.attempts.len() >= 2 && r.attempts[0].orientation == "as placed");
-    assert!(r.schedule.stats["recovery"].as_array().unwrap().len() == r.attempts.len());
+    assert!(r.schedule.stats.recovery.as_ref().unwrap().len() == r.attempts.len());
 }
 
 #[test]
@@ -40,7 +40,7 @@ fn cube_with_blind_hole_upright_reports_every_attempt() {
     // with the blocking cut, after trying every strategy.
     assert!(r.attempts.len() >= 3, "{:?}", r.attempts);
     if r.schedule.status != Status::Complete {
-        assert!(!r.schedule.stats["blocking_cut"].as_array().unwrap().is_empty());
+        assert!(!r.schedule.stats.blocking_cut.as_ref().unwrap().is_empty());
     } else {
         assert_checked(&r.schedule);
     }
@@ -54,7 +54,7 @@ fn woven_sticks_plan_after_splitting() {
     let r = run(generate::woven_sticks(2.0), &p, &RecoverOptions::default());
     assert_eq!(r.schedule.status, Status::Complete, "{:?}", r.attempts);
     assert_checked(&r.schedule);
-    let split = r.schedule.extra["split_vertices"].as_array().unwrap();
+    let split = r.schedule.split_vertices.as_ref().unwrap();
     assert_eq!(split.len(), 3, "one split per stick of the cycle");
     assert!(r.attempts.iter().any(|a| a.strategy.starts_with("split-1")));
 }

@@ -365,14 +365,14 @@ fn plan_and_check(raw: RawMesh) -> (WireMesh, Vec<wireplan::Warning>, Schedule, 
     let report = check_schedule(&rec.schedule);
     assert!(report.valid, "{:?}", report.violations);
     for u in &rec.schedule.unprinted {
-        assert!(!u.reason.trim().is_empty(), "edge {} unprinted without a reason", u.edge);
+        assert!(!u.reason.to_string().trim().is_empty(), "edge {} unprinted without a reason", u.edge);
     }
     assert_eq!(report.printed + rec.schedule.unprinted.len(), rec.schedule.edges.len());
     (m, warnings, rec.schedule, report)
 }
 
 fn kinds(w: &[wireplan::Warning]) -> Vec<&'static str> {
-    w.iter().map(|w| w.kind).collect()
+    w.iter().map(|w| w.kind.name()).collect()
 }
 
 #[test]
@@ -426,7 +426,7 @@ fn t_junctions_are_reported_and_planned() {
     raw.faces.push(vec![5, 1, 4]);
     let (m, w, s, _) = plan_and_check(raw);
     assert_eq!(m.edges().len(), 11);
-    let t = w.iter().find(|w| w.kind == "t-junction").unwrap_or_else(|| panic!("no t-junction warning: {w:?}"));
+    let t = w.iter().find(|w| w.kind == wireplan::WarningKind::TJunction).unwrap_or_else(|| panic!("no t-junction warning: {w:?}"));
     assert!(t.message.contains("1 vertex lies inside an edge"), "{}", t.message);
     // Handled: every edge printed, or unprinted with its reason (plan_and_check).
     assert!(s.steps.len() + s.unprinted.len() == 11);
@@ -500,7 +500,7 @@ fn components_off_the_platform_are_reported_through_check() {
     assert_ne!(s.status, Status::Complete);
     assert!(r.valid && !r.complete);
     assert_eq!(s.unprinted.len(), 3);
-    assert!(s.unprinted.iter().all(|u| u.reason == "its component does not touch the platform"), "{:?}", s.unprinted);
+    assert!(s.unprinted.iter().all(|u| u.reason == wireplan::schedule::Reason::OffPlatform), "{:?}", s.unprinted);
     assert_eq!(r.printed, 8);
 
     // The CLI: info counts the components, plan exits 3 and writes the partial plan,
@@ -542,7 +542,7 @@ fn vertices_exactly_at_the_platform_tolerance() {
     let on = m.edge_between(5, 6).unwrap();
     let off = m.edge_between(7, 8).unwrap();
     assert!(s.steps.iter().any(|st| st.edge == on && st.from == 5), "the post at z = tolerance starts on the platform");
-    assert_eq!(s.unprinted.iter().map(|u| (u.edge, u.reason.as_str())).collect::<Vec<_>>(), [(off, "its component does not touch the platform")]);
+    assert_eq!(s.unprinted.iter().map(|u| (u.edge, u.reason.clone())).collect::<Vec<_>>(), [(off, wireplan::schedule::Reason::OffPlatform)]);
     assert!(r.valid);
     // The checker agrees at the boundary: a step from the vertex a hair above is unsupported.
     let mut forced = s.clone();
@@ -587,7 +587,7 @@ mod soups {
             let rec = plan_recovering(&m, &place_opts(), &Printer::default(), &PlanOptions::default(), &RecoverOptions::default(), &CollideOptions::default()).unwrap();
             let report = check_schedule(&rec.schedule);
             prop_assert!(report.valid, "{:?}", report.violations);
-            prop_assert!(rec.schedule.unprinted.iter().all(|u| !u.reason.is_empty()));
+            prop_assert!(rec.schedule.unprinted.iter().all(|u| !u.reason.to_string().is_empty()));
         }
     }
 }

@@ -61,6 +61,6 @@ pub fn order(mesh: &WireMesh, band_mm: f64) -> Vec<Turn> {
 pub fn fixed(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &CollisionGraph, band_mm: Option<f64>) -> Schedule {
     let band = band_mm.unwrap_or_else(|| default_band_mm(mesh));
     let mut s = execute(mesh, printer, dirs, graph, &order(mesh, band), "fixed");
-    s.stats.insert("band_mm".into(), serde_json::json!((band * 1000.0).round() / 1000.0));
+    s.stats.band_mm = Some((band * 1000.0).round() / 1000.0);
     s
 }

@@ -30,12 +30,11 @@ pub mod wireprint;
 use std::collections::VecDeque;
 
 use glam::DVec3;
-use serde_json::{json, Map};
 
 use crate::collide::{full_set, CollisionGraph};
 use crate::mesh::{EdgeId, VertexId, WireMesh};
 use crate::printer::{Orientations, Printer};
-use crate::schedule::{platform_angles, Schedule, Status, Step, Unprinted};
+use crate::schedule::{platform_angles, Reason, Schedule, Stats, Status, Step, Unprinted};
 
 /// One entry of a baseline's order: the edge and, optionally, the end it should be drawn
 /// from (tried first; the other end is tried when that one is unsupported or closed).
@@ -53,11 +52,6 @@ impl Turn {
         Turn { edge, from: None }
     }
 }
-
-/// Reason given for an edge with no free orientation at its turn.
-pub const REASON_NO_ORIENTATION: &str = "no collision-free orientation at its turn: the platform, the edge itself and the edges printed before it block every orientation in D";
-/// Reason given for an edge still unsupported when retried at the end of the order.
-pub const REASON_UNSUPPORTED: &str = "unsupported at its turn and again when retried at the end of the order";
 
 /// Runs the greedy executor (module docs) over `order` and returns the schedule, with
 /// `name` and the counts by reason in `stats`. Edges missing from `order` are appended in
@@ -102,7 +96,7 @@ pub fn execute(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &
         if starts.is_empty() {
             if retried {
                 unsupported += 1;
-                unprinted.push(Unprinted { edge: e, reason: REASON_UNSUPPORTED.to_string() });
+                unprinted.push(Unprinted { edge: e, reason: Reason::Unsupported });
             } else {
                 deferred += 1;
                 queue.push_back((turn, true));
@@ -145,7 +139,7 @@ pub fn execute(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &
         }
         let Some((from, k, _, _, _)) = best else {
             no_orientation += 1;
-            unprinted.push(Unprinted { edge: e, reason: REASON_NO_ORIENTATION.to_string() });
+            unprinted.push(Unprinted { edge: e, reason: Reason::NoFreeOrientation });
             continue;
         };
         let to = if from == a { b } else { a };
@@ -175,18 +169,19 @@ pub fn execute(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &
     unprinted.sort_by_key(|u| u.edge);
     let status = if unprinted.is_empty() { Status::Complete } else { Status::Stuck };
     let mut s = Schedule::new(status, printer.clone(), mesh.vertices().iter().map(|v| v.to_array()).collect(), mesh.edges().to_vec(), mesh.faces().to_vec());
-    let mut stats = Map::new();
-    stats.insert("baseline".into(), json!(name));
-    stats.insert("edges".into(), json!(n));
-    stats.insert("orientations".into(), json!(dirs.len()));
-    stats.insert("printed".into(), json!(steps.len()));
-    stats.insert("unprinted".into(), json!(unprinted.len()));
-    stats.insert("no_free_orientation".into(), json!(no_orientation));
-    stats.insert("unsupported".into(), json!(unsupported));
-    stats.insert("deferred".into(), json!(deferred));
-    stats.insert("strips".into(), json!(if steps.is_empty() { 0 } else { strip + 1 }));
-    stats.insert("total_rotation_deg".into(), json!((total_rotation * 1000.0).round() / 1000.0));
-    s.stats = stats;
+    s.stats = Stats {
+        baseline: Some(name.to_string()),
+        edges: Some(n),
+        orientations: Some(dirs.len()),
+        printed: Some(steps.len()),
+        unprinted: Some(unprinted.len()),
+        no_free_orientation: Some(no_orientation),
+        unsupported: Some(unsupported),
+        deferred: Some(deferred),
+        strips: Some(if steps.is_empty() { 0 } else { strip + 1 }),
+        total_rotation_deg: Some((total_rotation * 1000.0).round() / 1000.0),
+        ..Stats::default()
+    };
     s.steps = steps;
     s.unprinted = unprinted;
     s
@@ -224,10 +219,10 @@ mod tests {
         let s = execute(&mesh, &p, &dirs, &g, &order, "test");
         assert_eq!(s.status, Status::Stuck);
         assert_eq!(s.unprinted.len(), 1);
-        assert_eq!(s.unprinted[0].reason, REASON_UNSUPPORTED);
+        assert_eq!(s.unprinted[0].reason, Reason::Unsupported);
         assert_eq!(s.steps.len(), 6);
         let r = crate::check::check_schedule(&s);
         assert!(r.valid, "{:?}", r.violations);
-        assert!(s.stats["deferred"].as_u64().unwrap() >= 1);
+        assert!(s.stats.deferred.unwrap() >= 1);
     }
 }

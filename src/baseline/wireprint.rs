@@ -270,9 +270,9 @@ pub fn vertical_printer(printer: &Printer) -> Printer {
 /// collision graph `graph` over `dirs`.
 pub fn schedule(wf: &Wireframe, printer: &Printer, dirs: &Orientations, graph: &CollisionGraph) -> Schedule {
     let mut s = execute(&wf.mesh, printer, dirs, graph, &wf.order, "wireprint");
-    s.stats.insert("layer_mm".into(), serde_json::json!(wf.options.layer_mm));
-    s.stats.insert("segment_mm".into(), serde_json::json!(wf.options.segment_mm));
-    s.stats.insert("layers".into(), serde_json::json!(wf.layers));
+    s.stats.layer_mm = Some(wf.options.layer_mm);
+    s.stats.segment_mm = Some(wf.options.segment_mm);
+    s.stats.layers = Some(wf.layers);
     s
 }
 

@@ -143,7 +143,7 @@ fn model_xml(s: &Schedule, kind: Kind) -> Result<Vec<u8>, ThreeMfWriteError> {
     start(&mut w, "model", &root)?;
     let app = format!("wireplan {version}");
     text_element(&mut w, "metadata", &[("name", "Application")], &app)?;
-    if let Some(src) = s.extra.get("source").and_then(|v| v.as_str()) {
+    if let Some(src) = s.source.as_deref() {
         text_element(&mut w, "metadata", &[("name", "Title")], src)?;
     }
     if kind == Kind::Annotated {
@@ -209,9 +209,9 @@ fn beam_lattice(w: &mut Xml, s: &Schedule) -> Result<(), ThreeMfWriteError> {
     for (i, st) in s.steps.iter().enumerate() {
         step_of[st.edge].get_or_insert(i);
     }
-    let mut reason: Vec<Option<&str>> = vec![None; s.edges.len()];
+    let mut reason: Vec<Option<&crate::schedule::Reason>> = vec![None; s.edges.len()];
     for u in &s.unprinted {
-        reason[u.edge].get_or_insert(u.reason.as_str());
+        reason[u.edge].get_or_insert(&u.reason);
     }
     for (k, &[a, b]) in s.edges.iter().enumerate() {
         let (v1, v2) = (a.to_string(), b.to_string());
@@ -225,7 +225,7 @@ fn beam_lattice(w: &mut Xml, s: &Schedule) -> Result<(), ThreeMfWriteError> {
                 attrs.push((name.into(), num(c)));
             }
         } else {
-            attrs.push(("wp:unprinted".into(), reason[k].unwrap_or("not scheduled").to_string()));
+            attrs.push(("wp:unprinted".into(), reason[k].map_or_else(|| "not scheduled".to_string(), |r| r.to_string())));
         }
         let refs: Vec<(&str, &str)> = attrs.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
         empty(w, "b:beam", &refs)?;

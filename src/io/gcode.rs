@@ -81,7 +81,7 @@ pub fn write_gcode(s: &Schedule) -> Result<String, GcodeError> {
     let k = &s.printer.kinematics;
     let g = &s.printer.gcode;
     let e_per_mm = (g.wire_diameter_mm / g.filament_diameter_mm).powi(2);
-    let source = s.extra.get("source").and_then(|v| v.as_str()).unwrap_or("unknown");
+    let source = s.source.as_deref().unwrap_or("unknown");
     let (bl, cl) = (&k.b_axis, &k.c_axis);
     let mut out = String::new();
     let mut line = |text: String| {

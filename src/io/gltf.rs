@@ -16,7 +16,7 @@ use gltf::json::{
     validation::Checked,
 };
 
-use super::{ReadError, ReadErrorKind, ReadLimits};
+use super::{IoFailure, ReadError, ReadErrorKind, ReadLimits};
 use crate::mesh::RawMesh;
 
 /// Deepest node hierarchy followed; deeper means a cycle or a hostile file.
@@ -200,11 +200,11 @@ fn load_buffer(root: &json::Root, b: usize, blob: Option<&[u8]>, path: &Path, li
                 base64::decode(payload.trim()).map_err(|e| ReadError::at(path, at(), syntax(format!("bad base64 in data URI: {e}"))))?
             } else {
                 let file = beside(uri, path).map_err(|k| ReadError::at(path, at(), k))?;
-                let meta = std::fs::metadata(&file).map_err(|e| ReadError::at(path, at(), ReadErrorKind::Io(format!("{}: {e}", file.display()))))?;
+                let meta = std::fs::metadata(&file).map_err(|e| ReadError::at(path, at(), ReadErrorKind::Io(IoFailure::new(file.display().to_string(), e))))?;
                 if meta.len() > limits.max_file_bytes {
                     return Err(ReadError::at(path, at(), ReadErrorKind::TooLarge(format!("{} bytes, over the limit of {}", meta.len(), limits.max_file_bytes))));
                 }
-                std::fs::read(&file).map_err(|e| ReadError::at(path, at(), ReadErrorKind::Io(format!("{}: {e}", file.display()))))?
+                std::fs::read(&file).map_err(|e| ReadError::at(path, at(), ReadErrorKind::Io(IoFailure::new(file.display().to_string(), e))))?
             }
         }
     };
@@ -257,7 +257,7 @@ fn beside(uri: &str, gltf_path: &Path) -> Result<PathBuf, ReadErrorKind> {
     }
     let dir = gltf_path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let file = dir.join(&decoded);
-    let io = |p: &Path, e: std::io::Error| ReadErrorKind::Io(format!("{}: {e}", p.display()));
+    let io = |p: &Path, e: std::io::Error| ReadErrorKind::Io(IoFailure::new(p.display().to_string(), e));
     let dir_c = dir.canonicalize().map_err(|e| io(dir, e))?;
     let file_c = file.canonicalize().map_err(|e| io(&file, e))?;
     if !file_c.starts_with(&dir_c) {

@@ -1,6 +1,6 @@
 //! Everything that touches the filesystem: one reader per mesh format, the schedule
-//! readers and writers, the G-code reader and STL writer used by `compare`, and atomic
-//! file output. Plans nothing.
+//! readers and writers, the printer-profile reader, the G-code reader and STL writer used
+//! by `compare`, and atomic file output. Plans nothing.
 //!
 //! **Invariant:** readers never panic on any input; every error names the file and,
 //! where there is one, the line or XML element.
@@ -111,8 +111,9 @@ impl Default for ReadLimits {
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub enum ReadErrorKind {
-    /// The operating system refused (missing file, permissions).
-    Io(String),
+    /// The operating system refused (missing file, permissions); the OS error is the
+    /// [`ReadError`]'s source.
+    Io(IoFailure),
     /// The content is not valid for its format.
     Syntax(String),
     /// Valid but uses something wireplan does not read.
@@ -123,8 +124,48 @@ pub enum ReadErrorKind {
     UnknownFormat,
 }
 
+/// What the operating system refused: what was being done (a file name, `cannot
+/// write`; may be empty) and the OS error, when there is one.
+#[derive(Debug, Clone)]
+pub struct IoFailure {
+    context: String,
+    source: Option<std::sync::Arc<std::io::Error>>,
+}
+
+impl IoFailure {
+    /// `context` failed with `error`.
+    pub fn new(context: impl Into<String>, error: std::io::Error) -> IoFailure {
+        IoFailure { context: context.into(), source: Some(std::sync::Arc::new(error)) }
+    }
+    /// A refusal without an OS error (for example `is a directory`).
+    pub fn message(context: impl Into<String>) -> IoFailure {
+        IoFailure { context: context.into(), source: None }
+    }
+    /// The OS error.
+    pub fn io_error(&self) -> Option<&std::io::Error> {
+        self.source.as_deref()
+    }
+}
+
+impl PartialEq for IoFailure {
+    fn eq(&self, other: &IoFailure) -> bool {
+        let key = |f: &IoFailure| f.source.as_ref().map(|e| (e.kind(), e.to_string()));
+        self.context == other.context && key(self) == key(other)
+    }
+}
+
+impl fmt::Display for IoFailure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match (&self.source, self.context.is_empty()) {
+            (Some(e), true) => write!(f, "{e}"),
+            (Some(e), false) => write!(f, "{}: {e}", self.context),
+            (None, _) => f.write_str(&self.context),
+        }
+    }
+}
+
 /// An error reading `path`, with the location inside it when there is one.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ReadError {
     /// The file.
     pub path: PathBuf,
@@ -157,6 +198,15 @@ impl fmt::Display for ReadError {
             ReadErrorKind::Unsupported(m) => write!(f, ": unsupported: {m}"),
             ReadErrorKind::TooLarge(m) => write!(f, ": too large: {m}"),
             ReadErrorKind::UnknownFormat => write!(f, ": unknown format (expected .obj, .gltf, .glb, .3mf, .stl or a frame .json)"),
+        }
+    }
+}
+
+impl std::error::Error for ReadError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match &self.kind {
+            ReadErrorKind::Io(f) => f.source.as_deref().map(|e| e as &(dyn std::error::Error + 'static)),
+            _ => None,
         }
     }
 }
@@ -205,9 +255,9 @@ pub fn detect_format(path: &Path, bytes: &[u8]) -> Option<Format> {
 /// # Errors
 /// I/O errors and files over `limits.max_file_bytes`.
 pub fn read_bytes(path: &Path, limits: &ReadLimits) -> Result<Vec<u8>, ReadError> {
-    let meta = std::fs::metadata(path).map_err(|e| ReadError::new(path, ReadErrorKind::Io(e.to_string())))?;
+    let meta = std::fs::metadata(path).map_err(|e| ReadError::new(path, ReadErrorKind::Io(IoFailure::new("", e))))?;
     if meta.is_dir() {
-        return Err(ReadError::new(path, ReadErrorKind::Io("is a directory".into())));
+        return Err(ReadError::new(path, ReadErrorKind::Io(IoFailure::message("is a directory"))));
     }
     if meta.len() > limits.max_file_bytes {
         return Err(ReadError::new(
@@ -215,7 +265,7 @@ pub fn read_bytes(path: &Path, limits: &ReadLimits) -> Result<Vec<u8>, ReadError
             ReadErrorKind::TooLarge(format!("{} bytes, over the limit of {} (raise it with --max-file-mb)", meta.len(), limits.max_file_bytes)),
         ));
     }
-    std::fs::read(path).map_err(|e| ReadError::new(path, ReadErrorKind::Io(e.to_string())))
+    std::fs::read(path).map_err(|e| ReadError::new(path, ReadErrorKind::Io(IoFailure::new("", e))))
 }
 
 /// Reads a mesh file of any supported format.
@@ -276,6 +326,39 @@ pub fn read_schedule_bytes(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Re
     crate::schedule::Schedule::from_json(text).map_err(|e| ReadError::new(path, ReadErrorKind::Syntax(e.to_string())))
 }
 
+/// Why a printer profile file could not be used. The OS or profile error is the source.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ProfileError {
+    /// The file could not be read.
+    #[error("cannot read printer profile {}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not a valid profile.
+    #[error("printer profile {}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: crate::printer::PrinterError,
+    },
+}
+
+/// Reads and validates a printer profile (TOML).
+///
+/// # Errors
+/// An unreadable file, or a profile [`crate::Printer::from_toml`] refuses.
+pub fn read_printer(path: &Path) -> Result<crate::printer::Printer, ProfileError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ProfileError::Read { path: path.to_path_buf(), source })?;
+    crate::printer::Printer::from_toml(&text).map_err(|source| ProfileError::Invalid { path: path.to_path_buf(), source })
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file beside it, then a rename, so a
 /// failed or interrupted run never leaves a partial output.
 ///
@@ -294,6 +377,6 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReadError> {
     })();
     result.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        ReadError::new(path, ReadErrorKind::Io(format!("cannot write: {e}")))
+        ReadError::new(path, ReadErrorKind::Io(IoFailure::new("cannot write", e)))
     })
 }

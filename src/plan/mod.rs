@@ -12,12 +12,11 @@ mod strips;
 use std::collections::VecDeque;
 use std::time::Instant;
 
-use serde_json::{json, Map, Value};
 
 use crate::collide::CollisionGraph;
 use crate::mesh::{EdgeId, WireMesh};
 use crate::printer::{Orientations, Printer};
-use crate::schedule::{platform_angles, Schedule, Status, Step, Unprinted};
+use crate::schedule::{platform_angles, Reason, Schedule, Stats, Status, Step, Timings, Unprinted};
 
 use order::Traversal;
 use strips::RawStep;
@@ -33,6 +32,25 @@ pub enum Field {
     Geodesic,
     /// Distance along a user-given direction (unit vector, printing frame).
     Direction([f64; 3]),
+}
+
+/// Reads `height`, `geodesic` or a non-zero direction `X,Y,Z` (the `--field` values).
+impl std::str::FromStr for Field {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Field, String> {
+        match s {
+            "height" => Ok(Field::Height),
+            "geodesic" => Ok(Field::Geodesic),
+            _ => {
+                let parts: Vec<f64> = s.split(',').map(|p| p.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| format!("`{s}` is not height, geodesic or a direction X,Y,Z"))?;
+                match parts[..] {
+                    [x, y, z] if (x * x + y * y + z * z) > 1e-12 && [x, y, z].iter().all(|c| c.is_finite()) => Ok(Field::Direction([x, y, z])),
+                    _ => Err(format!("`{s}` is not height, geodesic or a non-zero direction X,Y,Z")),
+                }
+            }
+        }
+    }
 }
 
 impl Field {
@@ -292,18 +310,18 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
             continue;
         }
         let reason = if !active[e] {
-            "its component does not touch the platform".to_string()
+            Reason::OffPlatform
         } else if in_r[e] && core.binary_search(&e).is_ok() {
-            "cyclic collision set R: each edge of this cycle collides in every orientation unless printed before the next".to_string()
+            Reason::CyclicCore
         } else if in_r[e] {
-            "in R: closed unless an edge of the cyclic set is printed after it".to_string()
+            Reason::InR
         } else if cut.binary_search(&e).is_ok() {
             match state.pred[e].iter().find(|&&x| !state.printed[x as usize]) {
-                Some(x) => format!("on the blocking cut: collision constraint needs edge {x} printed first"),
-                None => "on the blocking cut: no collision-free orientation from a supported end".to_string(),
+                Some(&x) => Reason::CutNeedsFirst { edge: x as EdgeId },
+                None => Reason::CutNoOrientation,
             }
         } else {
-            "beyond the blocking cut (unsupported until the cut is crossed)".to_string()
+            Reason::BeyondCut
         };
         unprinted.push(Unprinted { edge: e, reason });
     }
@@ -324,7 +342,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         }
         held[st.from] = true;
         held[st.to] = true;
-        physics.push(json!([round3(span), round3(gravity)]));
+        physics.push([round3(span), round3(gravity)]);
     }
     // Steps with orientations and platform angles.
     let mut steps = Vec::with_capacity(state.steps.len());
@@ -352,46 +370,41 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     sched.steps = steps;
     sched.unprinted = unprinted;
     let cs = graph.stats();
-    let mut stats = Map::new();
-    stats.insert("edges".into(), json!(n));
-    stats.insert("orientations".into(), json!(dirs.len()));
-    stats.insert("collision_method".into(), json!(cs.method));
-    stats.insert("constraints".into(), json!(opts.constraints.name()));
-    stats.insert("field".into(), json!(opts.field.name()));
-    stats.insert("arcs".into(), json!(graph.arcs()));
-    stats.insert("arcs_after_peeling".into(), json!(arcs_after_peel));
-    stats.insert("arcs_after_pruning".into(), json!(arcs_after_peel - removed));
-    stats.insert("levels".into(), json!(peeled.levels.len()));
-    stats.insert("remaining_r".into(), json!(peeled.remaining));
-    stats.insert("cyclic_core".into(), json!(core));
-    stats.insert("blocking_cut".into(), json!(cut));
-    stats.insert("strips".into(), json!(state.strips));
-    stats.insert("contour_iterations".into(), json!(state.iterations));
-    stats.insert("min_cut_steps".into(), json!(state.refined_steps));
-    stats.insert("algorithm2_fallbacks".into(), json!(state.fallbacks));
-    stats.insert("total_rotation_deg".into(), json!(round3(total_rotation)));
-    stats.insert("printed".into(), json!(sched.steps.len()));
-    stats.insert("max_cantilever_mm".into(), json!(round3(max_span)));
-    stats.insert("strands_over_max_strand".into(), json!(long));
-    stats.insert("unprinted".into(), json!(sched.unprinted.len()));
-    if opts.timings {
-        stats.insert(
-            "timings_ms".into(),
-            json!({
-                "collide": round3(cs.millis),
-                "peel": round3(peel_ms),
-                "prune": round3(prune_ms),
-                "order": round3(order_ms),
-                "orient": round3(orient_ms),
-                "plan_total": round3(t0.elapsed().as_secs_f64() * 1e3),
-            }),
-        );
-    }
-    sched.stats = stats;
-    let levels: Vec<Value> = peeled.level_of.iter().map(|l| l.map_or(Value::Null, |x| json!(x))).collect();
-    sched.extra.insert("peel_levels".into(), Value::Array(levels));
+    sched.stats = Stats {
+        edges: Some(n),
+        orientations: Some(dirs.len()),
+        collision_method: Some(cs.method.clone()),
+        constraints: Some(opts.constraints.name()),
+        field: Some(opts.field.name()),
+        arcs: Some(graph.arcs()),
+        arcs_after_peeling: Some(arcs_after_peel),
+        arcs_after_pruning: Some(arcs_after_peel - removed),
+        levels: Some(peeled.levels.len()),
+        remaining_r: Some(peeled.remaining.clone()),
+        cyclic_core: Some(core),
+        blocking_cut: Some(cut),
+        strips: Some(state.strips),
+        contour_iterations: Some(state.iterations),
+        min_cut_steps: Some(state.refined_steps),
+        algorithm2_fallbacks: Some(state.fallbacks),
+        total_rotation_deg: Some(round3(total_rotation)),
+        printed: Some(sched.steps.len()),
+        max_cantilever_mm: Some(round3(max_span)),
+        strands_over_max_strand: Some(long),
+        unprinted: Some(sched.unprinted.len()),
+        timings_ms: opts.timings.then(|| Timings {
+            collide: round3(cs.millis),
+            peel: round3(peel_ms),
+            prune: round3(prune_ms),
+            order: round3(order_ms),
+            orient: round3(orient_ms),
+            plan_total: round3(t0.elapsed().as_secs_f64() * 1e3),
+        }),
+        ..Stats::default()
+    };
+    sched.peel_levels = Some(peeled.level_of.clone());
     // Per step: [cantilever span mm, angle to gravity deg].
-    sched.extra.insert("step_physics".into(), Value::Array(physics));
+    sched.step_physics = Some(physics);
     sched
 }
 
@@ -423,9 +436,6 @@ fn round3(x: f64) -> f64 {
 
 /// Levels of peeling, for pictures: `None` for edges in R or not active.
 pub fn peel_levels(s: &Schedule) -> Vec<Option<usize>> {
-    match s.extra.get("peel_levels") {
-        Some(Value::Array(a)) => a.iter().map(|v| v.as_u64().map(|x| x as usize)).collect(),
-        _ => vec![None; s.edges.len()],
-    }
+    s.peel_levels.clone().unwrap_or_else(|| vec![None; s.edges.len()])
 }
 

@@ -8,14 +8,14 @@
 use std::collections::{BTreeSet, HashMap};
 
 use glam::DVec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::{grounded_marks, rebuild, PrepError};
 use crate::mesh::{EdgeId, VertexId, Warning, WireMesh};
 use crate::tolerance;
 
 /// What [`cut_base`] did.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CutReport {
     /// Height of the cut above the lowest point, mm.
     pub height_mm: f64,

@@ -9,7 +9,7 @@ use std::collections::{HashSet, VecDeque};
 use std::f64::consts::{PI, TAU};
 
 use glam::DVec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::{angle_deg, grounded_marks, rebuild, PrepError};
 use crate::mesh::{EdgeId, VertexId, Warning, WireMesh};
@@ -36,7 +36,7 @@ impl Default for FaceOptions {
 }
 
 /// What [`recover_faces`] did.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FaceReport {
     /// Edges on no face before.
     pub free_edges_before: usize,

@@ -3,13 +3,13 @@
 //! on it with every such vertex. Changes only heights; keeps the connectivity (apart from
 //! what re-validation welds or drops when moved vertices meet).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::{free_lines, grounded_marks, rebuild, PrepError};
 use crate::mesh::{Warning, WireMesh};
 
 /// What [`flatten_base`] did.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FlattenReport {
     /// The distance asked for, mm.
     pub tolerance_mm: f64,
@@ -101,6 +101,6 @@ mod tests {
         let (f, r) = flatten_base(&m, 1.0).unwrap();
         assert_eq!(r.vertices_moved, 1);
         assert_eq!((f.vertices().len(), f.edges().len()), (3, 2));
-        assert!(r.warnings.iter().any(|w| w.kind == "welded-vertices"), "{:?}", r.warnings);
+        assert!(r.warnings.iter().any(|w| w.kind == crate::mesh::WarningKind::WeldedVertices), "{:?}", r.warnings);
     }
 }

@@ -11,9 +11,9 @@ mod matching;
 mod quads;
 
 use glam::DVec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use crate::mesh::{MeshError, RawMesh, VertexId, Warning, WireMesh};
+use crate::mesh::{MeshError, RawMesh, VertexId, Warning, WarningKind, WireMesh};
 use crate::place::Placement;
 
 pub use cut::{cut_base, CutReport};
@@ -51,7 +51,7 @@ pub struct PrepOptions {
 }
 
 /// What the preparation steps did; a step that did not run is absent.
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct PrepReport {
     /// Quad recovery.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -81,7 +81,7 @@ impl PrepReport {
         let mut out = Vec::new();
         if let Some(q) = &self.quads {
             out.push(Warning {
-                kind: "prep-quads",
+                kind: WarningKind::PrepQuads,
                 message: format!(
                     "quad recovery: {} of {} triangles paired into {} quads ({} well shaped{}), {} triangles left, {} diagonal edges removed",
                     2 * q.quads,
@@ -96,7 +96,7 @@ impl PrepReport {
         }
         if let Some(f) = &self.faces {
             out.push(Warning {
-                kind: "prep-faces",
+                kind: WarningKind::PrepFaces,
                 message: format!(
                     "face recovery: {} faces from edge cycles ({} triangles, {} quads, {} pentagons), {} edges stay free, {} boundary edges, {} orientation conflicts",
                     f.faces_added, f.added_by_arity[0], f.added_by_arity[1], f.added_by_arity[2], f.free_edges_after, f.boundary_edges, f.orientation_conflicts
@@ -105,7 +105,7 @@ impl PrepReport {
         }
         if let Some(c) = &self.cut {
             out.push(Warning {
-                kind: "prep-cut-base",
+                kind: WarningKind::PrepCutBase,
                 message: format!(
                     "base cut at {} mm: {} vertices and {} edges removed, {} edges cut, {} faces clipped, {} platform loop edges added ({} closed loops)",
                     c.height_mm, c.vertices_removed, c.edges_removed, c.edges_cut, c.faces_clipped, c.loop_edges_added, c.loops
@@ -114,7 +114,7 @@ impl PrepReport {
         }
         if let Some(f) = &self.flatten {
             out.push(Warning {
-                kind: "prep-flatten-base",
+                kind: WarningKind::PrepFlattenBase,
                 message: format!(
                     "base flattened within {} mm: {} vertices moved onto the platform (at most {:.3} mm), {} vertices on it",
                     f.tolerance_mm, f.vertices_moved, f.max_move_mm, f.vertices_on_base

@@ -6,7 +6,7 @@
 //! positions as they are; never adds an edge.
 
 use glam::DVec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::matching::{augment, NONE};
 use super::{angle_deg, free_lines, grounded_marks, rebuild, PrepError};
@@ -53,7 +53,7 @@ impl Default for QuadOptions {
 }
 
 /// What [`recover_quads`] did.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct QuadReport {
     /// Triangles in the input.
     pub triangles_in: usize,

@@ -54,7 +54,7 @@ pub fn render_html(s: &Schedule) -> Result<String, RenderError> {
     let json = serde_json::to_string(s).map_err(|e| RenderError::Encode(e.to_string()))?;
     // Inside <script> nothing may read as markup: escape the three characters that could.
     let json = json.replace('<', "\\u003c").replace('>', "\\u003e").replace('&', "\\u0026");
-    let name = s.extra.get("source").and_then(|v| v.as_str()).unwrap_or("schedule");
+    let name = s.source.as_deref().unwrap_or("schedule");
     let title = format!("wireplan preview: {name} ({}, {} steps)", s.status, s.steps.len());
     // Script first (it holds no placeholder), then the data, then the title, whose
     // placeholder comes first in the page: text inside the data is never replaced.

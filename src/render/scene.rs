@@ -184,7 +184,7 @@ pub fn scene(s: &Schedule, view: &View) -> Result<Scene, RenderError> {
         Colouring::Order => "print order (light first, black last; strip boundaries thick)",
         Colouring::Levels => "peeling levels (viridis, level 0 dark)",
     };
-    let name = s.extra.get("source").and_then(|v| v.as_str()).unwrap_or("schedule");
+    let name = s.source.as_deref().unwrap_or("schedule");
     let title = format!("wireplan {}: {what}; {} of {} edges printed, {}, unprinted in red", name, n, s.edges.len(), s.status);
     Ok(Scene { width: w, height: h, title, segments })
 }
