@@ -3,10 +3,10 @@
 //!
 //! `cargo bench --bench fields` prints a Markdown table; README.md keeps the figures.
 
-use glam::DMat3;
 use wireplan::collide::{collide, CollideOptions};
+use wireplan::pipeline::{self, Input, LoadOptions};
 use wireplan::plan::{plan, Field, PlanOptions};
-use wireplan::{place, PlaceOptions, Printer, UpAxis, WireMesh};
+use wireplan::Printer;
 
 fn main() {
     let p = Printer::default();
@@ -17,10 +17,7 @@ fn main() {
     let data = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/meshes/");
     for name in ["bunny_quad_im60", "blub_control_mesh", "bunny_tri_200f", "spot_control_mesh", "penguin_control_mesh", "fandisk_quad_im100", "bunny_tri_iso", "icosphere_642v"] {
         let path = format!("{data}{name}.obj");
-        let (raw, _) = wireplan::io::read_mesh(std::path::Path::new(&path), &Default::default()).unwrap();
-        let (mesh, _) = WireMesh::try_new(raw).unwrap();
-        let opts = PlaceOptions { up: UpAxis::PosY, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: Some(80.0) };
-        let (mesh, _) = place(&mesh, &opts).unwrap();
+        let mesh = pipeline::load(Input::File(std::path::Path::new(&path)), &LoadOptions { height_mm: Some(80.0), ..Default::default() }).unwrap().mesh;
         let g = collide(&mesh, &p, &dirs, &CollideOptions::default()).unwrap();
         for f in fields {
             let s = plan(&mesh, &p, &dirs, &g, &PlanOptions { field: f, ..PlanOptions::default() });

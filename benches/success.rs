@@ -5,12 +5,12 @@
 //! `cargo bench --bench success` prints a Markdown table and the two rates; README.md
 //! keeps the figures measured on the project's machine.
 
-use glam::DMat3;
 use wireplan::collide::CollideOptions;
 use wireplan::generate as g;
+use wireplan::pipeline::{self, Input, LoadOptions};
 use wireplan::plan::PlanOptions;
-use wireplan::recover::{plan_recovering, RecoverOptions};
-use wireplan::{PlaceOptions, Printer, RawMesh, Status, UpAxis, WireMesh};
+use wireplan::recover::RecoverOptions;
+use wireplan::{RawMesh, Status, UpAxis};
 
 fn cases() -> Vec<(String, RawMesh, UpAxis, Option<f64>)> {
     let mut v: Vec<(String, RawMesh, UpAxis, Option<f64>)> = Vec::new();
@@ -58,17 +58,15 @@ fn cases() -> Vec<(String, RawMesh, UpAxis, Option<f64>)> {
 }
 
 fn main() {
-    let printer = Printer::default();
     let (mut paper_ok, mut ours_ok, mut total) = (0, 0, 0);
     println!("| mesh | edges | paper (recovery off) | wireplan (recovery on, --orient auto) | how | check |");
     println!("|---|---|---|---|---|---|");
     for (name, raw, up, height) in cases() {
-        let (mesh, _) = WireMesh::try_new(raw).unwrap();
-        let place = PlaceOptions { up, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: height };
+        let l = pipeline::load(Input::Raw { mesh: raw, name: name.clone() }, &LoadOptions { up: Some(up), height_mm: height, ..Default::default() }).unwrap();
         let copts = CollideOptions::default();
         let popts = PlanOptions::default();
-        let paper = plan_recovering(&mesh, &place, &printer, &popts, &RecoverOptions { enabled: false, ..Default::default() }, &copts).unwrap();
-        let ours = plan_recovering(&mesh, &place, &printer, &popts, &RecoverOptions { orient_auto: true, ..Default::default() }, &copts).unwrap();
+        let paper = pipeline::plan(&l, &popts, &RecoverOptions { enabled: false, ..Default::default() }, &copts).unwrap();
+        let ours = pipeline::plan(&l, &popts, &RecoverOptions { orient_auto: true, ..Default::default() }, &copts).unwrap();
         for r in [&paper, &ours] {
             let rep = wireplan::check::check_schedule(&r.schedule);
             let collisions = rep.violations.iter().filter(|v| !matches!(v.kind, wireplan::check::ViolationKind::MissingEdge | wireplan::check::ViolationKind::StatusMismatch)).count();
@@ -80,7 +78,7 @@ fn main() {
         ours_ok += (ours.schedule.status == Status::Complete) as usize;
         let how = ours.attempts.last().map(|a| format!("{} / {}", a.orientation, a.strategy)).unwrap_or_default();
         let fmt = |r: &wireplan::recover::Recovered| format!("{} ({}/{})", r.schedule.status, r.schedule.steps.len(), r.schedule.edges.len());
-        println!("| {name} | {} | {} | {} | {how} | passes |", mesh.edges().len(), fmt(&paper), fmt(&ours));
+        println!("| {name} | {} | {} | {} | {how} | passes |", l.mesh.edges().len(), fmt(&paper), fmt(&ours));
     }
     println!();
     println!("paper: {paper_ok}/{total} complete; wireplan: {ours_ok}/{total} complete (every plan checked by wireplan check)");

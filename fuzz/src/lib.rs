@@ -5,10 +5,10 @@
 use std::io::{Cursor, Write};
 use std::path::{Path, PathBuf};
 
-use glam::DMat3;
 use wireplan::io::{self, ReadLimits};
+use wireplan::pipeline::{self, Input, LoadError, LoadOptions};
 use wireplan::render::{self, View};
-use wireplan::{check_schedule, place, PlaceOptions, Printer, Schedule, Status, ViolationKind, WireMesh};
+use wireplan::{check_schedule, Printer, Schedule, Status, ViolationKind, WireMesh};
 
 /// Limits well below the defaults: a 4 KiB input cannot reach them honestly, and a
 /// hostile one cannot make an execution slow.
@@ -25,23 +25,20 @@ fn path(name: &str) -> PathBuf {
 /// Meshes with at most this many edges are also planned and checked.
 const PLAN_EDGES: usize = 6;
 
-/// Reads `data` as the mesh file `name`; on success validates, checks the mesh
-/// invariants, places it, and plans and checks tiny meshes.
+/// Reads `data` as the mesh file `name` through the CLI's pipeline (validation,
+/// placement at 40 mm, or in the file's units when the model is flat); on success checks
+/// the mesh invariants before and after placement, and plans and checks tiny meshes.
 pub fn mesh(data: &[u8], name: &str) {
     let path = path(name);
-    let Ok((raw, format)) = io::read_mesh_bytes(data, &path, &limits()) else { return };
-    let unit_mm = raw.unit_mm.unwrap_or(1.0);
-    let Ok((m, _warnings)) = WireMesh::try_new(raw) else { return };
-    mesh_invariants(&m);
-    let _ = limits().check_edges(m.edges().len(), &path);
-    let opts = PlaceOptions { up: format.default_up(), extra_rotation: DMat3::IDENTITY, unit_mm, height_mm: Some(40.0) };
-    let placed = match place(&m, &opts) {
-        Ok((p, _)) => p,
-        Err(_) => match place(&m, &PlaceOptions { height_mm: None, ..opts }) {
-            Ok((p, _)) => p,
-            Err(_) => return,
-        },
+    let input = || Input::Bytes { bytes: data, path: &path };
+    let opts = LoadOptions { limits: limits(), height_mm: Some(40.0), ..LoadOptions::default() };
+    let loaded = match pipeline::load(input(), &opts) {
+        Err(LoadError::Place { .. }) => pipeline::load(input(), &LoadOptions { height_mm: None, ..opts }),
+        other => other,
     };
+    let Ok(l) = loaded else { return };
+    mesh_invariants(&l.unplaced);
+    let placed = l.mesh;
     mesh_invariants(&placed);
     if placed.edges().len() <= PLAN_EDGES && placed.vertices().iter().all(|v| v.is_finite()) {
         let printer = Printer::default();
