@@ -175,11 +175,11 @@ fn write_gcode_file(s: &Schedule, path: &Path) -> Result<()> {
 
 fn write_3mf_files(s: &Schedule, args: &ThreeMfArgs) -> Result<()> {
     if let Some(path) = &args.three_mf {
-        let bytes = io::write_annotated_3mf(s).context("cannot write the annotated 3MF")?;
+        let bytes = io::annotated_3mf_bytes(s).context("cannot write the annotated 3MF")?;
         io::write_atomic(path, &bytes)?;
     }
     if let Some(path) = &args.three_mf_core {
-        let bytes = io::write_core_3mf(s).context("cannot write the core 3MF")?;
+        let bytes = io::core_3mf_bytes(s).context("cannot write the core 3MF")?;
         io::write_atomic(path, &bytes)?;
     }
     Ok(())

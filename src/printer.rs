@@ -5,7 +5,8 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-/// The nozzle volume of design.md: a cone from the tip, then the head cylinder.
+/// The nozzle volume (ARCHITECTURE.md, "Printing frame and nozzle"): a cone from the tip,
+/// then the head cylinder.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Nozzle {

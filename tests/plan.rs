@@ -135,9 +135,9 @@ fn woven_sticks_figure_7_are_infeasible() {
     assert_eq!(r.len(), 3, "the cycle should be the three sticks: {r:?}");
     assert_eq!(s.stats.remaining_r.as_ref().unwrap().len(), 9);
     for &e in &r {
-        let [a, b] = s.edges[e as usize];
+        let [a, b] = s.edges[e];
         assert!(s.vertices[a][2] > 1.0 && s.vertices[b][2] > 1.0, "edge {e} of R is not a stick");
-        assert!(s.unprinted.iter().any(|u| u.edge == e as usize && u.reason == wireplan::schedule::Reason::CyclicCore));
+        assert!(s.unprinted.iter().any(|u| u.edge == e && u.reason == wireplan::schedule::Reason::CyclicCore));
     }
     assert_sound(&s, "woven-vertical");
 }

@@ -93,11 +93,11 @@ pub fn exercise_schedule(s: &Schedule) {
     let back = Schedule::from_json(&text).unwrap_or_else(|e| panic!("a schedule's own JSON does not read back: {e}"));
     assert_eq!(&back, s, "the JSON round trip changed the schedule");
     let p = path("fuzz.plan.3mf");
-    if let Ok(bytes) = io::write_annotated_3mf(s) {
+    if let Ok(bytes) = io::annotated_3mf_bytes(s) {
         let back = io::read_schedule_bytes(&bytes, &p, &limits()).unwrap_or_else(|e| panic!("wireplan's own annotated 3MF does not read back: {e}"));
         assert_eq!(&back, s, "the annotated 3MF round trip changed the schedule");
     }
-    if let Ok(bytes) = io::write_core_3mf(s) {
+    if let Ok(bytes) = io::core_3mf_bytes(s) {
         if let Err(e) = io::read_mesh_bytes(&bytes, &path("fuzz.core.3mf"), &limits()) {
             panic!("wireplan's own core 3MF does not read back: {e}");
         }

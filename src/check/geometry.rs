@@ -5,7 +5,7 @@
 //!
 //! # The forgiven nozzle
 //!
-//! design.md's nozzle N(ω, t) has a cone (apex at the tip t, half-angle α, axial length L)
+//! The nozzle N(ω, t) of ARCHITECTURE.md ("Printing frame and nozzle") has a cone (apex at the tip t, half-angle α, axial length L)
 //! and a head cylinder (radius R, axial range [L, L + H]); points within the tip clearance c
 //! of the tip never count. `check` forgives grazing contact by testing a slightly smaller
 //! closed volume N′, with g = [`CHECK_GRAZE_MM`] and γ = [`CHECK_GRAZE_DEG`]:

@@ -1,5 +1,5 @@
 //! `check`: an independent re-simulation of a [`Schedule`], step by step, against the rules
-//! of design.md: every edge printed once, `from`/`to` matching the edge, support, a unit
+//! of ARCHITECTURE.md ("Printing frame and nozzle"): every edge printed once, `from`/`to` matching the edge, support, a unit
 //! orientation within the tilt limit, and no collision of the nozzle with earlier strands,
 //! with the strand being drawn, or with the platform, tested exactly (not sampled) with
 //! its own geometry ([`geometry`](self) module docs: the forgiven nozzle and the exactness

@@ -1,6 +1,7 @@
-//! Exact geometry kernels of the planner: the nozzle volume of design.md swept along a
-//! segment against another segment, against the edge's own drawn part and against the
-//! platform, plus the culling bounds that decide whole ranges of orientations at once.
+//! Exact geometry kernels of the planner: the nozzle volume (ARCHITECTURE.md, "Printing
+//! frame and nozzle") swept along a segment against another segment, against the edge's
+//! own drawn part and against the platform, plus the culling bounds that decide whole
+//! ranges of orientations at once.
 //! Knows no meshes, graphs or files; `check` has its own, separate geometry.
 //!
 //! Kernels are named `[operation]_[shape1]_[shape2]` (parry's convention). Every kernel

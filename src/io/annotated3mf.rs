@@ -292,7 +292,7 @@ fn package(entries: &[(&str, Vec<u8>)]) -> Result<Vec<u8>, ThreeMfWriteError> {
 ///
 /// # Errors
 /// An invalid schedule or profile; an edge of zero length.
-pub fn write_annotated_3mf(s: &Schedule) -> Result<Vec<u8>, ThreeMfWriteError> {
+pub fn annotated_3mf_bytes(s: &Schedule) -> Result<Vec<u8>, ThreeMfWriteError> {
     s.validate()?;
     s.printer.validate()?;
     let model = model_xml(s, Kind::Annotated)?;
@@ -309,7 +309,7 @@ pub fn write_annotated_3mf(s: &Schedule) -> Result<Vec<u8>, ThreeMfWriteError> {
 ///
 /// # Errors
 /// An invalid schedule; a schedule without faces.
-pub fn write_core_3mf(s: &Schedule) -> Result<Vec<u8>, ThreeMfWriteError> {
+pub fn core_3mf_bytes(s: &Schedule) -> Result<Vec<u8>, ThreeMfWriteError> {
     s.validate()?;
     if fan_triangles(s).is_empty() {
         return Err(ThreeMfWriteError::NoFaces);

@@ -24,7 +24,7 @@ pub use self::gltf::read_gltf;
 pub use frame::read_frame;
 pub use obj::{obj_text, read_obj, read_obj_limited};
 pub use stl::read_stl;
-pub use annotated3mf::{read_annotated_3mf, write_annotated_3mf, write_core_3mf, ThreeMfWriteError, SCHEDULE_PART, SCHEDULE_REL, WP_NS};
+pub use annotated3mf::{read_annotated_3mf, annotated_3mf_bytes, core_3mf_bytes, ThreeMfWriteError, SCHEDULE_PART, SCHEDULE_REL, WP_NS};
 pub use gcode::{write_gcode, GcodeError};
 pub use threemf::{read_3mf, DEFAULT_MODEL_PART};
 
@@ -46,7 +46,7 @@ pub enum Format {
 }
 
 impl Format {
-    /// The default up axis of a format, as design.md sets it.
+    /// The default up axis of a format (ARCHITECTURE.md, "Printing frame and nozzle").
     pub fn default_up(self) -> crate::place::UpAxis {
         match self {
             Format::Obj | Format::Gltf => crate::place::UpAxis::PosY,
