@@ -22,3 +22,71 @@ fn info_json_reports_bunny_quad_counts() {
     assert_eq!(v["components"], 1);
     assert_eq!(v["boundary_edges"], 0);
 }
+
+// Issue 18: preparation summaries are notes, not warnings.
+#[test]
+fn prep_summaries_print_as_notes() {
+    let out = wireplan().args(["info", "--quads"]).arg(data("meshes/bunny_tri_iso.obj")).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("\n  note: quad recovery: "), "{text}");
+    assert!(!text.contains("warning: quad recovery"), "{text}");
+    let json = std::env::temp_dir().join(format!("wp-notes-{}.json", std::process::id()));
+    let out = wireplan().args(["plan", "--quads", "--height", "80", "-o"]).arg(&json).arg(data("meshes/bunny_tri_200f.obj")).output().unwrap();
+    let _ = std::fs::remove_file(&json);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("wireplan: note: ") && err.contains("quad recovery: "), "{err}");
+    assert!(!err.contains("warning: quad recovery"), "{err}");
+}
+
+// Issue 18: `plan --gcode` printed the long-strand warning twice (the plan's and the
+// G-code writer's).
+#[test]
+fn plan_with_gcode_warns_about_long_strands_once() {
+    let dir = std::env::temp_dir().join(format!("wp-long-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let profile = wireplan().args(["printer", "--default"]).output().unwrap();
+    assert!(profile.status.success());
+    let text = String::from_utf8_lossy(&profile.stdout).replace("max_strand_mm = 30.0", "max_strand_mm = 5.0");
+    assert!(text.contains("max_strand_mm = 5.0"), "{text}");
+    std::fs::write(dir.join("short.toml"), text).unwrap();
+    let out = wireplan()
+        .args(["plan", "--height", "80", "--printer"])
+        .arg(dir.join("short.toml"))
+        .arg("-o")
+        .arg(dir.join("p.json"))
+        .arg("--gcode")
+        .arg(dir.join("p.gcode"))
+        .arg(data("meshes/bunny_tri_200f.obj"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert_eq!(err.matches("longer than").count(), 1, "{err}");
+    // `gcode` alone still says it.
+    let out = wireplan().arg("gcode").arg(dir.join("p.json")).arg("-o").arg(dir.join("q.gcode")).output().unwrap();
+    assert_eq!(String::from_utf8_lossy(&out.stderr).matches("longer than").count(), 1);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// Issue 18: `printer --default` was ignored (the bare command printed the default too);
+// now the choice between `--default` and `--check FILE` is required.
+#[test]
+fn printer_needs_default_or_check() {
+    let out = wireplan().args(["printer", "--default"]).output().unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("max_strand_mm"));
+    let bare = wireplan().arg("printer").output().unwrap();
+    assert_eq!(bare.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bare.stderr).contains("--default"));
+}
+
+// Issue 18: an I/O error keeps its source, and the CLI does not print the same cause twice.
+#[test]
+fn a_missing_file_names_its_cause_once() {
+    let out = wireplan().args(["info", "/nonexistent-wireplan/missing.obj"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("missing.obj: cannot read: "), "{err}");
+    assert_eq!(err.matches("No such file").count(), 1, "{err}");
+}

@@ -380,3 +380,19 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReadError> {
         ReadError::new(path, ReadErrorKind::Io(IoFailure::new("cannot write", e)))
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn io_errors_keep_the_os_error_as_source() {
+        let e = read_bytes(Path::new("/nonexistent-wireplan/x.obj"), &ReadLimits::default()).unwrap_err();
+        let source = std::error::Error::source(&e).expect("a source");
+        assert_eq!(source.downcast_ref::<std::io::Error>().map(|e| e.kind()), Some(std::io::ErrorKind::NotFound));
+        assert!(e.to_string().starts_with("/nonexistent-wireplan/x.obj: cannot read: "), "{e}");
+        let p = read_printer(Path::new("/nonexistent-wireplan/p.toml")).unwrap_err();
+        assert!(std::error::Error::source(&p).is_some());
+        assert_eq!(p.to_string(), "cannot read printer profile /nonexistent-wireplan/p.toml");
+    }
+}
