@@ -140,7 +140,7 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, pop
     }
     write_3mf_files(&sched, &outputs.threemf)?;
     if let Some(path) = &outputs.html {
-        let page = wireplan::render::render_html(&sched).context("cannot build the HTML preview")?;
+        let page = wireplan::output::render::render_html(&sched).context("cannot build the HTML preview")?;
         io::write_atomic(path, page.as_bytes())?;
     }
     if !input.quiet {
@@ -175,18 +175,18 @@ fn write_gcode_file(s: &Schedule, path: &Path) -> Result<()> {
 
 fn write_3mf_files(s: &Schedule, args: &ThreeMfArgs) -> Result<()> {
     if let Some(path) = &args.three_mf {
-        let bytes = io::annotated_3mf_bytes(s).context("cannot write the annotated 3MF")?;
+        let bytes = wireplan::output::annotated_3mf_bytes(s).context("cannot write the annotated 3MF")?;
         io::write_atomic(path, &bytes)?;
     }
     if let Some(path) = &args.three_mf_core {
-        let bytes = io::core_3mf_bytes(s).context("cannot write the core 3MF")?;
+        let bytes = wireplan::output::core_3mf_bytes(s).context("cannot write the core 3MF")?;
         io::write_atomic(path, &bytes)?;
     }
     Ok(())
 }
 
 fn render_cmd(s: &Schedule, output: Option<&Path>, levels: bool, azimuth: f64, elevation: f64, size: &str, html: Option<&Path>) -> Result<()> {
-    use wireplan::render::{Colouring, View};
+    use wireplan::output::render::{Colouring, View};
     let (w, h) = size
         .split_once(['x', 'X'])
         .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
@@ -195,14 +195,14 @@ fn render_cmd(s: &Schedule, output: Option<&Path>, levels: bool, azimuth: f64, e
     if let Some(path) = output {
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         let bytes = match ext.as_deref() {
-            Some("svg") => wireplan::render::render_svg(s, &view)?.into_bytes(),
-            Some("png") => wireplan::render::render_png(s, &view)?,
+            Some("svg") => wireplan::output::render::render_svg(s, &view)?.into_bytes(),
+            Some("png") => wireplan::output::render::render_png(s, &view)?,
             _ => anyhow::bail!("{}: unknown picture type (use .svg or .png)", path.display()),
         };
         io::write_atomic(path, &bytes)?;
     }
     if let Some(path) = html {
-        let page = wireplan::render::render_html(s).context("cannot build the HTML preview")?;
+        let page = wireplan::output::render::render_html(s).context("cannot build the HTML preview")?;
         io::write_atomic(path, page.as_bytes())?;
     }
     Ok(())
@@ -213,7 +213,7 @@ fn compare_cmd(input: &InputArgs, as_json: bool, as_csv: bool, gcode: Option<&Pa
     use wireplan::compare;
     let l = input.load()?;
     if let Some(path) = write_stl {
-        io::write_atomic(path, &io::stl_write::stl_bytes(&l.mesh))?;
+        io::write_atomic(path, &wireplan::output::stl_bytes(&l.mesh))?;
     }
     let cura = match gcode {
         Some(path) => {

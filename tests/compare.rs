@@ -158,7 +158,7 @@ fn cura_gcode_lands_in_the_printing_frame() {
     let mesh = placed(RawMesh { positions, faces, ..RawMesh::default() }, UpAxis::PosZ, None);
     let dir = temp_dir("frame");
     let stl = dir.join("wedge.stl");
-    std::fs::write(&stl, wireplan::io::stl_write::stl_bytes(&mesh)).unwrap();
+    std::fs::write(&stl, wireplan::output::stl_bytes(&mesh)).unwrap();
     let g = cura_wireprint(&defs, &stl, 3.0);
     assert!(g.segments.len() > 50, "{} strands", g.segments.len());
     assert!(g.filament_mm > 0.0 && g.time_s > 0.0 && g.declared_time_s.is_some());
@@ -176,7 +176,7 @@ fn cura_wireprint_depicts_the_fandisk_worse_at_a_similar_wire_length() {
     let mesh = shared("fandisk_quad_im100");
     let dir = temp_dir("fandisk");
     let stl = dir.join("fandisk.stl");
-    std::fs::write(&stl, wireplan::io::stl_write::stl_bytes(&mesh)).unwrap();
+    std::fs::write(&stl, wireplan::output::stl_bytes(&mesh)).unwrap();
     // wireplan's wire length is fixed by the mesh: the sum of its edge lengths.
     let target: f64 = (0..mesh.edges().len()).map(|e| {
         let (p, q) = mesh.segment(e);

@@ -14,7 +14,7 @@ use glam::{DMat3, DMat4, DVec3};
 use wireplan::collide::{collide, CollideOptions};
 use wireplan::io::{self, ReadLimits};
 use wireplan::plan::{plan, PlanOptions};
-use wireplan::render::{render_html, render_png, render_svg, Colouring, View};
+use wireplan::output::render::{render_html, render_png, render_svg, Colouring, View};
 use wireplan::schedule::platform_angles;
 use wireplan::{generate, place, PlaceOptions, Printer, RawMesh, Schedule, Status, Step, UpAxis, WireMesh};
 
@@ -277,7 +277,7 @@ fn gcode_command_reads_json_and_3mf_alike() {
     let s = bunny();
     let json = write_json("bunny.plan.json", s);
     let threemf = tmp("bunny-for-gcode.3mf");
-    std::fs::write(&threemf, io::annotated_3mf_bytes(s).unwrap()).unwrap();
+    std::fs::write(&threemf, wireplan::output::annotated_3mf_bytes(s).unwrap()).unwrap();
     let mut outputs = Vec::new();
     for (input, name) in [(&json, "a.gcode"), (&json, "b.gcode"), (&threemf, "c.gcode")] {
         let out_path = tmp(name);
@@ -308,8 +308,8 @@ fn fan_count(s: &Schedule) -> usize {
 #[test]
 fn annotated_3mf_round_trips_to_the_same_schedule() {
     for s in [bunny(), sticks()] {
-        let bytes = io::annotated_3mf_bytes(s).unwrap();
-        assert!(bytes == io::annotated_3mf_bytes(s).unwrap(), "byte-stable");
+        let bytes = wireplan::output::annotated_3mf_bytes(s).unwrap();
+        assert!(bytes == wireplan::output::annotated_3mf_bytes(s).unwrap(), "byte-stable");
         let path = tmp("round-trip.3mf");
         std::fs::write(&path, &bytes).unwrap();
         let back = io::read_schedule(&path).unwrap();
@@ -322,7 +322,7 @@ fn annotated_3mf_round_trips_to_the_same_schedule() {
 #[test]
 fn annotated_3mf_carries_the_order_in_xml() {
     let s = sticks();
-    let bytes = io::annotated_3mf_bytes(s).unwrap();
+    let bytes = wireplan::output::annotated_3mf_bytes(s).unwrap();
     for part in ["[Content_Types].xml", "_rels/.rels", "3D/3dmodel.model", "3D/_rels/3dmodel.model.rels", io::SCHEDULE_PART] {
         assert!(zip_entry(&bytes, part).is_some(), "no {part}");
     }
@@ -380,7 +380,7 @@ fn annotated_3mf_carries_the_order_in_xml() {
 #[test]
 fn core_3mf_has_only_triangles_and_needs_faces() {
     let s = bunny();
-    let bytes = io::core_3mf_bytes(s).unwrap();
+    let bytes = wireplan::output::core_3mf_bytes(s).unwrap();
     let xml = String::from_utf8(zip_entry(&bytes, "3D/3dmodel.model").unwrap()).unwrap();
     assert!(!xml.contains("beamlattice") && !xml.contains("requiredextensions") && !xml.contains("wireplan.dev"));
     assert_eq!(xml.matches("<triangle ").count(), fan_count(s));
@@ -390,7 +390,7 @@ fn core_3mf_has_only_triangles_and_needs_faces() {
     assert_eq!(raw.faces.len(), fan_count(s));
     assert!(raw.lines.is_empty());
     // Without faces there is no core 3MF, and the message says why.
-    let e = io::core_3mf_bytes(sticks()).unwrap_err().to_string();
+    let e = wireplan::output::core_3mf_bytes(sticks()).unwrap_err().to_string();
     assert!(e.contains("no faces") && e.contains("core 3MF needs triangles"), "{e}");
     // A core 3MF holds no schedule.
     let path = tmp("core-only.3mf");
@@ -420,7 +420,7 @@ fn replace_entry(bytes: &[u8], name: &str, f: impl Fn(&str) -> String) -> Vec<u8
 #[test]
 fn annotated_3mf_refuses_edited_geometry_and_bad_schedules() {
     let s = sticks();
-    let bytes = io::annotated_3mf_bytes(s).unwrap();
+    let bytes = wireplan::output::annotated_3mf_bytes(s).unwrap();
     let limits = ReadLimits::default();
     // A vertex moved in the model but not in the embedded schedule.
     let x0 = format!(r#"x="{}""#, s.vertices[0][0]);
@@ -476,7 +476,7 @@ fn lib3mf_reads_the_packages_in_strict_mode() {
     // The annotated bunny: triangles, a beam per edge, a beamset per strip in print order.
     let s = bunny();
     let path = tmp("lib3mf-bunny.3mf");
-    std::fs::write(&path, io::annotated_3mf_bytes(s).unwrap()).unwrap();
+    std::fs::write(&path, wireplan::output::annotated_3mf_bytes(s).unwrap()).unwrap();
     let v = lib3mf_read(&py, &path);
     let objects = v["objects"].as_array().unwrap();
     assert_eq!(objects.len(), 1);
@@ -501,7 +501,7 @@ fn lib3mf_reads_the_packages_in_strict_mode() {
     // Lattice-only (no faces): an empty <triangles>, still valid for lib3mf.
     let s = sticks();
     let path = tmp("lib3mf-sticks.3mf");
-    std::fs::write(&path, io::annotated_3mf_bytes(s).unwrap()).unwrap();
+    std::fs::write(&path, wireplan::output::annotated_3mf_bytes(s).unwrap()).unwrap();
     let o = lib3mf_read(&py, &path)["objects"][0].clone();
     assert_eq!(o["triangles"], 0);
     assert_eq!(o["beams"], s.edges.len());
@@ -510,7 +510,7 @@ fn lib3mf_reads_the_packages_in_strict_mode() {
 
     // The plain core package: triangles only.
     let path = tmp("lib3mf-core.3mf");
-    std::fs::write(&path, io::core_3mf_bytes(bunny()).unwrap()).unwrap();
+    std::fs::write(&path, wireplan::output::core_3mf_bytes(bunny()).unwrap()).unwrap();
     let v = lib3mf_read(&py, &path);
     assert_eq!(v["objects"][0]["beams"], 0);
     assert_eq!(v["objects"][0]["triangles"], fan_count(bunny()));
@@ -525,8 +525,8 @@ fn check_and_export_accept_the_annotated_3mf() {
     let (a, core) = (tmp("export.3mf"), tmp("export-core.3mf"));
     let out = wireplan().arg("export").arg(&json).arg("--3mf").arg(&a).arg("--3mf-core").arg(&core).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(std::fs::read(&a).unwrap() == io::annotated_3mf_bytes(s).unwrap(), "export --3mf writes what the library writes");
-    assert!(std::fs::read(&core).unwrap() == io::core_3mf_bytes(s).unwrap(), "export --3mf-core writes what the library writes");
+    assert!(std::fs::read(&a).unwrap() == wireplan::output::annotated_3mf_bytes(s).unwrap(), "export --3mf writes what the library writes");
+    assert!(std::fs::read(&core).unwrap() == wireplan::output::core_3mf_bytes(s).unwrap(), "export --3mf-core writes what the library writes");
     let out = wireplan().arg("check").arg(&a).output().unwrap();
     assert_eq!(out.status.code(), Some(0), "{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stdout).contains(": valid: 468 edges, 468 steps"));
@@ -566,7 +566,7 @@ fn plan_writes_every_output() {
     let s = io::read_schedule(&p("bunny.plan.json")).unwrap();
     assert_eq!(io::read_schedule(&p("bunny.3mf")).unwrap(), s);
     assert_eq!(std::fs::read_to_string(p("bunny.gcode")).unwrap(), io::write_gcode(&s).unwrap());
-    assert!(std::fs::read(p("bunny-core.3mf")).unwrap() == io::core_3mf_bytes(&s).unwrap(), "plan --3mf-core");
+    assert!(std::fs::read(p("bunny-core.3mf")).unwrap() == wireplan::output::core_3mf_bytes(&s).unwrap(), "plan --3mf-core");
     assert_eq!(std::fs::read_to_string(p("bunny.html")).unwrap(), render_html(&s).unwrap());
 }
 
@@ -802,8 +802,8 @@ fn no_writer_or_reader_panics_on_odd_input() {
     for (i, s) in cases.iter().enumerate() {
         let results = [
             io::write_gcode(s).map(|_| ()).map_err(|e| e.to_string()),
-            io::annotated_3mf_bytes(s).map(|_| ()).map_err(|e| e.to_string()),
-            io::core_3mf_bytes(s).map(|_| ()).map_err(|e| e.to_string()),
+            wireplan::output::annotated_3mf_bytes(s).map(|_| ()).map_err(|e| e.to_string()),
+            wireplan::output::core_3mf_bytes(s).map(|_| ()).map_err(|e| e.to_string()),
             render_svg(s, &View::default()).map(|_| ()).map_err(|e| e.to_string()),
             render_png(s, &View { width: 64, height: 64, ..View::default() }).map(|_| ()).map_err(|e| e.to_string()),
             render_html(s).map(|_| ()).map_err(|e| e.to_string()),
@@ -813,10 +813,10 @@ fn no_writer_or_reader_panics_on_odd_input() {
         }
     }
     assert!(io::write_gcode(&cases[2]).unwrap_err().to_string().starts_with("step 0 (edge"));
-    assert!(io::annotated_3mf_bytes(&cases[1]).unwrap_err().to_string().contains("zero length"));
-    assert!(io::annotated_3mf_bytes(&cases[4]).unwrap_err().to_string().contains("wire_diameter_mm"));
+    assert!(wireplan::output::annotated_3mf_bytes(&cases[1]).unwrap_err().to_string().contains("zero length"));
+    assert!(wireplan::output::annotated_3mf_bytes(&cases[4]).unwrap_err().to_string().contains("wire_diameter_mm"));
     // Mutated packages: the reader refuses or reads, never panics.
-    let bytes = io::annotated_3mf_bytes(sticks()).unwrap();
+    let bytes = wireplan::output::annotated_3mf_bytes(sticks()).unwrap();
     let mut seed = 0x9e37_79b9_7f4a_7c15u64;
     let mut next = || {
         seed ^= seed << 13;

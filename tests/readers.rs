@@ -684,7 +684,7 @@ pub(crate) fn bad_files() -> Vec<Bad> {
     add_sched("sched_not_utf8.json", latin1, &["neither UTF-8 JSON nor a 3MF package"]);
 
     // Schedules: annotated 3MF (the lattice read back and compared with the embedded JSON).
-    let a3mf = io::annotated_3mf_bytes(&tetra_schedule()).unwrap();
+    let a3mf = wireplan::output::annotated_3mf_bytes(&tetra_schedule()).unwrap();
     let part = io::SCHEDULE_PART;
     add_sched("a3mf_truncated.3mf", a3mf[..a3mf.len() / 2].to_vec(), &["zip"]);
     let moved = repackage(&a3mf, |name, data| (name == part).then(|| String::from_utf8(data.to_vec()).unwrap().replacen("5.773502691896258", "6.5", 1).into_bytes()));
@@ -701,7 +701,7 @@ pub(crate) fn bad_files() -> Vec<Bad> {
     add_sched("a3mf_schedule_not_json.3mf", not_json, &["zip entry Metadata/wireplan-schedule.json", "not a schedule"]);
     let not_utf8 = repackage(&a3mf, |name, _| (name == part).then(|| vec![0xff, 0xfe, b'{', b'}']));
     add_sched("a3mf_schedule_not_utf8.3mf", not_utf8, &["zip entry Metadata/wireplan-schedule.json", "not UTF-8"]);
-    add_sched("a3mf_no_schedule.3mf", io::core_3mf_bytes(&tetra_schedule()).unwrap(), &["without an embedded wireplan schedule"]);
+    add_sched("a3mf_no_schedule.3mf", wireplan::output::core_3mf_bytes(&tetra_schedule()).unwrap(), &["without an embedded wireplan schedule"]);
     v
 }
 
@@ -768,7 +768,7 @@ pub(crate) fn seed_files() -> Vec<(&'static str, Vec<u8>)> {
         mesh_xml(&positions, &tris, &[[0, 3]])
     );
     let uri = format!("data:application/octet-stream;base64,{}", base64_encode(&square_bin()));
-    let a3mf = io::annotated_3mf_bytes(&s).unwrap();
+    let a3mf = wireplan::output::annotated_3mf_bytes(&s).unwrap();
     // The annotated target's split form: model XML, a NUL, the schedule JSON.
     let mut split = Vec::new();
     {

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use wireplan::io::{self, ReadLimits};
 use wireplan::pipeline::{self, Input, LoadError, LoadOptions};
-use wireplan::render::{self, View};
+use wireplan::output::render::{self, View};
 use wireplan::{check_schedule, Printer, Schedule, Status, ViolationKind, WireMesh};
 
 /// Limits well below the defaults: a 4 KiB input cannot reach them honestly, and a
@@ -93,11 +93,11 @@ pub fn exercise_schedule(s: &Schedule) {
     let back = Schedule::from_json(&text).unwrap_or_else(|e| panic!("a schedule's own JSON does not read back: {e}"));
     assert_eq!(&back, s, "the JSON round trip changed the schedule");
     let p = path("fuzz.plan.3mf");
-    if let Ok(bytes) = io::annotated_3mf_bytes(s) {
+    if let Ok(bytes) = wireplan::output::annotated_3mf_bytes(s) {
         let back = io::read_schedule_bytes(&bytes, &p, &limits()).unwrap_or_else(|e| panic!("wireplan's own annotated 3MF does not read back: {e}"));
         assert_eq!(&back, s, "the annotated 3MF round trip changed the schedule");
     }
-    if let Ok(bytes) = io::core_3mf_bytes(s) {
+    if let Ok(bytes) = wireplan::output::core_3mf_bytes(s) {
         if let Err(e) = io::read_mesh_bytes(&bytes, &path("fuzz.core.3mf"), &limits()) {
             panic!("wireplan's own core 3MF does not read back: {e}");
         }

@@ -1,6 +1,7 @@
 //! Everything that touches the filesystem: one reader per mesh format, the schedule
-//! readers and writers, the printer-profile reader, the G-code reader and STL writer used
-//! by `compare`, and atomic file output. Plans nothing.
+//! readers (JSON and the annotated 3MF), the printer-profile reader, the G-code reader
+//! used by `compare`, the G-code writer (until it moves to `output`), and atomic file
+//! output of the bytes `output` builds. Plans nothing.
 //!
 //! **Invariant:** readers never panic on any input; every error names the file and,
 //! where there is one, the line or XML element.
@@ -17,14 +18,14 @@ pub mod gcode_read;
 mod gltf;
 mod obj;
 mod stl;
-pub mod stl_write;
 mod threemf;
 
 pub use self::gltf::read_gltf;
 pub use frame::read_frame;
 pub use obj::{obj_text, read_obj, read_obj_limited};
 pub use stl::read_stl;
-pub use annotated3mf::{read_annotated_3mf, annotated_3mf_bytes, core_3mf_bytes, ThreeMfWriteError, SCHEDULE_PART, SCHEDULE_REL, WP_NS};
+pub use crate::output::{SCHEDULE_PART, SCHEDULE_REL, WP_NS};
+pub use annotated3mf::read_annotated_3mf;
 pub use gcode::{write_gcode, GcodeError};
 pub use threemf::{read_3mf, DEFAULT_MODEL_PART};
 

@@ -1,6 +1,6 @@
 //! Writes a mesh's faces as binary STL bytes (fan-triangulated polygons), so that an
 //! external slicer such as CuraEngine sees exactly the placed model. Returns bytes; the
-//! caller writes the file ([`super::write_atomic`]). Reads nothing.
+//! caller writes the file ([`crate::io::write_atomic`]). Reads nothing.
 
 use crate::mesh::WireMesh;
 

@@ -1,0 +1,12 @@
+//! The machine and exchange formats a schedule or a mesh is written as, and its pictures:
+//! the annotated and core 3MF packages (`threemf`), binary STL of a placed mesh for
+//! external slicers (`stl`), and the pictures and HTML preview (`render`). Every function
+//! returns text or bytes; writing them to disk is `io::write_atomic`'s, and reading them
+//! back is `io`'s. (The G-code writer is still `io::write_gcode`.)
+
+pub mod render;
+mod stl;
+mod threemf;
+
+pub use stl::stl_bytes;
+pub use threemf::{annotated_3mf_bytes, core_3mf_bytes, ThreeMfWriteError, SCHEDULE_PART, SCHEDULE_REL, WP_NS};
