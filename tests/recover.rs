@@ -29,7 +29,7 @@ fn cube_with_blind_hole_plans_with_orient_auto() {
     // upright with the hole on top.
     assert!(r.placement.rotation != [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], "{:?}", r.attempts);
     assert!(r.attempts.len() >= 2 && r.attempts[0].orientation == "as placed");
-    assert!(r.schedule.stats["recovery"].as_array().unwrap().len() == r.attempts.len());
+    assert!(r.schedule.stats.recovery.as_ref().unwrap().len() == r.attempts.len());
 }
 
 /// README: "The cube with a blind hole upright stays `stuck` under every constraint
@@ -50,9 +50,9 @@ fn cube_with_blind_hole_upright_stays_stuck_under_every_constraint_choice() {
     let s = &r.schedule;
     assert_eq!(s.status, Status::Stuck, "{:?}", r.attempts);
     assert_eq!(s.steps.len(), r.attempts.iter().map(|a| a.printed).max().unwrap());
-    assert!(!s.stats["blocking_cut"].as_array().unwrap().is_empty());
+    assert!(!s.stats.blocking_cut.as_ref().unwrap().is_empty());
     assert_eq!(s.steps.len() + s.unprinted.len(), s.edges.len());
-    assert_eq!(s.stats["recovery"].as_array().unwrap().len(), r.attempts.len());
+    assert_eq!(s.stats.recovery.as_ref().unwrap().len(), r.attempts.len());
     // What it prints it prints soundly: `check` finds nothing but the edges it left out.
     let report = wireplan::check::check_schedule(s);
     let other: Vec<_> = report.violations.iter().filter(|v| v.kind != wireplan::check::ViolationKind::MissingEdge).collect();
@@ -67,7 +67,7 @@ fn woven_sticks_plan_after_splitting() {
     let r = run(generate::woven_sticks(2.0), &p, &RecoverOptions::default());
     assert_eq!(r.schedule.status, Status::Complete, "{:?}", r.attempts);
     assert_checked(&r.schedule);
-    let split = r.schedule.extra["split_vertices"].as_array().unwrap();
+    let split = r.schedule.split_vertices.as_ref().unwrap();
     assert_eq!(split.len(), 3, "one split per stick of the cycle");
     assert!(r.attempts.iter().any(|a| a.strategy.starts_with("split-1")));
 }

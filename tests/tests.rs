@@ -28,6 +28,7 @@
 //!   Ctrl-C during the collision stage, and degenerate geometry (duplicate vertices,
 //!   zero-area and repeated faces, T-junctions, non-manifold edges, flipped faces,
 //!   components off the platform, vertices at the platform tolerance).
+//! - `pinned`: the plan JSON of every shared mesh and two frames, and `info`, pinned by hash.
 //! - `tidy`: every module opens with `//!`; ARCHITECTURE.md names every top-level module.
 //! - `simulate`: `wireplan simulate` on hand-built scenes with exact verdicts, on the
 //!   bundled example's G-code corrupted at known lines, against `check`, with other
@@ -38,6 +39,7 @@ mod common;
 mod check;
 mod cli;
 mod outputs;
+mod pinned;
 mod compare;
 mod motion;
 mod plan;

@@ -63,7 +63,7 @@ pub fn render_html(s: &Schedule) -> Result<String, RenderError> {
         crate::motion::model_paths(s, &m).into_iter().map(|p| p.into_iter().map(|v| v.map(|x| (x * 100.0).round() / 100.0 + 0.0)).collect()).collect()
     });
     let moves = serde_json::to_string(&paths).map_err(|e| RenderError::Encode(e.to_string()))?;
-    let name = s.extra.get("source").and_then(|v| v.as_str()).unwrap_or("schedule");
+    let name = s.source.as_deref().unwrap_or("schedule");
     let title = format!("wireplan preview: {name} ({}, {} steps)", s.status, s.steps.len());
     // Script first (it holds no placeholder), then the data, then the title, whose
     // placeholder comes first in the page: text inside the data is never replaced.
