@@ -3,7 +3,12 @@
 //! the code before the issue-18 restructuring, so that moving code keeps the plans
 //! byte-identical. Also pins `info --json` and `info` text, which moved into the library.
 //! `UPDATE_PINS=1` prints the current hashes instead of comparing (to re-record after a
-//! deliberate change, such as the platform angles).
+//! deliberate change, such as the platform angles). Re-recorded once, on 2026-12-17, after
+//! the deliberate changes of that day and no others: `steps[].platform` is the pose the
+//! G-code drives, the profile gained `z_max_mm`, `rotary_feed_deg_min` and
+//! `hotend_temperature_c`, the default profile is named `default-5dof`, and `compare`
+//! times the safe moves between strands (the restructuring itself was checked against the
+//! hashes of before).
 
 use std::process::Command;
 
@@ -62,16 +67,16 @@ fn check(pins: &[(&str, u64)], hash_of: impl Fn(&str) -> Vec<u8>) {
 fn plan_json_of_shared_meshes_and_frames_is_pinned() {
     check(
         &[
-            ("tests/data/meshes/blub_control_mesh.obj", 0x72e972b29f58d056),
-            ("tests/data/meshes/bunny_quad_im60.obj", 0x65a60548ee14bf64),
-            ("tests/data/meshes/bunny_tri_200f.obj", 0x3e0f5b431438532f),
-            ("tests/data/meshes/bunny_tri_iso.obj", 0xd883d6fb0cc197ef),
-            ("tests/data/meshes/fandisk_quad_im100.obj", 0x9961073a6ef2a344),
-            ("tests/data/meshes/icosphere_642v.obj", 0xac21e1330cbce28b),
-            ("tests/data/meshes/penguin_control_mesh.obj", 0x04b54a8ef40bff81),
-            ("tests/data/meshes/spot_control_mesh.obj", 0x35dc0951a3cf90cc),
-            ("tests/data/frames/simple_frame.json", 0xf66c039277fd7085),
-            ("tests/data/frames/four-frame.json", 0x2924be2bd49958da),
+            ("tests/data/meshes/blub_control_mesh.obj", 0xeaaaa30b0dd7be81),
+            ("tests/data/meshes/bunny_quad_im60.obj", 0xda4e95a36dbdd9c5),
+            ("tests/data/meshes/bunny_tri_200f.obj", 0x6acdcf781d47a71b),
+            ("tests/data/meshes/bunny_tri_iso.obj", 0x42d216f0e50c3c8c),
+            ("tests/data/meshes/fandisk_quad_im100.obj", 0x422ae102aca1b9ad),
+            ("tests/data/meshes/icosphere_642v.obj", 0x65ff3e567d863e15),
+            ("tests/data/meshes/penguin_control_mesh.obj", 0x04194dec57153759),
+            ("tests/data/meshes/spot_control_mesh.obj", 0x5fc2a1260d1b4fb1),
+            ("tests/data/frames/simple_frame.json", 0xf045aafdc4073555),
+            ("tests/data/frames/four-frame.json", 0xd2fcae9ca9e5a3e0),
         ],
         plan_json,
     );
@@ -105,11 +110,11 @@ fn plan_json_with_prep_recovery_and_the_bundled_mesh_is_pinned() {
     assert!(ok.success());
     check(
         &[
-            ("bundled", 0xf2d6ec35cfbe3145),
-            ("woven", 0x3ba84b84a977ee12),
-            ("tests/data/meshes/bunny_tri_iso.obj --height 80 --quads", 0x910f95b4d1775090),
-            ("tests/data/meshes/fandisk_quad_im100.obj --up +z --height 80 --cut-base 0.5 --flatten-base 2", 0x3956bcfb8f9ea37e),
-            ("tests/data/frames/simple_frame.json --faces-from-edges", 0x5bcf5ea105cf5146),
+            ("bundled", 0x493a45a14ca27274),
+            ("woven", 0x0c5ee7d2b99e2439),
+            ("tests/data/meshes/bunny_tri_iso.obj --height 80 --quads", 0x1d0cf99680bbbe47),
+            ("tests/data/meshes/fandisk_quad_im100.obj --up +z --height 80 --cut-base 0.5 --flatten-base 2", 0xce03c1a10539eb5f),
+            ("tests/data/frames/simple_frame.json --faces-from-edges", 0xc5708a81f2e48ec2),
         ],
         |case| match case {
             "bundled" => plan_in(root, &[]),
@@ -122,5 +127,5 @@ fn plan_json_with_prep_recovery_and_the_bundled_mesh_is_pinned() {
 
 #[test]
 fn compare_json_is_pinned() {
-    check(&[("tests/data/meshes/bunny_tri_200f.obj", 0x14f3419905b9d88b)], |f| run(&["compare", f, "--height", "80", "--json", "--samples", "500"]));
+    check(&[("tests/data/meshes/bunny_tri_200f.obj", 0xab0c9442cf29e93c)], |f| run(&["compare", f, "--height", "80", "--json", "--samples", "500"]));
 }
