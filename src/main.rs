@@ -92,12 +92,22 @@ fn run(cli: Cli) -> Result<ExitCode> {
             };
             compare_cmd(&input, json, csv, wireprint_gcode.as_deref(), &opts, write_stl.as_deref())
         }
-        Command::Printer { default: _, check } => {
-            // `--default` and `--check` are one required choice: without `--check` it is
-            // `--default`.
-            let p = match check {
-                Some(path) => io::read_printer(&path)?,
-                None => Printer::default(),
+        Command::Printer { default: _, check, list, show } => {
+            // `--default`, `--check`, `--list` and `--show` are one required choice: with
+            // none of the others it is `--default`.
+            if list {
+                for (name, what) in wireplan::printer::PRESETS {
+                    println!("{name:<14} {what}");
+                }
+                return Ok(ExitCode::SUCCESS);
+            }
+            let p = match (check, show) {
+                (Some(path), _) => io::read_printer(&path)?,
+                (_, Some(name)) => Printer::preset(&name).with_context(|| {
+                    let names: Vec<&str> = wireplan::printer::PRESETS.iter().map(|(n, _)| *n).collect();
+                    format!("no preset named {name:?}; the presets are {}", names.join(", "))
+                })?,
+                _ => Printer::default(),
             };
             print!("{}", p.to_toml());
             Ok(ExitCode::SUCCESS)

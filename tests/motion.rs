@@ -164,3 +164,53 @@ fn simulate_finds_no_colliding_move_on_any_shared_plan() {
     }
     eprintln!("{report}");
 }
+
+/// The value of axis word `letter` on a G-code line, if it has one.
+fn word(line: &str, letter: char) -> Option<f64> {
+    line.split(';').next().unwrap().split_whitespace().skip(1).find_map(|w| w.strip_prefix(letter).and_then(|n| n.parse().ok()))
+}
+
+#[test]
+fn every_preset_plans_a_shared_mesh_with_its_own_letters_within_its_limits() {
+    let mesh = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/meshes/spot_control_mesh.obj");
+    let dir = std::env::temp_dir().join(format!("wireplan-presets-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bin = env!("CARGO_BIN_EXE_wireplan");
+    let listed = std::process::Command::new(bin).args(["printer", "--list"]).output().unwrap();
+    let listed = String::from_utf8(listed.stdout).unwrap();
+    for (name, _) in wireplan::printer::PRESETS {
+        assert!(listed.lines().any(|l| l.split_whitespace().next() == Some(name)), "{name} not listed:\n{listed}");
+        let shown = std::process::Command::new(bin).args(["printer", "--show", name]).output().unwrap();
+        let p = Printer::from_toml(&String::from_utf8(shown.stdout).unwrap()).unwrap();
+        let (plan, gcode) = (dir.join(format!("{name}.plan.json")), dir.join(format!("{name}.gcode")));
+        let out = std::process::Command::new(bin).args(["plan", mesh, "--height", "60", "--printer", name, "-q", "-o"]).arg(&plan).arg("--gcode").arg(&gcode).output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        let s = io::read_schedule(&plan).unwrap();
+        assert_eq!(s.printer, p, "{name}: the plan carries the preset");
+        let text = std::fs::read_to_string(&gcode).unwrap();
+        assert!(text.contains(&format!("\n; profile: {name}\n")), "{name}: the header names the preset");
+        let k = &p.kinematics;
+        let (bl, cl) = (k.b_axis.chars().next().unwrap(), k.c_axis.chars().next().unwrap());
+        let mut turns = 0;
+        for line in text.lines().filter(|l| l.starts_with("G0") || l.starts_with("G1")) {
+            for w in line.split(';').next().unwrap().split_whitespace().skip(1) {
+                let letter = w.chars().next().unwrap();
+                assert!("XYZEF".contains(letter) || letter == bl || letter == cl, "{name}: foreign axis word {w} in {line}");
+            }
+            if let Some(b) = word(line, bl) {
+                assert!(b >= k.b_min_deg - 1e-9 && b <= k.b_max_deg + 1e-9, "{name}: {line}");
+                turns += 1;
+            }
+            if let Some(z) = word(line, 'Z') {
+                assert!(z <= k.z_max_mm + 1e-9, "{name}: above z_max: {line}");
+            }
+        }
+        assert!(turns > 0, "{name}: the platform never turns");
+        let r = wireplan::simulate::simulate_files(&gcode, &plan).unwrap();
+        assert_eq!(r.colliding_moves, 0, "{name}: {:?}", r.collisions.first());
+    }
+    let open5x = std::fs::read_to_string(dir.join("open5x.gcode")).unwrap();
+    assert!(open5x.contains(" U") && open5x.contains(" V") && !open5x.contains(" B") && !open5x.contains(" C"), "open5x writes U/V only");
+    assert!(open5x.contains("\nT0 ") && open5x.contains("\nM109 S210"), "RRF selects the tool, then heats it");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -191,15 +191,25 @@ pub enum Command {
         #[arg(long, value_name = "FILE")]
         write_stl: Option<PathBuf>,
     },
-    /// Print a printer profile (TOML): the built-in default, or a file validated.
+    /// Print a printer profile (TOML): the built-in default, a bundled preset, or a file
+    /// validated; or list the presets. Any of them can be given to `--printer` by name.
+    ///
+    /// Example: wireplan printer --show open5x > my5x.toml, edit it, then plan with
+    /// --printer my5x.toml (or --printer open5x as it is).
     #[command(group = clap::ArgGroup::new("profile").required(true))]
     Printer {
-        /// Print the built-in default profile.
+        /// Print the built-in default profile (the preset default-5dof).
         #[arg(long, group = "profile")]
         default: bool,
         /// Validate and print this profile instead.
         #[arg(long, value_name = "FILE", group = "profile")]
         check: Option<PathBuf>,
+        /// List the bundled presets, a line each: name and what it is.
+        #[arg(long, group = "profile")]
+        list: bool,
+        /// Print a bundled preset as TOML, to edit.
+        #[arg(long, value_name = "NAME", group = "profile")]
+        show: Option<String>,
     },
 }
 
@@ -228,8 +238,9 @@ pub struct InputArgs {
     /// (glTF metres and 3MF units converted to mm). The bundled mesh defaults to 80.
     #[arg(long, value_name = "MM")]
     pub height: Option<f64>,
-    /// Printer profile (TOML). Default: the built-in profile (`wireplan printer --default`).
-    #[arg(long, value_name = "FILE")]
+    /// Printer profile: a TOML file or a bundled preset's name (`wireplan printer --list`).
+    /// Default: the built-in profile (`wireplan printer --default`).
+    #[arg(long, value_name = "FILE|PRESET")]
     pub printer: Option<PathBuf>,
     /// No progress bars or summaries on stderr.
     #[arg(short, long)]

@@ -331,8 +331,8 @@ pub fn read_schedule_bytes(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Re
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ProfileError {
-    /// The file could not be read.
-    #[error("cannot read printer profile {}", path.display())]
+    /// The file could not be read (and no preset has that name).
+    #[error("cannot read printer profile {} (nor is it a preset: wireplan printer --list)", path.display())]
     Read {
         /// The file.
         path: PathBuf,
@@ -356,6 +356,12 @@ pub enum ProfileError {
 /// # Errors
 /// An unreadable file, or a profile [`crate::Printer::from_toml`] refuses.
 pub fn read_printer(path: &Path) -> Result<crate::printer::Printer, ProfileError> {
+    // A bundled preset's name, unless a file of that name is there.
+    if !path.exists() {
+        if let Some(p) = path.to_str().and_then(crate::printer::Printer::preset) {
+            return Ok(p);
+        }
+    }
     let text = std::fs::read_to_string(path).map_err(|source| ProfileError::Read { path: path.to_path_buf(), source })?;
     crate::printer::Printer::from_toml(&text).map_err(|source| ProfileError::Invalid { path: path.to_path_buf(), source })
 }
