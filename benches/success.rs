@@ -71,7 +71,7 @@ fn main() {
         let mut colliding = Vec::new();
         for r in [&paper, &ours] {
             // What the machine would execute: every move of the G-code, replayed.
-            let gcode = wireplan::io::write_gcode(&r.schedule).unwrap_or_else(|e| panic!("{name}: {e}"));
+            let gcode = wireplan::output::gcode_text(&r.schedule).unwrap_or_else(|e| panic!("{name}: {e}"));
             let sim = wireplan::simulate::simulate_text(&gcode, &r.schedule).unwrap_or_else(|e| panic!("{name}: {e}"));
             assert_eq!(sim.colliding_moves, 0, "{name}: simulate found colliding moves: {:?}", sim.collisions.iter().take(3).collect::<Vec<_>>());
             colliding.push(sim.colliding_moves);

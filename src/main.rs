@@ -184,7 +184,7 @@ fn collide_cmd(input: &InputArgs, method: &MethodArgs, json: bool) -> Result<Exi
 }
 
 fn write_gcode_file(s: &Schedule, path: &Path) -> Result<()> {
-    let text = io::write_gcode(s).context("cannot write G-code")?;
+    let text = wireplan::output::gcode_text(s).context("cannot write G-code")?;
     io::write_atomic(path, text.as_bytes())?;
     Ok(())
 }

@@ -2,7 +2,7 @@
 //! that the nozzle never meets a printed strand or goes below the platform plane while the
 //! firmware interpolates X Y Z B C linearly, and as short as the checks allow. Orders no
 //! strands, chooses no orientations (the steps' platform poses are given) and writes no
-//! text: `io::gcode` prints what this module decides.
+//! text: `output::gcode_text` prints what this module decides.
 //!
 //! # The moves
 //!

@@ -269,7 +269,7 @@ impl fmt::Display for PlanSummary<'_> {
 /// The warning about strands longer than the profile's `max_strand_mm`, for a G-code
 /// output (`plan` says it once, in its [`PlanSummary`]).
 pub fn long_strand_warning(s: &Schedule) -> Option<String> {
-    let long = crate::io::gcode::long_strands(s);
+    let long = crate::output::long_strands(s);
     let (i, len) = long.first()?;
     Some(format!("wireplan: warning: {} strand(s) longer than max_strand_mm = {} mm, the first at step {i} ({len:.1} mm)", long.len(), s.printer.gcode.max_strand_mm))
 }

@@ -100,7 +100,7 @@ fn safe_moves_cost_at_most_a_quarter_more_than_the_unsafe_ones() {
     let mut report = String::new();
     for (name, s) in shared_plans() {
         assert_eq!(s.status, Status::Complete, "{name}");
-        let text = io::write_gcode(s).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let text = wireplan::output::gcode_text(s).unwrap_or_else(|e| panic!("{name}: {e}"));
         let safe = gcode_time_s(&text, 'B', 'C');
         let before = unsafe_reference_time_s(s);
         // The header's estimate is the same figure.
@@ -120,17 +120,17 @@ fn a_print_that_needs_more_z_than_the_machine_has_is_refused_naming_the_step() {
     let mut s = s.clone();
     let top = s.vertices.iter().map(|v| v[2]).fold(0.0, f64::max);
     s.printer.kinematics.z_max_mm = top * 0.5;
-    let e = io::write_gcode(&s).unwrap_err().to_string();
+    let e = wireplan::output::gcode_text(&s).unwrap_err().to_string();
     assert!(e.starts_with("step ") && e.contains("(edge ") && e.contains("above kinematics.z_max_mm"), "{name}: {e}");
     // With room above the model, the same plan writes.
     s.printer.kinematics.z_max_mm = top + 200.0;
-    io::write_gcode(&s).unwrap();
+    wireplan::output::gcode_text(&s).unwrap();
 }
 
 #[test]
 fn moves_between_strands_never_extrude_or_turn_while_moving() {
     let (_, s) = &shared_plans().iter().find(|(n, _)| n == "spot_control_mesh.obj").unwrap();
-    let text = io::write_gcode(s).unwrap();
+    let text = wireplan::output::gcode_text(s).unwrap();
     let mut starts = 0;
     let mut after_extrusion = false;
     for line in text.lines() {
@@ -155,7 +155,7 @@ fn moves_between_strands_never_extrude_or_turn_while_moving() {
 fn simulate_finds_no_colliding_move_on_any_shared_plan() {
     let mut report = String::new();
     for (name, s) in shared_plans() {
-        let text = io::write_gcode(s).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let text = wireplan::output::gcode_text(s).unwrap_or_else(|e| panic!("{name}: {e}"));
         let r = wireplan::simulate::simulate_text(&text, s).unwrap_or_else(|e| panic!("{name}: {e}"));
         report.push_str(&format!("{name}: {} moves, {} starts, {} colliding, lift {:.0} mm, {:.1} min\n", r.moves, r.extrusion_starts, r.colliding_moves, r.lift_mm, r.print_time_s / 60.0));
         assert_eq!(r.extrusions, s.steps.len(), "{name}");

@@ -189,13 +189,13 @@ fn check_gcode(s: &Schedule, text: &str) {
 #[test]
 fn gcode_inverts_to_the_plan_with_default_kinematics() {
     let s = bunny();
-    let text = io::write_gcode(s).unwrap();
+    let text = wireplan::output::gcode_text(s).unwrap();
     check_gcode(s, &text);
     for want in ["; wireplan 0.1.0", "; source: bunny_quad_im60.obj", "; profile: default-5dof", "; status: complete", "; steps: 468"] {
         assert!(text.contains(want), "header lacks {want:?}");
     }
     assert!(text.contains("\nM83"), "relative extrusion");
-    assert_eq!(text, io::write_gcode(s).unwrap(), "byte-identical on a second run");
+    assert_eq!(text, wireplan::output::gcode_text(s).unwrap(), "byte-identical on a second run");
 }
 
 #[test]
@@ -214,9 +214,9 @@ fn gcode_inverts_with_a_pivot_signs_and_other_letters() {
     s.printer.gcode.lift_mm = 3.5;
     s.printer.gcode.dwell_ms = 250.0;
     // The poses belong to the profile: a plan carries those of the machine it was made for.
-    assert!(io::write_gcode(&s).is_err(), "poses of another machine's limits must be refused");
+    assert!(wireplan::output::gcode_text(&s).is_err(), "poses of another machine's limits must be refused");
     wireplan::machine::assign_poses(&mut s);
-    let text = io::write_gcode(&s).unwrap();
+    let text = wireplan::output::gcode_text(&s).unwrap();
     check_gcode(&s, &text);
     let moves = parse_gcode(&text, 'A', 'W');
     assert!(moves.iter().any(|m| m.words.contains_key(&'A')) && moves.iter().any(|m| m.words.contains_key(&'W')));
@@ -229,7 +229,7 @@ fn gcode_refuses_a_tilt_beyond_the_b_limits() {
     s.printer.kinematics.b_min_deg = -30.0;
     s.printer.kinematics.b_max_deg = 30.0;
     let first = s.steps.iter().position(|st| DVec3::from(st.orientation).normalize().z.acos().to_degrees() > 30.0 + 1e-6).unwrap();
-    let e = io::write_gcode(&s).unwrap_err().to_string();
+    let e = wireplan::output::gcode_text(&s).unwrap_err().to_string();
     assert!(e.starts_with(&format!("step {first} (edge {}): a tilt of", s.steps[first].edge)), "{e}");
     assert!(e.contains("outside the profile's limits [-30.000, 30.000]"), "{e}");
     // And the command line says so with exit status 2, writing nothing.
@@ -269,7 +269,7 @@ fn gcode_keeps_c_continuous_and_vertical_keeps_c() {
         s.steps.push(Step { edge: k, from: a, to: b, orientation: w, strip: 0, platform: Default::default() });
     }
     wireplan::machine::assign_poses(&mut s);
-    let text = io::write_gcode(&s).unwrap();
+    let text = wireplan::output::gcode_text(&s).unwrap();
     check_gcode(&s, &text);
     let cs: Vec<f64> = parse_gcode(&text, 'B', 'C').iter().filter_map(|m| m.words.get(&'C').copied()).collect();
     assert!(cs.windows(2).all(|w| (w[1] - w[0]).abs() <= 20.0 + 1e-6), "{cs:?}");
@@ -294,7 +294,7 @@ fn gcode_command_reads_json_and_3mf_alike() {
     }
     assert!(outputs[0] == outputs[1], "byte-identical on two runs");
     assert!(outputs[0] == outputs[2], "the same from the 3MF");
-    assert!(outputs[0] == io::write_gcode(s).unwrap().into_bytes(), "the same as the library writes");
+    assert!(outputs[0] == wireplan::output::gcode_text(s).unwrap().into_bytes(), "the same as the library writes");
 }
 
 // ---------------------------------------------------------------------------------------
@@ -571,7 +571,7 @@ fn plan_writes_every_output() {
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let s = io::read_schedule(&p("bunny.plan.json")).unwrap();
     assert_eq!(io::read_schedule(&p("bunny.3mf")).unwrap(), s);
-    assert_eq!(std::fs::read_to_string(p("bunny.gcode")).unwrap(), io::write_gcode(&s).unwrap());
+    assert_eq!(std::fs::read_to_string(p("bunny.gcode")).unwrap(), wireplan::output::gcode_text(&s).unwrap());
     assert!(std::fs::read(p("bunny-core.3mf")).unwrap() == wireplan::output::core_3mf_bytes(&s).unwrap(), "plan --3mf-core");
     assert_eq!(std::fs::read_to_string(p("bunny.html")).unwrap(), render_html(&s).unwrap());
 }
@@ -817,7 +817,7 @@ fn no_writer_or_reader_panics_on_odd_input() {
     cases.push(s);
     for (i, s) in cases.iter().enumerate() {
         let results = [
-            io::write_gcode(s).map(|_| ()).map_err(|e| e.to_string()),
+            wireplan::output::gcode_text(s).map(|_| ()).map_err(|e| e.to_string()),
             wireplan::output::annotated_3mf_bytes(s).map(|_| ()).map_err(|e| e.to_string()),
             wireplan::output::core_3mf_bytes(s).map(|_| ()).map_err(|e| e.to_string()),
             render_svg(s, &View::default()).map(|_| ()).map_err(|e| e.to_string()),
@@ -828,7 +828,7 @@ fn no_writer_or_reader_panics_on_odd_input() {
             assert!(!e.is_empty() && !e.ends_with('.') && e.chars().next().is_some_and(|c| !c.is_uppercase()), "case {i}: {e}");
         }
     }
-    assert!(io::write_gcode(&cases[2]).unwrap_err().to_string().starts_with("step 0 (edge"));
+    assert!(wireplan::output::gcode_text(&cases[2]).unwrap_err().to_string().starts_with("step 0 (edge"));
     assert!(wireplan::output::annotated_3mf_bytes(&cases[1]).unwrap_err().to_string().contains("zero length"));
     assert!(wireplan::output::annotated_3mf_bytes(&cases[4]).unwrap_err().to_string().contains("wire_diameter_mm"));
     // Mutated packages: the reader refuses or reads, never panics.

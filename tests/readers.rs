@@ -809,7 +809,7 @@ l 4 5
         ("tetra.plan.json", s.to_json().into_bytes()),
         ("tetra.plan.3mf", a3mf),
         ("tetra.plan.split", split),
-        ("tetra.gcode", io::write_gcode(&s).unwrap().into_bytes()),
+        ("tetra.gcode", wireplan::output::gcode_text(&s).unwrap().into_bytes()),
     ]
 }
 

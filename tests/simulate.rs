@@ -364,7 +364,7 @@ fn extrusions_of_plans_check_accepts_are_clean() {
         let g = collide(&mesh, &p, &dirs, &CollideOptions::default()).unwrap();
         let s = wireplan::plan::plan(&mesh, &p, &dirs, &g, &PlanOptions::default());
         assert!(wireplan::check_schedule(&s).valid, "{name}");
-        let r = simulate_text(&wireplan::io::write_gcode(&s).unwrap(), &s).unwrap();
+        let r = simulate_text(&wireplan::output::gcode_text(&s).unwrap(), &s).unwrap();
         assert_eq!((r.extrusions, r.colliding_by_kind.extrude), (s.steps.len(), 0), "{name}: {}", r.text(name, 5));
     }
 }
@@ -417,7 +417,7 @@ fn other_letters_pivot_and_signs_give_the_same_verdicts() {
     k.c_axis = "V".into();
     k.b_sign = -1.0;
     k.c_sign = -1.0;
-    let text = wireplan::io::write_gcode(&s).unwrap();
+    let text = wireplan::output::gcode_text(&s).unwrap();
     let r = simulate_text(&text, &s).unwrap();
     let v = report(gc, json);
     assert_eq!(r.colliding_moves as u64, v["colliding_moves"].as_u64().unwrap(), "{}", r.text("uv", 5));
@@ -512,7 +512,7 @@ fn moves_that_cannot_be_replayed_are_refused_at_their_line() {
 #[test]
 fn mutated_gcode_never_panics() {
     let s = plan(&[[0.0, 0.0, 0.0], [0.0, 0.0, 10.0], [10.0, 0.0, 10.0]], &[(0, 1), (1, 2)]);
-    let text = wireplan::io::write_gcode(&s).unwrap();
+    let text = wireplan::output::gcode_text(&s).unwrap();
     assert_eq!(simulate_text(&text, &s).unwrap().colliding_moves, 0);
     let bytes = text.as_bytes();
     let mut x = 0x1234_5678u64;

@@ -83,8 +83,8 @@ pub fn exercise_schedule(s: &Schedule) {
     if s.validate().is_ok() {
         assert!(!report.violations.iter().any(|v| v.kind == ViolationKind::InvalidSchedule), "{:?}", report.violations);
     }
-    let _ = io::write_gcode(s);
-    let _ = io::gcode::long_strands(s);
+    let _ = wireplan::output::gcode_text(s);
+    let _ = wireplan::output::long_strands(s);
     let view = View { width: 32, height: 32, ..View::default() };
     let _ = render::render_svg(s, &view);
     let _ = render::render_png(s, &View { colouring: render::Colouring::Levels, ..view });

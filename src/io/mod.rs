@@ -13,7 +13,6 @@ use crate::mesh::RawMesh;
 
 mod annotated3mf;
 mod frame;
-pub mod gcode;
 pub mod gcode_read;
 mod gltf;
 mod obj;
@@ -26,7 +25,6 @@ pub use obj::{obj_text, read_obj, read_obj_limited};
 pub use stl::read_stl;
 pub use crate::output::{SCHEDULE_PART, SCHEDULE_REL, WP_NS};
 pub use annotated3mf::read_annotated_3mf;
-pub use gcode::{write_gcode, GcodeError};
 pub use threemf::{read_3mf, DEFAULT_MODEL_PART};
 
 /// A mesh file format wireplan reads.
@@ -400,6 +398,8 @@ mod tests {
         assert!(e.to_string().starts_with("/nonexistent-wireplan/x.obj: cannot read: "), "{e}");
         let p = read_printer(Path::new("/nonexistent-wireplan/p.toml")).unwrap_err();
         assert!(std::error::Error::source(&p).is_some());
-        assert_eq!(p.to_string(), "cannot read printer profile /nonexistent-wireplan/p.toml");
+        assert_eq!(p.to_string(), "cannot read printer profile /nonexistent-wireplan/p.toml (nor is it a preset: wireplan printer --list)");
+        // A preset's name is a profile unless a file of that name exists.
+        assert_eq!(read_printer(Path::new("open5x")).unwrap().name, "open5x");
     }
 }

@@ -2,7 +2,7 @@
 //! machine without tool-centre-point control executes it, and reports every move whose
 //! nozzle reaches a printed strand or the platform plane, with figures and a time
 //! estimate. It trusts neither the writer's comments nor its motion planning: it shares no
-//! code with `io::gcode`, `motion`, `machine` or the collision graph (`geom`, `collide`);
+//! code with `output::gcode`, `motion`, `machine` or the collision graph (`geom`, `collide`);
 //! its geometry is `check`'s own (`check::geometry`). It reads the plan only to name
 //! strands and to refuse G-code that draws something else; it repairs nothing, writes
 //! nothing and never panics ([`simulate_text`] takes any text).

@@ -81,7 +81,7 @@ fn has_code(block: &str, code: &str) -> bool {
 /// An invalid profile or schedule; a step whose pose needs a B outside the profile's
 /// limits (named by its index and edge, never clamped) or does not bring its orientation
 /// up; a step that no safe move reaches within `kinematics.z_max_mm`.
-pub fn write_gcode(s: &Schedule) -> Result<String, GcodeError> {
+pub fn gcode_text(s: &Schedule) -> Result<String, GcodeError> {
     s.printer.validate()?;
     s.validate()?;
     let k = &s.printer.kinematics;
@@ -94,11 +94,11 @@ pub fn write_gcode(s: &Schedule) -> Result<String, GcodeError> {
         }
     }
     let motion = plan_motion(s)?;
-    Ok(gcode_text(s, &motion))
+    Ok(text_with_motion(s, &motion))
 }
 
 /// The text of a schedule's G-code with its motion plan.
-fn gcode_text(s: &Schedule, motion: &MotionPlan) -> String {
+fn text_with_motion(s: &Schedule, motion: &MotionPlan) -> String {
     let k = &s.printer.kinematics;
     let g = &s.printer.gcode;
     let e_per_mm = (g.wire_diameter_mm / g.filament_diameter_mm).powi(2);
@@ -226,11 +226,11 @@ mod tests {
 
     #[test]
     fn a_continued_strip_has_no_travel_and_a_turn_does() {
-        let text = write_gcode(&schedule(&[[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])).unwrap();
+        let text = gcode_text(&schedule(&[[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])).unwrap();
         assert_eq!(text.matches("; lift").count(), 1, "{text}");
         // Level first: no turn from home. Then one turn, with the tool point above the
         // printed strand (z = 0) by the turn clearance at least.
-        let text = write_gcode(&schedule(&[[0.0, 0.0, 1.0], [0.5, 0.0, 0.866]])).unwrap();
+        let text = gcode_text(&schedule(&[[0.0, 0.0, 1.0], [0.5, 0.0, 0.866]])).unwrap();
         assert_eq!(text.matches("; lift").count(), 2, "{text}");
         assert_eq!(text.matches("; turn the platform").count(), 1, "{text}");
         let lines: Vec<&str> = text.lines().collect();
@@ -244,21 +244,21 @@ mod tests {
         let mut s = schedule(&[[0.0, 0.0, 1.0], [0.9, 0.0, 0.1]]);
         s.printer.kinematics.b_min_deg = -30.0;
         s.printer.kinematics.b_max_deg = 30.0;
-        let e = write_gcode(&s).unwrap_err().to_string();
+        let e = gcode_text(&s).unwrap_err().to_string();
         assert!(e.starts_with("step 1 (edge 1): a tilt of 83.660°"), "{e}");
     }
 
     #[test]
     fn start_block_codes_are_not_repeated() {
-        let text = write_gcode(&schedule(&[[0.0, 0.0, 1.0]])).unwrap();
+        let text = gcode_text(&schedule(&[[0.0, 0.0, 1.0]])).unwrap();
         assert_eq!(text.lines().filter(|l| l.starts_with("M83")).count(), 1);
         let mut s = schedule(&[[0.0, 0.0, 1.0]]);
         s.printer.gcode.start = "G28".into();
-        let text = write_gcode(&s).unwrap();
+        let text = gcode_text(&s).unwrap();
         assert!(text.contains("\nG90 ; absolute positions\nM83 ; relative extrusion\nM109 S210 ; heat the hotend and wait\n"), "{text}");
         // A start block that heats is left to do so.
         s.printer.gcode.start = "G28\nM104 S200".into();
-        let text = write_gcode(&s).unwrap();
+        let text = gcode_text(&s).unwrap();
         assert!(!text.contains("M109"), "{text}");
     }
 }
