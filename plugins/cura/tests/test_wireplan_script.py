@@ -277,9 +277,9 @@ def test_replace_mode_plans_the_mesh_of_curas_scene(post_processing, cura_app, w
     lines = text.splitlines()
     first = next(i for i, l in enumerate(lines) if l.startswith(";WIREPLAN: replace mode"))
     last = next(i for i, l in enumerate(lines) if l.startswith(";WIREPLAN: end of wireplan's paths"))
-    section = work / "box.cura-section.gcode"
+    section = work / "tall-box.cura-section.gcode"
     section.write_text("\n".join(lines[first:last]) + "\n")
-    sim = run([wireplan, "simulate", str(section), "--plan", str(work / "box.plan.json")])
+    sim = run([wireplan, "simulate", str(section), "--plan", str(work / "tall-box.plan.json")])
     assert sim.returncode == 0 and b"No move collides" in sim.stdout, (sim.stdout + sim.stderr).decode()
     assert any(l.startswith("G0 B") and " C" in l for l in body.splitlines())
 
