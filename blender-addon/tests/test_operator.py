@@ -522,3 +522,86 @@ def test_remesh_to_quads_first(scene, tmp_path):
     # Back over the source: every wireframe point lies on the unit sphere around it.
     r = np.linalg.norm(world_points(res) - np.array(src.location), axis=1)
     assert np.allclose(r, 1.0, atol=0.1)
+
+
+def test_planning_again_replaces_the_result_and_keeps_its_material(scene):
+    src = wpmesh.cube("cube", cuts=0)
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
+    first = bpy.data.objects["cube.wireplan"]
+    mat = first.data.materials[0]
+    mat_name = mat.name
+    assert first.modifiers["wireplan reveal"]
+
+    # Again from the result itself (the active object after a run), with the source hidden.
+    assert bpy.context.view_layer.objects.active.name == "cube.wireplan"
+    assert plan(height=30.0, tubes=False, hide_source=True) == {"FINISHED"}, reports()
+    results = [o for o in bpy.data.objects if o.name.startswith("cube.wireplan")]
+    assert [o.name for o in results] == ["cube.wireplan"], [o.name for o in bpy.data.objects]
+    res = results[0]
+    assert sorted(m.name for m in bpy.data.meshes) == ["cube", "cube.wireplan"]
+    assert [m.name for m in bpy.data.materials] == [mat_name]
+    assert res.data.materials[0] == bpy.data.materials[mat_name]
+    reveal = res.modifiers["wireplan reveal"]
+    assert reveal[[i.identifier for i in reveal.node_group.interface.items_tree if getattr(i, "name", "") == "Material"][0]] == res.data.materials[0]
+    # The new plan, not the old one: 30 mm tall now, over the same source.
+    assert res["wireplan_source"] == "cube" and len(res.data.edges) == 12
+    assert src.hide_get() and not src.visible_get()
+    assert bpy.context.view_layer.objects.active == res
+
+    # A third time from the hidden source's result: still one result, the source still hidden.
+    assert plan(height=40.0, tubes=False, hide_source=True) == {"FINISHED"}, reports()
+    assert [o.name for o in bpy.data.objects if o.name.startswith("cube.wireplan")] == ["cube.wireplan"]
+    assert [m.name for m in bpy.data.materials] == [mat_name]
+
+
+def test_an_unrelated_object_of_the_result_name_is_kept(scene):
+    wpmesh.cube("cube", cuts=0)
+    other = wpmesh.cube("cube.wireplan", cuts=0)  # the user's own object, not a result
+    bpy.context.view_layer.objects.active = bpy.data.objects["cube"]
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
+    assert bpy.data.objects["cube.wireplan"] == other and "wireplan_status" not in other
+    assert "wireplan_status" in bpy.data.objects["cube.wireplan.001"]
+
+
+def test_order_colour_is_the_active_colour_attribute(transformed_cube):
+    assert plan(height=40.0) == {"FINISHED"}
+    res = bpy.data.objects["cube.wireplan"]
+    me = res.data
+    ca = me.color_attributes
+    name = mod("build").VERTEX_COLOUR
+    assert ca.active_color_name == name
+    assert ca[ca.render_color_index].name == name
+    attr = ca[name]
+    assert attr.domain == "POINT" and attr.data_type == "FLOAT_COLOR"
+    colours = np.zeros(len(me.vertices) * 4, dtype=np.float32)
+    attr.data.foreach_get("color", colours)
+    colours = colours.reshape(-1, 4)
+    # Each vertex has the colour of the first printed edge at it.
+    order = edge_attr(me, "print_order")
+    edge_colours = edge_attr(me, "order_color")
+    for v in range(len(me.vertices)):
+        at = [e.index for e in me.edges if v in e.vertices]
+        first = min(at, key=lambda i: order[i])
+        assert np.allclose(colours[v], edge_colours[first], atol=1e-6), v
+    assert np.abs(colours.max(axis=0) - colours.min(axis=0))[:3].max() > 0.3, "a ramp, not one colour"
+
+
+def test_orientation_base_and_field_reach_the_cli(scene, stub, tmp_path):
+    wpmesh.cube("cube")
+    out = tmp_path / "out"
+    assert plan(height=40.0, auto_orient=True, cut_base=2.0, flatten_base=0.5, field="geodesic", write_json=True, output_dir=str(out)) == {"FINISHED"}, reports()
+    (args,) = calls(stub, "plan")
+    assert args[args.index("--orient") + 1] == "auto"
+    assert args[args.index("--field") + 1] == "geodesic"
+    assert float(args[args.index("--cut-base") + 1]) == 2.0
+    assert float(args[args.index("--flatten-base") + 1]) == 0.5
+    # The real CLI ran with them: its plan records the base preparation.
+    s = read_plan(out, "cube")
+    prep = json.dumps(s.get("prep"))
+    assert "cut" in prep and "flatten" in prep, s.get("prep")
+
+    # The defaults pass none of them (the CLI's own defaults hold).
+    stub.write_text("")
+    assert plan(height=40.0) == {"FINISHED"}
+    (args,) = calls(stub, "plan")
+    assert not {"--orient", "--field", "--cut-base", "--flatten-base"} & set(args)

@@ -10,6 +10,8 @@ from . import cli
 
 REVEAL_GROUP = "wireplan reveal"
 REVEAL_VERSION = 1
+#: The point-domain copy of the order ramp, the mesh's active colour attribute.
+VERTEX_COLOUR = "order_color_vertex"
 #: Colour of edges the plan leaves unprinted (distinct from every colour of the ramp).
 UNPRINTED_COLOUR = (1.0, 0.0, 0.0, 1.0)
 #: Colour stops of the order ramp (viridis-like: first printed dark purple, last yellow).
@@ -115,7 +117,61 @@ def wire_mesh(name, schedule, to_object, created):
     mesh.attributes.new("strip", "INT", "EDGE").data.foreach_set("value", strip)
     mesh.attributes.new("unprinted", "BOOLEAN", "EDGE").data.foreach_set("value", unprinted)
     mesh.attributes.new("order_color", "FLOAT_COLOR", "EDGE").data.foreach_set("color", colours)
+    vertex_colour_attribute(mesh, order, colours)
     return mesh
+
+
+def vertex_colour_attribute(mesh, order, colours):
+    """`order_color_vertex`, the order ramp on the point domain, made the active and the
+    render colour attribute, so Solid view (Viewport Shading ▸ Color ▸ Attribute) and
+    Workbench show the ramp. Colour attributes live on points or corners only, so each
+    vertex takes the colour of the first printed edge at it (unprinted edges' red when it
+    has no printed edge)."""
+    nv = len(mesh.vertices)
+    first = [None] * nv
+    for i, e in enumerate(mesh.edges):
+        for v in e.vertices:
+            k = first[v]
+            o = order[i]
+            if k is None or (o >= 0 and (order[k] < 0 or o < order[k])):
+                first[v] = i
+    flat = []
+    for k in first:
+        flat.extend(colours[4 * k : 4 * k + 4] if k is not None else UNPRINTED_COLOUR)
+    attr = mesh.color_attributes.new(VERTEX_COLOUR, "FLOAT_COLOR", "POINT")
+    attr.data.foreach_set("color", flat)
+    mesh.color_attributes.active_color = attr
+    mesh.color_attributes.render_color_index = mesh.color_attributes.active_color_index
+
+
+def is_order_material(mat):
+    """Whether `mat` is a material order_material made (kept across re-plans)."""
+    if mat is None or mat.node_tree is None:
+        return False
+    return any(n.type == "ATTRIBUTE" and n.attribute_name == "order_color" for n in mat.node_tree.nodes)
+
+
+def previous_result(name, role):
+    """The result object `name` an earlier run made (for `role`), to be replaced; None when
+    there is none or the object of that name is not one of ours."""
+    obj = bpy.data.objects.get(name)
+    if obj is None or obj.type != "MESH" or "wireplan_status" not in obj:
+        return None
+    if obj.get("wireplan_role", "plan") != role:
+        return None
+    return obj
+
+
+def replace_previous(old, new, name):
+    """Puts `new` in the place of the earlier result `old`: `old` (and its mesh, when nothing
+    else uses it) is removed, and `new` and its mesh take the name `name`."""
+    if old is not None:
+        old_mesh = old.data
+        bpy.data.objects.remove(old)
+        if old_mesh is not None and old_mesh.users == 0:
+            bpy.data.meshes.remove(old_mesh)
+    new.name = name
+    new.data.name = name
 
 
 def order_material(name, created):
@@ -287,13 +343,15 @@ def wire_radius_mm(schedule):
     return d / 2 if d > 0 else 0.4
 
 
-def build_result(context, name, schedule, source, collection, created, world_offset=None, tubes=True):
+def build_result(context, name, schedule, source, collection, created, world_offset=None, tubes=True, material=None):
     """The result object for `schedule`, placed back over `source`.
 
     The schedule's vertices are in the printing frame; `placement` maps the exported
     (world-space) OBJ into it, so its inverse followed by the inverse of `source`'s world
     matrix gives object-local coordinates, and the result takes `source`'s world matrix
-    (moved by `world_offset` when given). Returns (object, notes).
+    (moved by `world_offset` when given). `material`, when given, is reused instead of a
+    new order material (a re-plan keeps the material of the result it replaces). Returns
+    (object, notes).
     """
     notes = []
     back = printing_to_input(schedule.get("placement") or {})
@@ -315,7 +373,7 @@ def build_result(context, name, schedule, source, collection, created, world_off
         world = Matrix.Translation(world_offset) @ world
     obj.matrix_world = world
 
-    mat = order_material(f"{name} order", created)
+    mat = material if is_order_material(material) else order_material(f"{name} order", created)
     mesh.materials.append(mat)
     scene = context.scene
     frames = max(1, scene.frame_end - scene.frame_start + 1)
@@ -333,6 +391,7 @@ def build_result(context, name, schedule, source, collection, created, world_off
     obj["wireplan_strips"] = f["strips"]
     obj["wireplan_total_rotation_deg"] = f["total_rotation_deg"]
     obj["wireplan_source"] = source.name
+    obj["wireplan_role"] = "plan"
     return obj, notes
 
 

@@ -19,6 +19,9 @@ EXIT_ERROR = 2
 EXIT_INCOMPLETE = 3
 
 UP_AXES = ("+x", "-x", "+y", "-y", "+z", "-z")
+#: `plan --orient` and `plan --field` values the add-on offers.
+ORIENTS = ("keep", "auto")
+FIELDS = ("height", "geodesic")
 
 
 class CliError(Exception):
@@ -97,8 +100,9 @@ def capabilities(exe):
     return caps
 
 
-def input_args(mesh_path, height_mm=None, up="+z", printer=None):
-    """The input flags shared by `plan` and `compare`."""
+def input_args(mesh_path, height_mm=None, up="+z", printer=None, cut_base_mm=None, flatten_base_mm=None):
+    """The input flags shared by `plan` and `compare` (`--cut-base` and `--flatten-base`
+    when given and positive)."""
     if up not in UP_AXES:
         raise CliError(f"unknown up axis {up!r}")
     args = [mesh_path, "--up", up]
@@ -106,17 +110,34 @@ def input_args(mesh_path, height_mm=None, up="+z", printer=None):
         args += ["--height", repr(float(height_mm))]
     if printer:
         args += ["--printer", printer]
+    if cut_base_mm:
+        args += ["--cut-base", repr(float(cut_base_mm))]
+    if flatten_base_mm:
+        args += ["--flatten-base", repr(float(flatten_base_mm))]
     return args
 
 
-def run_plan(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gcode=None, threemf=None, timeout=None):
+def run_plan(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gcode=None, threemf=None, timeout=None,
+             orient="keep", field="height", cut_base_mm=None, flatten_base_mm=None):
     """Runs `wireplan plan` and reads the schedule it wrote.
+
+    `orient` is `--orient` (`auto`: try the stable resting orientations), `field` is
+    `--field` (the field that guides the contours); both are passed only when not the
+    CLI's default.
 
     `gcode` and `threemf` are output paths passed as `--gcode` / `--3mf`; the caller
     checks `capabilities` first. Exit 0 (complete) and 3 (infeasible or stuck, the plan
     still written) give a PlanResult; anything else raises CliError with the CLI's stderr.
     """
-    args = [exe, "plan", *input_args(mesh_path, height_mm, up, printer), "-o", out_json]
+    if orient not in ORIENTS:
+        raise CliError(f"unknown orientation mode {orient!r}")
+    if field not in FIELDS:
+        raise CliError(f"unknown guiding field {field!r}")
+    args = [exe, "plan", *input_args(mesh_path, height_mm, up, printer, cut_base_mm, flatten_base_mm), "-o", out_json]
+    if orient != "keep":
+        args += ["--orient", orient]
+    if field != "height":
+        args += ["--field", field]
     written = {"json": out_json}
     if gcode:
         args += ["--gcode", gcode]
@@ -136,9 +157,9 @@ def run_plan(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gc
     return PlanResult(schedule=schedule, returncode=proc.returncode, stderr=proc.stderr, written=written)
 
 
-def run_compare(exe, mesh_path, height_mm=None, up="+z", printer=None, timeout=None):
+def run_compare(exe, mesh_path, height_mm=None, up="+z", printer=None, timeout=None, cut_base_mm=None, flatten_base_mm=None):
     """Runs `wireplan compare FILE --json` and returns its JSON."""
-    args = [exe, "compare", *input_args(mesh_path, height_mm, up, printer), "--json"]
+    args = [exe, "compare", *input_args(mesh_path, height_mm, up, printer, cut_base_mm, flatten_base_mm), "--json"]
     proc = _run(args, timeout=timeout)
     if proc.returncode != 0:
         raise CliError(_failure_message(args, proc))
@@ -263,3 +284,45 @@ def wireprint_wireframe(comparison):
                 "placement": c.get("placement"),
             }
     return None
+
+
+#: The reason `wireplan plan` gives an edge whose connected component does not touch the
+#: platform (schedule.rs, `Reason::OffPlatform`).
+OFF_PLATFORM = "its component does not touch the platform"
+
+
+def off_platform_parts(s):
+    """How many connected parts of the plan's wireframe the CLI left unprinted because they
+    do not touch the platform (edges with the off-platform reason, joined by vertices)."""
+    edges = s.get("edges") or []
+    off = [u["edge"] for u in s.get("unprinted") or [] if u.get("reason") == OFF_PLATFORM]
+    parent = {}
+
+    def find(v):
+        while parent.setdefault(v, v) != v:
+            parent[v] = parent[parent[v]]
+            v = parent[v]
+        return v
+
+    for e in off:
+        a, b = edges[e]
+        parent[find(a)] = find(b)
+    return len({find(edges[e][0]) for e in off})
+
+
+def unprinted_reasons_text(s, most=3):
+    """The reasons edges are unprinted, the most frequent first, with their counts:
+    "12 edges: in R: …; 3 edges: beyond the blocking cut …". Parts off the platform are
+    left out (said on their own)."""
+    counts = {}
+    for u in s.get("unprinted") or []:
+        r = str(u.get("reason") or "no reason given")
+        # "needs edge 7 printed first": one reason whichever edge it waits for.
+        r = re.sub(r"\bedge \d+", "another edge", r)
+        if r != OFF_PLATFORM:
+            counts[r] = counts.get(r, 0) + 1
+    ranked = sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
+    parts = [f"{n} edge{'s' if n != 1 else ''}: {r}" for r, n in ranked[:most]]
+    if len(ranked) > most:
+        parts.append(f"{sum(n for _, n in ranked[most:])} more for other reasons")
+    return "; ".join(parts)

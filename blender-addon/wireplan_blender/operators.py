@@ -6,6 +6,7 @@ drawn by panel.py.
 import os
 import re
 import shutil
+import sys
 import tempfile
 import traceback
 
@@ -95,7 +96,10 @@ def export_obj(context, obj, path):
     view_layer = context.view_layer
     prev_active = view_layer.objects.active
     prev_selected = [o for o in view_layer.objects if o.select_get()]
+    was_hidden = obj.hide_get()
     try:
+        if was_hidden:  # a source hidden by an earlier run ("Hide source"): selectable again
+            obj.hide_set(False)
         for o in prev_selected:
             o.select_set(False)
         obj.select_set(True)
@@ -103,6 +107,8 @@ def export_obj(context, obj, path):
         result = bpy.ops.wm.obj_export(**obj_export_options(path))
     finally:
         obj.select_set(False)
+        if was_hidden:
+            obj.hide_set(True)
         for o in prev_selected:
             try:
                 o.select_set(True)
@@ -111,6 +117,50 @@ def export_obj(context, obj, path):
         view_layer.objects.active = prev_active
     if "FINISHED" not in result or not os.path.isfile(path):
         raise AddonError(f"could not export {obj.name} as OBJ")
+
+
+class console_captured:
+    """Captures what Blender writes to the console (file descriptors 1 and 2) while the
+    block runs, and writes it on afterwards: an operator that is cancelled tells its reason
+    only there (QuadriFlow's "The mesh needs to be manifold…" is a console warning)."""
+
+    def __enter__(self):
+        self.text = ""
+        self._file = tempfile.TemporaryFile()
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            self._saved = (os.dup(1), os.dup(2))
+        except OSError:
+            self._saved = None
+            return self
+        os.dup2(self._file.fileno(), 1)
+        os.dup2(self._file.fileno(), 2)
+        return self
+
+    def __exit__(self, *exc):
+        if self._saved is not None:
+            try:
+                sys.stdout.flush()
+                sys.stderr.flush()
+            finally:
+                os.dup2(self._saved[0], 1)
+                os.dup2(self._saved[1], 2)
+                os.close(self._saved[0])
+                os.close(self._saved[1])
+        self._file.seek(0)
+        self.text = self._file.read().decode("utf-8", "replace")
+        self._file.close()
+        if self.text:
+            sys.stdout.write(self.text)
+            sys.stdout.flush()
+        return False
+
+
+def quadriflow_reason(console_text):
+    """QuadriFlow's own words from the console: the last warning or error it reported."""
+    found = re.findall(r"(?:Warning|Error)[^:\n]*:\s*(?:QuadriFlow:\s*)?(.+)", console_text or "")
+    return found[-1].strip() if found else ""
 
 
 def remeshed_copy(context, src, target_faces):
@@ -126,9 +176,11 @@ def remeshed_copy(context, src, target_faces):
     try:
         before = len(mesh.polygons)
         with context.temp_override(active_object=tmp, object=tmp, selected_objects=[tmp], selected_editable_objects=[tmp]):
-            result = bpy.ops.object.quadriflow_remesh(mode="FACES", target_faces=target_faces, use_mesh_symmetry=False)
+            with console_captured() as console:
+                result = bpy.ops.object.quadriflow_remesh(mode="FACES", target_faces=target_faces, use_mesh_symmetry=False)
         if "FINISHED" not in result:
-            raise AddonError("QuadriFlow remesh did not finish")
+            reason = quadriflow_reason(console.text)
+            raise AddonError(f"QuadriFlow remesh failed: {reason}" if reason else "QuadriFlow remesh did not finish (no reason given)")
         new_mesh = tmp.data
         if new_mesh is mesh and len(new_mesh.polygons) == before:
             raise AddonError("QuadriFlow remesh left the mesh unchanged")
@@ -141,6 +193,65 @@ def remeshed_copy(context, src, target_faces):
         remove_object(tmp)
         raise
     return tmp
+
+
+def non_manifold_edges(mesh):
+    """Edges with more than two faces, or with two faces whose normals disagree (the edge
+    runs the same way in both): what QuadriFlow and a closed surface do not allow. Boundary
+    and wire edges are not counted (open meshes and wireframes are printable)."""
+    uses = {}
+    for poly in mesh.polygons:
+        vs = poly.vertices
+        for i in range(len(vs)):
+            a, b = vs[i], vs[(i + 1) % len(vs)]
+            key = (a, b) if a < b else (b, a)
+            uses.setdefault(key, []).append(a < b)
+    return sum(1 for dirs in uses.values() if len(dirs) > 2 or (len(dirs) == 2 and dirs[0] == dirs[1]))
+
+
+def loose_parts_message(n, auto_orient):
+    parts = "1 loose part does" if n == 1 else f"{n} loose parts do"
+    fix = "Mesh ▸ Separate ▸ By Loose Parts to plan it on its own" if n == 1 else "Mesh ▸ Separate ▸ By Loose Parts to plan them on their own"
+    if not auto_orient:
+        fix += ", or enable Automatic orientation"
+    return f"{parts} not touch the platform and cannot be printed: {fix}"
+
+
+#: "edge 12", "edges 3, 4 and 5", "vertex 7": indices mean nothing in Blender's UI.
+_INDICES = re.compile(r"\b(edges?|vertex|vertices|step|face|faces)\s+\d+(?:\s*(?:,|and|->|→)\s*\d+)*", re.IGNORECASE)
+
+
+def user_words(message, temp_dir=None, object_name=None):
+    """A message as the user should read it: the temporary folder's files named by the
+    object they came from, and no element indices."""
+    if temp_dir:
+        name = object_name or "the object"
+        message = re.sub(re.escape(temp_dir) + r"[/\\][^\s:'\"),]*", name, message)
+        message = message.replace(temp_dir, name)
+
+    def words(m):
+        kind = m.group(1).lower()
+        return {"edge": "an edge", "edges": "edges", "vertex": "a vertex", "vertices": "vertices", "step": "a step", "face": "a face", "faces": "faces"}[kind]
+
+    return _INDICES.sub(words, message)
+
+
+def source_object(active):
+    """The object to plan: the active object, or, when that is a result of an earlier run
+    (`NAME.wireplan` or `NAME.wireprint`), the source it was planned from."""
+    if active is not None and "wireplan_status" in active:
+        src = bpy.data.objects.get(active.get("wireplan_source", ""))
+        if src is not None and src.type == "MESH":
+            return src
+    return active
+
+
+def reused_material(previous):
+    """The order material of the result being replaced, to keep (None when there is none)."""
+    if previous is None or previous.data is None or not previous.data.materials:
+        return None
+    mat = previous.data.materials[0]
+    return mat if build.is_order_material(mat) else None
 
 
 def remove_object(obj):
@@ -178,6 +289,34 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         soft_max=500.0,
     )
     up_axis: EnumProperty(name="Up axis", items=UP_AXIS_ITEMS, default="+z", description="Which axis of the object points up when printed")
+    auto_orient: BoolProperty(
+        name="Automatic orientation",
+        description="When the object as placed does not plan complete, try its stable resting orientations, largest contact first (wireplan plan --orient auto)",
+        default=False,
+    )
+    cut_base: FloatProperty(
+        name="Cut base (mm)",
+        description="Cut the placed model this far above its lowest point and rest it on the cut, closed by platform edges; 0: no cut (--cut-base)",
+        default=0.0,
+        min=0.0,
+        soft_max=50.0,
+    )
+    flatten_base: FloatProperty(
+        name="Flatten base (mm)",
+        description="Move the vertices within this distance of the lowest point down onto the platform; 0: none (--flatten-base)",
+        default=0.0,
+        min=0.0,
+        soft_max=20.0,
+    )
+    field: EnumProperty(
+        name="Guiding field",
+        items=[
+            ("height", "Height", "Contours by height above the platform (the paper's)"),
+            ("geodesic", "Geodesic", "Contours by the distance from the platform along the surface"),
+        ],
+        default="height",
+        description="The field that guides the contours of the print order (--field)",
+    )
     remesh: BoolProperty(name="Remesh to quads first", description="Run QuadriFlow on a copy before planning (the object is not changed)", default=False)
     remesh_faces: IntProperty(name="Target faces", description="QuadriFlow's target face count", default=500, min=8, soft_max=20000)
     write_gcode: BoolProperty(name="G-code", description="Write the 5-axis G-code (needs a wireplan with --gcode)", default=False)
@@ -195,6 +334,11 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         description="Show the strands as tubes of the wire's width, so the order colours show in Material Preview and renders (the reveal modifier's Tubes input)",
         default=True,
     )
+    hide_source: BoolProperty(
+        name="Hide source",
+        description="Hide the source object once planned (planning again, from the source or its result, replaces the result and keeps it hidden)",
+        default=False,
+    )
     compare_wireprint: BoolProperty(
         name="Compare with WirePrint",
         description="Also import a WirePrint-style wireframe from `wireplan compare`, beside the object",
@@ -204,7 +348,13 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         obj = context.active_object
-        return obj is not None and obj.type == "MESH"
+        if obj is None:
+            cls.poll_message_set("Select a mesh object to plan")
+            return False
+        if obj.type != "MESH":
+            cls.poll_message_set(f"{obj.name} is a{'n' if obj.type[0] in 'AEIOU' else ''} {obj.type.lower().replace('_', ' ')} object; wireplan plans mesh objects (Object ▸ Convert ▸ Mesh first)")
+            return False
+        return True
 
     def invoke(self, context, event):
         return context.window_manager.invoke_props_dialog(self, width=420)
@@ -215,11 +365,14 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         panel.draw_plan_options(self.layout, self)
 
     def tell(self, kind, message):
+        message = user_words(message, getattr(self, "_temp_dir", None), getattr(self, "_object_name", None))
         LAST_REPORTS.append((kind, message))
         self.report({kind}, message)
 
     def execute(self, context):
         LAST_REPORTS.clear()
+        self._temp_dir = None
+        self._object_name = None
         try:
             return self.plan(context)
         except (AddonError, cli.CliError) as e:
@@ -239,10 +392,10 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         return os.path.abspath(bpy.path.abspath(raw))
 
     def plan(self, context):
-        src = context.active_object
+        src = source_object(context.active_object)
         if src is None or src.type != "MESH":
             raise AddonError("select a mesh object to plan")
-        if not src.visible_get():
+        if not src.visible_get() and not src.hide_get():
             raise AddonError(f"{src.name} is hidden; make it visible to plan it")
         exe = cli.find_executable(configured_executable(context))
         out_dir = self.output_folder()
@@ -260,9 +413,13 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         if context.mode != "OBJECT":
             bpy.ops.object.mode_set(mode="OBJECT")
         base = safe_name(src.name)
+        height = self.preflight(context, src, height)
         created = build.Created()
         try:
             with tempfile.TemporaryDirectory(prefix="wireplan-") as tmp:
+                self._temp_dir, self._object_name = tmp, src.name
+                # Named after the object: the CLI names its input file in the outputs
+                # (the G-code's `; source:` line, the schedule's `source`).
                 mesh_path = os.path.join(tmp, f"{base}.obj")
                 if self.remesh:
                     remeshed = remeshed_copy(context, src, self.remesh_faces)
@@ -282,10 +439,20 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
                     printer=printer,
                     gcode=os.path.join(tmp, f"{base}.gcode") if self.write_gcode and caps.gcode else None,
                     threemf=os.path.join(tmp, f"{base}.3mf") if self.write_3mf and caps.threemf else None,
+                    orient="auto" if self.auto_orient else "keep",
+                    field=self.field,
+                    cut_base_mm=self.cut_base or None,
+                    flatten_base_mm=self.flatten_base or None,
                 )
                 schedule = plan.schedule
                 collection = src.users_collection[0] if src.users_collection else context.scene.collection
-                result, build_notes = build.build_result(context, f"{src.name}.wireplan", schedule, src, collection, created, tubes=self.tubes)
+                name = f"{src.name}.wireplan"
+                previous = build.previous_result(name, "plan")
+                if previous is not None and previous.users_collection:
+                    collection = previous.users_collection[0]
+                result, build_notes = build.build_result(
+                    context, name, schedule, src, collection, created, tubes=self.tubes, material=reused_material(previous)
+                )
                 notes += build_notes
 
                 blocking = []
@@ -297,8 +464,9 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
                     build.select_edges(result, [])
 
                 wireprint = None
+                wireprint_previous = build.previous_result(f"{src.name}.wireprint", "wireprint")
                 if self.compare_wireprint and caps.compare:
-                    wireprint, more = self.import_wireprint(context, exe, mesh_path, height, printer, src, collection, schedule, created)
+                    wireprint, more = self.import_wireprint(context, exe, mesh_path, height, printer, src, collection, schedule, created, wireprint_previous)
                     notes += more
 
                 written = []
@@ -309,6 +477,11 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
             created.discard()
             raise
 
+        build.replace_previous(previous, result, name)
+        if wireprint is not None:
+            build.replace_previous(wireprint_previous, wireprint, f"{src.name}.wireprint")
+        if self.hide_source:
+            src.hide_set(True)
         for o in context.selected_objects:
             o.select_set(False)
         result.select_set(True)
@@ -316,16 +489,21 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
             wireprint.select_set(True)
         context.view_layer.objects.active = result
 
+        for note in self.preflight_notes:
+            self.tell("WARNING", note)
+        loose = cli.off_platform_parts(schedule)
+        if loose:
+            self.tell("WARNING", loose_parts_message(loose, self.auto_orient))
         text = cli.summary_text(schedule)
         if plan.complete:
             self.tell("INFO", text)
         else:
-            first = next(iter(schedule.get("unprinted") or []), None)
-            why = f" (edge {first['edge']}: {first['reason']})" if first else ""
+            why = cli.unprinted_reasons_text(schedule)
             self.tell(
                 "WARNING",
                 f"{text}; {len(schedule.get('unprinted') or [])} edges unprinted, "
-                f"{len(blocking)} blocking edges selected in {result.name}{why}",
+                f"{len(blocking)} blocking edges selected in {result.name} (Tab into Edit Mode to see them)"
+                + (f": {why}" if why else ""),
             )
         if written:
             self.tell("INFO", "wrote " + ", ".join(written))
@@ -334,12 +512,46 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         result["wireplan_summary"] = "\n".join(m for _, m in LAST_REPORTS)
         return {"FINISHED"}
 
-    def import_wireprint(self, context, exe, mesh_path, height, printer, src, collection, schedule, created):
+    def preflight(self, context, src, height):
+        """What can be said about `src` in Blender's terms before the CLI runs: a flat mesh
+        asked to be scaled to a height is refused with the fix; non-manifold edges are a
+        warning (kept in `preflight_notes`). Returns the height to pass."""
+        self.preflight_notes = []
+        depsgraph = context.evaluated_depsgraph_get()
+        ev = src.evaluated_get(depsgraph)
+        me = ev.to_mesh()
+        try:
+            axis = "xyz".index(self.up_axis[1])
+            coords = [(src.matrix_world @ v.co)[axis] for v in me.vertices]
+            if not coords or not me.edges:
+                raise AddonError(f"{src.name} has no edges to print")
+            extent = max(coords) - min(coords)
+            size = max(src.dimensions) if max(src.dimensions) > 0 else 1.0
+            if height is not None and extent <= 1e-9 * size:
+                raise AddonError(
+                    f"{src.name} is flat along {self.up_axis.upper()}: it has no height to scale to "
+                    f"{self.height:g} mm; set Target height to 0 to keep its size, or choose another Up axis"
+                )
+            bad = non_manifold_edges(me)
+            if bad:
+                self.preflight_notes.append(
+                    f"{src.name} has {bad} non-manifold edge{'s' if bad != 1 else ''} (more than two faces, or faces "
+                    "with opposite normals): in Edit Mode, Select ▸ Select All by Trait ▸ Non Manifold shows them; "
+                    "the plan may leave edges there unprinted"
+                )
+        finally:
+            ev.to_mesh_clear()
+        return height
+
+    def import_wireprint(self, context, exe, mesh_path, height, printer, src, collection, schedule, created, previous=None):
         """The WirePrint-style wireframe from `wireplan compare`, beside `src`; failures
         here are notes, and whatever this step made is removed again."""
         own = build.Created()
         try:
-            comparison = cli.run_compare(exe, mesh_path, height_mm=height, up=self.up_axis, printer=printer)
+            comparison = cli.run_compare(
+                exe, mesh_path, height_mm=height, up=self.up_axis, printer=printer,
+                cut_base_mm=self.cut_base or None, flatten_base_mm=self.flatten_base or None,
+            )
             wf = cli.wireprint_wireframe(comparison)
             if wf is None:
                 return None, ["WirePrint comparison unavailable: this wireplan's `compare --json` carries no WirePrint-style wireframe"]
@@ -351,7 +563,9 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
             wf.setdefault("status", None)
             wf.setdefault("stats", {})
             offset = Vector((world_width_x(src) * 1.2, 0.0, 0.0))
-            obj, build_notes = build.build_result(context, f"{src.name}.wireprint", wf, src, collection, own, world_offset=offset, tubes=self.tubes)
+            obj, build_notes = build.build_result(
+                context, f"{src.name}.wireprint", wf, src, collection, own, world_offset=offset, tubes=self.tubes, material=reused_material(previous)
+            )
             obj["wireplan_role"] = "wireprint"
             created.items.extend(own.items)
             return obj, notes + build_notes

@@ -39,6 +39,10 @@ def draw_plan_options(layout, op):
     col.prop(op, "printer")
     col.prop(op, "height")
     col.prop(op, "up_axis")
+    col.prop(op, "auto_orient")
+    col.prop(op, "cut_base")
+    col.prop(op, "flatten_base")
+    col.prop(op, "field")
     col.separator()
     col.prop(op, "remesh")
     sub = col.column()
@@ -54,6 +58,7 @@ def draw_plan_options(layout, op):
     sub.prop(op, "output_dir")
     col.separator()
     col.prop(op, "tubes")
+    col.prop(op, "hide_source")
     col.prop(op, "compare_wireprint")
 
 
