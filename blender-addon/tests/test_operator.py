@@ -605,3 +605,123 @@ def test_orientation_base_and_field_reach_the_cli(scene, stub, tmp_path):
     assert plan(height=40.0) == {"FINISHED"}
     (args,) = calls(stub, "plan")
     assert not {"--orient", "--field", "--cut-base", "--flatten-base"} & set(args)
+
+
+def test_poll_message_for_objects_that_are_not_meshes(scene):
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    bpy.context.scene.collection.objects.link(cam)
+    bpy.context.view_layer.objects.active = cam
+    assert not bpy.ops.object.plan_wireframe_print.poll()
+    with pytest.raises(RuntimeError, match=r"Camera is a camera object; wireplan plans mesh objects \(Object ▸ Convert ▸ Mesh first\)"):
+        plan(height=40.0)
+
+
+def test_loose_parts_off_the_platform_are_explained(scene, tmp_path):
+    import bmesh
+
+    bm = bmesh.new()
+    bmesh.ops.create_cube(bm, size=2.0)
+    top = bmesh.ops.create_cube(bm, size=0.5)  # a loose part floating above the cube
+    bmesh.ops.translate(bm, verts=top["verts"], vec=(0.0, 0.0, 2.0))
+    wpmesh.link("two", bm)
+    out = tmp_path / "out"
+    assert plan(height=40.0, tubes=False, write_json=True, output_dir=str(out)) == {"FINISHED"}
+    s = read_plan(out, "two")
+    off = [u for u in s["unprinted"] if u["reason"] == mod("cli").OFF_PLATFORM]
+    assert len(off) == 12, s["unprinted"]
+    assert mod("cli").off_platform_parts(s) == 1
+    msgs = [m for k, m in reports() if k == "WARNING"]
+    assert "1 loose part does not touch the platform and cannot be printed: Mesh ▸ Separate ▸ By Loose Parts to plan it on its own, or enable Automatic orientation" in msgs
+    assert not any(mod("cli").OFF_PLATFORM in m for m in msgs), "said once, in Blender terms"
+
+
+def test_a_flat_mesh_is_told_to_keep_its_size(scene):
+    import bmesh
+
+    bm = bmesh.new()
+    bmesh.ops.create_grid(bm, x_segments=3, y_segments=3, size=1.0)
+    wpmesh.link("grid", bm)
+    before = datablocks()
+    with pytest.raises(RuntimeError, match=r"grid is flat along \+Z: .*set Target height to 0 to keep its size"):
+        plan(height=40.0)
+    assert datablocks() == before
+    assert plan(height=0.0, tubes=False) == {"FINISHED"}, reports()
+    assert "grid.wireplan" in bpy.data.objects
+
+
+def flipped_face_cube(name):
+    import bmesh
+
+    bm = bmesh.new()
+    bmesh.ops.create_cube(bm, size=2.0)
+    bm.faces.ensure_lookup_table()
+    bm.faces[0].normal_flip()
+    return wpmesh.link(name, bm)
+
+
+def test_non_manifold_input_is_a_warning(scene):
+    flipped_face_cube("flip")
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
+    msgs = [m for k, m in reports() if k == "WARNING"]
+    assert any("flip has 4 non-manifold edges" in m and "Select ▸ Select All by Trait ▸ Non Manifold" in m for m in msgs), reports()
+
+    wpmesh.cube("cube")
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
+    assert not any("non-manifold" in m for _, m in reports())
+
+
+def test_quadriflow_gives_its_own_reason(scene):
+    flipped_face_cube("flip")
+    before = datablocks()
+    with pytest.raises(RuntimeError, match=r"QuadriFlow remesh failed: The mesh needs to be manifold and have face normals that point in a consistent direction"):
+        plan(height=40.0, remesh=True, remesh_faces=50)
+    assert datablocks() == before
+
+
+FAILING = r'''#!{python}
+"""A wireplan whose plan fails naming its input file and an edge index."""
+import os, sys
+REAL = {real!r}
+args = sys.argv[1:]
+if args[:1] == ["plan"] and "--help" not in args:
+    print(f"wireplan: error: {{args[1]}}: edge 12 (vertices 3, 4) is degenerate", file=sys.stderr)
+    sys.exit(2)
+os.execv(REAL, [REAL] + args)
+'''
+
+
+def test_messages_name_the_object_not_temp_files_or_indices(scene, prefs, wireplan, tmp_path):
+    failing = tmp_path / "wireplan-failing"
+    failing.write_text(FAILING.format(python=sys.executable, real=wireplan))
+    failing.chmod(failing.stat().st_mode | stat.S_IXUSR)
+    prefs.executable = str(failing)
+    wpmesh.cube("My cube")
+    with pytest.raises(RuntimeError) as e:
+        plan(height=40.0)
+    (kind, text), = reports()
+    assert kind == "ERROR"
+    assert text == "wireplan-failing plan failed (exit 2): wireplan: error: My cube: an edge (vertices) is degenerate", text
+    assert tempfile.gettempdir() not in str(e.value)
+
+
+def test_gcode_header_names_the_object(scene, wireplan, tmp_path):
+    if not mod("cli").capabilities(wireplan).gcode:
+        pytest.skip("this wireplan writes no G-code")
+    wpmesh.cube("My cube")
+    out = tmp_path / "out"
+    assert plan(height=40.0, tubes=False, write_gcode=True, write_json=True, output_dir=str(out)) == {"FINISHED"}, reports()
+    head = (out / "My_cube.gcode").read_text().splitlines()[:5]
+    assert "; source: My cube.obj" in head, head  # the exported file, named after the object
+    assert read_plan(out, "My_cube")["source"] == "My cube.obj"
+    assert not any(tempfile.gettempdir() in m for _, m in reports() if "wrote" not in m)
+
+
+def test_incomplete_plan_gives_reasons_without_indices(scene):
+    wpmesh.cube_with_blind_hole("hole")
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
+    kind, text = next((k, m) for k, m in reports() if "stuck" in m)
+    assert kind == "WARNING" and "Tab into Edit Mode" in text
+    assert "edges: " in text or "edge: " in text, text
+    import re
+
+    assert not re.search(r"\b(edges?|vertex|vertices) \d", text), text

@@ -73,9 +73,9 @@ def find_executable(configured=""):
     return found
 
 
-def _run(args, timeout=None):
+def _run(args, timeout=None, cwd=None):
     try:
-        return subprocess.run(args, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+        return subprocess.run(args, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL, cwd=cwd)
     except FileNotFoundError as e:
         raise CliError(f"wireplan executable not found: {args[0]}") from e
     except PermissionError as e:
@@ -118,12 +118,13 @@ def input_args(mesh_path, height_mm=None, up="+z", printer=None, cut_base_mm=Non
 
 
 def run_plan(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gcode=None, threemf=None, timeout=None,
-             orient="keep", field="height", cut_base_mm=None, flatten_base_mm=None):
+             orient="keep", field="height", cut_base_mm=None, flatten_base_mm=None, cwd=None):
     """Runs `wireplan plan` and reads the schedule it wrote.
 
     `orient` is `--orient` (`auto`: try the stable resting orientations), `field` is
     `--field` (the field that guides the contours); both are passed only when not the
-    CLI's default.
+    CLI's default. `cwd` is the folder the CLI runs in (a relative `mesh_path` is read from
+    there, and the outputs name the input by that relative name).
 
     `gcode` and `threemf` are output paths passed as `--gcode` / `--3mf`; the caller
     checks `capabilities` first. Exit 0 (complete) and 3 (infeasible or stuck, the plan
@@ -145,7 +146,7 @@ def run_plan(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gc
     if threemf:
         args += ["--3mf", threemf]
         written["3mf"] = threemf
-    proc = _run(args, timeout=timeout)
+    proc = _run(args, timeout=timeout, cwd=cwd)
     if proc.returncode not in (EXIT_COMPLETE, EXIT_INCOMPLETE):
         raise CliError(_failure_message(args, proc))
     try:
@@ -157,10 +158,10 @@ def run_plan(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gc
     return PlanResult(schedule=schedule, returncode=proc.returncode, stderr=proc.stderr, written=written)
 
 
-def run_compare(exe, mesh_path, height_mm=None, up="+z", printer=None, timeout=None, cut_base_mm=None, flatten_base_mm=None):
+def run_compare(exe, mesh_path, height_mm=None, up="+z", printer=None, timeout=None, cut_base_mm=None, flatten_base_mm=None, cwd=None):
     """Runs `wireplan compare FILE --json` and returns its JSON."""
     args = [exe, "compare", *input_args(mesh_path, height_mm, up, printer, cut_base_mm, flatten_base_mm), "--json"]
-    proc = _run(args, timeout=timeout)
+    proc = _run(args, timeout=timeout, cwd=cwd)
     if proc.returncode != 0:
         raise CliError(_failure_message(args, proc))
     try:

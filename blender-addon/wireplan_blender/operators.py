@@ -3,6 +3,7 @@ wireplan CLI on it and builds the result object. Plans nothing itself; its layou
 drawn by panel.py.
 """
 
+import io
 import os
 import re
 import shutil
@@ -44,6 +45,13 @@ def addon_preferences(context):
 def configured_executable(context):
     prefs = addon_preferences(context)
     return prefs.executable if prefs else ""
+
+
+def file_name(name):
+    """`name` as a file name that keeps it as it is where the filesystem allows: the CLI
+    names its input file in the G-code header and the schedule's `source`."""
+    name = re.sub(r"[/\\\x00-\x1f:*?\"<>|]+", "_", name).strip(" .")
+    return name or "model"
 
 
 def safe_name(name):
@@ -127,9 +135,14 @@ class console_captured:
     def __enter__(self):
         self.text = ""
         self._file = tempfile.TemporaryFile()
+        # Blender writes an operator's reports through Python's sys.stdout, the rest of
+        # the console goes to the file descriptors: both are captured.
+        self._py = (sys.stdout, sys.stderr)
+        self._buf = io.StringIO()
+        sys.stdout = sys.stderr = self._buf
         try:
-            sys.stdout.flush()
-            sys.stderr.flush()
+            self._py[0].flush()
+            self._py[1].flush()
             self._saved = (os.dup(1), os.dup(2))
         except OSError:
             self._saved = None
@@ -139,6 +152,7 @@ class console_captured:
         return self
 
     def __exit__(self, *exc):
+        sys.stdout, sys.stderr = self._py
         if self._saved is not None:
             try:
                 sys.stdout.flush()
@@ -149,7 +163,7 @@ class console_captured:
                 os.close(self._saved[0])
                 os.close(self._saved[1])
         self._file.seek(0)
-        self.text = self._file.read().decode("utf-8", "replace")
+        self.text = self._file.read().decode("utf-8", "replace") + self._buf.getvalue()
         self._file.close()
         if self.text:
             sys.stdout.write(self.text)
@@ -221,13 +235,15 @@ def loose_parts_message(n, auto_orient):
 _INDICES = re.compile(r"\b(edges?|vertex|vertices|step|face|faces)\s+\d+(?:\s*(?:,|and|->|→)\s*\d+)*", re.IGNORECASE)
 
 
-def user_words(message, temp_dir=None, object_name=None):
-    """A message as the user should read it: the temporary folder's files named by the
-    object they came from, and no element indices."""
+def user_words(message, temp_dir=None, object_name=None, mesh_name=None):
+    """A message as the user should read it: the temporary folder's files, and the
+    exported mesh file, named by the object they came from, and no element indices."""
+    name = object_name or "the object"
     if temp_dir:
-        name = object_name or "the object"
         message = re.sub(re.escape(temp_dir) + r"[/\\][^\s:'\"),]*", name, message)
         message = message.replace(temp_dir, name)
+    if mesh_name:
+        message = message.replace(mesh_name, name)
 
     def words(m):
         kind = m.group(1).lower()
@@ -365,14 +381,13 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         panel.draw_plan_options(self.layout, self)
 
     def tell(self, kind, message):
-        message = user_words(message, getattr(self, "_temp_dir", None), getattr(self, "_object_name", None))
+        message = user_words(message, getattr(self, "_temp_dir", None), getattr(self, "_object_name", None), getattr(self, "_mesh_name", None))
         LAST_REPORTS.append((kind, message))
         self.report({kind}, message)
 
     def execute(self, context):
         LAST_REPORTS.clear()
-        self._temp_dir = None
-        self._object_name = None
+        self._temp_dir = self._object_name = self._mesh_name = None
         try:
             return self.plan(context)
         except (AddonError, cli.CliError) as e:
@@ -399,7 +414,8 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
             raise AddonError(f"{src.name} is hidden; make it visible to plan it")
         exe = cli.find_executable(configured_executable(context))
         out_dir = self.output_folder()
-        printer = bpy.path.abspath(self.printer).strip() if self.printer.strip() else None
+        # Absolute: the CLI runs in the temporary folder.
+        printer = os.path.abspath(bpy.path.abspath(self.printer.strip())) if self.printer.strip() else None
         height = self.height if self.height > 0 else None
         caps = cli.capabilities(exe)
         notes = []
@@ -420,7 +436,9 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
                 self._temp_dir, self._object_name = tmp, src.name
                 # Named after the object: the CLI names its input file in the outputs
                 # (the G-code's `; source:` line, the schedule's `source`).
-                mesh_path = os.path.join(tmp, f"{base}.obj")
+                mesh_name = f"{file_name(src.name)}.obj"
+                mesh_path = os.path.join(tmp, mesh_name)
+                self._mesh_name = mesh_name
                 if self.remesh:
                     remeshed = remeshed_copy(context, src, self.remesh_faces)
                     try:
@@ -432,7 +450,7 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
 
                 plan = cli.run_plan(
                     exe,
-                    mesh_path,
+                    mesh_name,
                     os.path.join(tmp, f"{base}.plan.json"),
                     height_mm=height,
                     up=self.up_axis,
@@ -443,6 +461,7 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
                     field=self.field,
                     cut_base_mm=self.cut_base or None,
                     flatten_base_mm=self.flatten_base or None,
+                    cwd=tmp,
                 )
                 schedule = plan.schedule
                 collection = src.users_collection[0] if src.users_collection else context.scene.collection
@@ -549,8 +568,9 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         own = build.Created()
         try:
             comparison = cli.run_compare(
-                exe, mesh_path, height_mm=height, up=self.up_axis, printer=printer,
+                exe, os.path.basename(mesh_path), height_mm=height, up=self.up_axis, printer=printer,
                 cut_base_mm=self.cut_base or None, flatten_base_mm=self.flatten_base or None,
+                cwd=os.path.dirname(mesh_path),
             )
             wf = cli.wireprint_wireframe(comparison)
             if wf is None:
