@@ -395,6 +395,22 @@ def test_wireprint_comparison_with_the_installed_cli(scene, prefs, wireplan, tmp
         order[st["edge"]] = k
     assert (edge_attr(wp.data, "print_order") == order).all()
     assert wp["wireplan_printed"] == len(wf["steps"]) and wp["wireplan_edges"] == len(wf["edges"])
+    # The comparison's figures, for both, in the report and on both objects (the sidebar).
+    cmp = json.loads(keep.read_text())
+    for method, label in (("wireplan", "wireplan"), ("wireprint-style", "WirePrint-style")):
+        row = next(r for r in cmp["rows"] if r["method"] == method)
+        line = (f"WirePrint comparison: {label}: {row['printed']}/{row['edges']} edges printed ({row['edges'] - row['printed']} unprinted), "
+                f"{row['strips']} strips, wire {row['depiction']['wire_length_mm']:.0f} mm, {row['time_s'] / 60:.1f} min")
+        assert ("INFO", line) in reports(), reports()
+        for obj in (bpy.data.objects["cube.wireplan"], wp):
+            f = obj["wireplan_comparison"][method]
+            assert f["printed"] == row["printed"] and f["strips"] == row["strips"] and math.isclose(f["time_s"], row["time_s"])
+    rows = mod("panel").comparison_rows(wp["wireplan_comparison"])
+    wpr = next(r for r in cmp["rows"] if r["method"] == "wireprint-style")
+    assert ("WirePrint-style", True) in rows
+    assert (f"Printed: {wpr['printed']} / {wpr['edges']} edges ({wpr['edges'] - wpr['printed']} unprinted)", False) in rows
+    assert (f"Time: {wpr['time_s'] / 60:.1f} min", False) in rows
+
     # Slice points and zigzags lie on the surface of the cube (side 2 at the origin), which
     # the wireframe stands beside.
     pts = world_points(wp) - np.array([2.0 * 1.2, 0.0, 0.0])

@@ -327,3 +327,48 @@ def unprinted_reasons_text(s, most=3):
     if len(ranked) > most:
         parts.append(f"{sum(n for _, n in ranked[most:])} more for other reasons")
     return "; ".join(parts)
+
+
+#: The rows of `wireplan compare --json` the add-on shows, with their labels.
+COMPARED = (("wireplan", "wireplan"), ("wireprint-style", "WirePrint-style"))
+
+
+def comparison_figures(comparison):
+    """The figures of `compare --json`'s rows for wireplan and the WirePrint-style slicing:
+    a list of dicts (method, label, printed, edges, unprinted, strips, wire_mm, time_s),
+    figures the row lacks left out. Empty when there are no such rows."""
+    out = []
+    rows = comparison.get("rows") if isinstance(comparison, dict) else None
+    for method, label in COMPARED:
+        row = next((r for r in rows or [] if isinstance(r, dict) and r.get("method") == method), None)
+        if row is None:
+            continue
+        f = {"method": method, "label": label}
+        for key in ("printed", "edges", "strips"):
+            if isinstance(row.get(key), (int, float)):
+                f[key] = int(row[key])
+        if "printed" in f and "edges" in f:
+            f["unprinted"] = f["edges"] - f["printed"]
+        wire = (row.get("depiction") or {}).get("wire_length_mm")
+        if isinstance(wire, (int, float)):
+            f["wire_mm"] = float(wire)
+        if isinstance(row.get("time_s"), (int, float)):
+            f["time_s"] = float(row["time_s"])
+        if len(f) > 2:
+            out.append(f)
+    return out
+
+
+def figures_text(f):
+    """One row of comparison figures as a phrase: "WirePrint-style: 323/350 edges printed
+    (27 unprinted), 27 strips, wire 3393 mm, 14.2 min"."""
+    parts = []
+    if "printed" in f and "edges" in f:
+        parts.append(f"{f['printed']}/{f['edges']} edges printed ({f['unprinted']} unprinted)")
+    if "strips" in f:
+        parts.append(f"{f['strips']} strips")
+    if "wire_mm" in f:
+        parts.append(f"wire {f['wire_mm']:.0f} mm")
+    if "time_s" in f:
+        parts.append(f"{f['time_s'] / 60:.1f} min")
+    return f"{f['label']}: " + ", ".join(parts)

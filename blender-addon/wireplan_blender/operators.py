@@ -388,6 +388,7 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
     def execute(self, context):
         LAST_REPORTS.clear()
         self._temp_dir = self._object_name = self._mesh_name = None
+        self._comparison = []
         try:
             return self.plan(context)
         except (AddonError, cli.CliError) as e:
@@ -524,6 +525,15 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
                 f"{len(blocking)} blocking edges selected in {result.name} (Tab into Edit Mode to see them)"
                 + (f": {why}" if why else ""),
             )
+        if self._comparison:
+            figures = {f["method"]: f for f in self._comparison}
+            for obj in (result, wireprint):
+                if obj is not None:
+                    obj["wireplan_comparison"] = figures
+            for f in self._comparison:
+                self.tell("INFO", "WirePrint comparison: " + cli.figures_text(f))
+        elif "wireplan_comparison" in result:
+            del result["wireplan_comparison"]
         if written:
             self.tell("INFO", "wrote " + ", ".join(written))
         for note in notes:
@@ -572,6 +582,7 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
                 cut_base_mm=self.cut_base or None, flatten_base_mm=self.flatten_base or None,
                 cwd=os.path.dirname(mesh_path),
             )
+            self._comparison = cli.comparison_figures(comparison)
             wf = cli.wireprint_wireframe(comparison)
             if wf is None:
                 return None, ["WirePrint comparison unavailable: this wireplan's `compare --json` carries no WirePrint-style wireframe"]

@@ -62,6 +62,36 @@ def draw_plan_options(layout, op):
     col.prop(op, "compare_wireprint")
 
 
+def comparison_rows(comparison):
+    """The lines the sidebar shows for `wireplan_comparison` (method → figures), in the
+    order of cli.COMPARED: a heading per method, then its figures."""
+    from . import cli
+
+    lines = []
+    for method, label in cli.COMPARED:
+        f = comparison.get(method)
+        if f is None:
+            continue
+        f = {k: f[k] for k in f.keys()}
+        lines.append((label, True))
+        if "printed" in f and "edges" in f:
+            lines.append((f"Printed: {f['printed']} / {f['edges']} edges ({f['unprinted']} unprinted)", False))
+        if "strips" in f:
+            lines.append((f"Strips: {f['strips']}", False))
+        if "wire_mm" in f:
+            lines.append((f"Wire: {f['wire_mm']:.0f} mm", False))
+        if "time_s" in f:
+            lines.append((f"Time: {f['time_s'] / 60:.1f} min", False))
+    return lines
+
+
+def draw_comparison(box, comparison):
+    box.label(text="WirePrint comparison", icon="ARROW_LEFTRIGHT")
+    col = box.column(align=True)
+    for text, heading in comparison_rows(comparison):
+        col.label(text=text, icon="DOT" if heading else "NONE")
+
+
 def menu_func(self, context):
     self.layout.separator()
     self.layout.operator(operators.OBJECT_OT_plan_wireframe_print.bl_idname, text="Plan wireframe print", icon="MOD_WIREFRAME")
@@ -92,6 +122,9 @@ class VIEW3D_PT_wireplan(bpy.types.Panel):
             box.label(text=f"Total rotation: {obj.get('wireplan_total_rotation_deg', 0.0):.1f}\u00b0")
             if obj.get("wireplan_blocking_edges"):
                 box.label(text=f"Blocking edges (selected): {obj['wireplan_blocking_edges']}")
+        comparison = obj.get("wireplan_comparison")
+        if comparison:
+            draw_comparison(layout.box(), comparison)
         mod = obj.modifiers.get("wireplan reveal")
         if mod is not None:
             box.label(text="Scrub the timeline to play the print")
