@@ -137,3 +137,47 @@ def test_addon_is_thin():
                 assert ui not in text, f"{name} has UI code ({ui}); it belongs in panel.py"
         assert "import numpy" not in text, name
     assert json.dumps(sorted(sources)) == json.dumps(["__init__.py", "build.py", "cli.py", "operators.py", "panel.py"])
+
+
+def readme_build_command():
+    """The README's extension build command for the PyPI bpy module."""
+    text = (ADDON_ROOT.parent / "README.md").read_text(encoding="utf-8")
+    (line,) = [l.strip() for l in text.splitlines() if "blender_ext.py" in l and "build" in l and not l.strip().startswith("#")]
+    return line
+
+
+def test_readme_build_command_works_in_a_fresh_folder(tmp_path):
+    import os
+    import shutil
+
+    line = readme_build_command()
+    assert line.startswith("mkdir -p dist && ")
+    shutil.copytree(PACKAGE_DIR, tmp_path / "blender-addon" / "wireplan_blender")
+    # `python` is the one with bpy (this venv's).
+    bindir = os.path.dirname(sys.executable)
+    assert os.path.isfile(os.path.join(bindir, "python"))
+    env = dict(os.environ, PATH=bindir + os.pathsep + os.environ.get("PATH", ""))
+    proc = subprocess.run(["bash", "-c", line], cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert [p.name for p in (tmp_path / "dist").iterdir()] == ["wireplan-0.1.0.zip"]
+
+
+def test_an_installed_extension_is_enabled_again_in_a_new_session(tmp_path, wireplan):
+    """What the README says: with the bpy module the install lasts, the enabling does not."""
+    zip_path = build_zip(tmp_path)
+    name = "bl_ext.user_default.wireplan"
+    first = run_bpy(f"""
+import json, bpy
+r = bpy.ops.extensions.package_install_files(filepath={str(zip_path)!r}, repo="user_default", enable_on_install=True)
+print("RESULT:" + json.dumps({{"install": sorted(r), "enabled": {name!r} in bpy.context.preferences.addons}}))
+""", tmp_path)
+    assert first == {"install": ["FINISHED"], "enabled": True}
+    second = run_bpy(f"""
+import json, os, bpy, addon_utils
+installed = os.path.isfile(os.path.join(bpy.utils.user_resource("EXTENSIONS", path="user_default/wireplan"), "__init__.py"))
+before = {name!r} in bpy.context.preferences.addons or hasattr(bpy.types, "OBJECT_OT_plan_wireframe_print")
+addon_utils.enable({name!r}, default_set=True)
+after = {name!r} in bpy.context.preferences.addons and hasattr(bpy.types, "OBJECT_OT_plan_wireframe_print")
+print("RESULT:" + json.dumps({{"installed": installed, "before": before, "after": after}}))
+""", tmp_path)
+    assert second == {"installed": True, "before": False, "after": True}
