@@ -5,6 +5,7 @@ import json
 import math
 import os
 import stat
+import subprocess
 import sys
 import tempfile
 
