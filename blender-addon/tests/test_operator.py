@@ -556,7 +556,7 @@ def test_planning_again_replaces_the_result_and_keeps_its_material(scene):
     assert [o.name for o in results] == ["cube.wireplan"], [o.name for o in bpy.data.objects]
     res = results[0]
     assert sorted(m.name for m in bpy.data.meshes) == ["cube", "cube.wireplan"]
-    assert [m.name for m in bpy.data.materials] == [mat_name]
+    assert [m.name for m in bpy.data.materials if "wireplan_band" not in m] == [mat_name]
     assert res.data.materials[0] == bpy.data.materials[mat_name]
     reveal = res.modifiers["wireplan reveal"]
     assert reveal[[i.identifier for i in reveal.node_group.interface.items_tree if getattr(i, "name", "") == "Material"][0]] == res.data.materials[0]
@@ -568,7 +568,8 @@ def test_planning_again_replaces_the_result_and_keeps_its_material(scene):
     # A third time from the hidden source's result: still one result, the source still hidden.
     assert plan(height=40.0, tubes=False, hide_source=True) == {"FINISHED"}, reports()
     assert [o.name for o in bpy.data.objects if o.name.startswith("cube.wireplan")] == ["cube.wireplan"]
-    assert [m.name for m in bpy.data.materials] == [mat_name]
+    assert [m.name for m in bpy.data.materials if "wireplan_band" not in m] == [mat_name]
+    assert len(bpy.data.materials) == 1 + mod("build").BANDS, "the bands are shared, made once"
 
 
 def test_an_unrelated_object_of_the_result_name_is_kept(scene):
@@ -601,6 +602,35 @@ def test_order_colour_is_the_active_colour_attribute(transformed_cube):
         first = min(at, key=lambda i: order[i])
         assert np.allclose(colours[v], edge_colours[first], atol=1e-6), v
     assert np.abs(colours.max(axis=0) - colours.min(axis=0))[:3].max() > 0.3, "a ramp, not one colour"
+
+
+def test_solid_view_colours_the_tubes_by_band(transformed_cube):
+    """Solid view colours faces by their material's display colour: the tubes of the
+    first printed edges get the first band's material, the last ones the last band's."""
+    b = mod("build")
+    assert plan(height=40.0, tubes=True) == {"FINISHED"}
+    res = bpy.data.objects["cube.wireplan"]
+    bpy.context.scene.frame_set(bpy.context.scene.frame_end)
+    ev = res.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    me = ev.data
+    idx = [0] * len(me.polygons)
+    me.polygons.foreach_get("material_index", idx)
+    used = [me.materials[i] for i in sorted(set(idx))]
+    bands = sorted(m["wireplan_band"] for m in used if m is not None and "wireplan_band" in m)
+    assert len(bands) >= b.BANDS - 2 and bands[0] <= 1 and bands[-1] == b.BANDS - 1, bands
+    for m in used:
+        if "wireplan_band" in m:
+            k = m["wireplan_band"]
+            assert np.allclose(m.diffuse_color, b.ramp_colour((k + 0.5) / b.BANDS), atol=1e-6)
+            assert b.is_order_material(m), "renders still take the smooth ramp"
+    first = b.ramp_colour(0.5 / b.BANDS)
+    last = b.ramp_colour(1 - 0.5 / b.BANDS)
+    assert np.abs(np.array(first) - np.array(last)).max() > 0.3
+    # Band of each edge, from the plan's order.
+    order = edge_attr(res.data, "print_order")
+    band = edge_attr(res.data, "order_band")
+    n = int((order >= 0).sum())
+    assert all(band[e] == min(b.BANDS - 1, order[e] * b.BANDS // n) for e in range(len(order)))
 
 
 def test_orientation_base_and_field_reach_the_cli(scene, stub, tmp_path):

@@ -9,7 +9,11 @@ from mathutils import Matrix, Vector
 from . import cli
 
 REVEAL_GROUP = "wireplan reveal"
-REVEAL_VERSION = 1
+REVEAL_VERSION = 2
+#: Bands of the order ramp for Solid view: the tubes of band k get the material
+#: `wireplan band k+1/N`, the order material with the band's colour as its viewport
+#: display colour (Solid view colours by material; renders still use the smooth ramp).
+BANDS = 8
 #: The point-domain copy of the order ramp, the mesh's active colour attribute.
 VERTEX_COLOUR = "order_color_vertex"
 #: Colour of edges the plan leaves unprinted (distinct from every colour of the ramp).
@@ -116,6 +120,8 @@ def wire_mesh(name, schedule, to_object, created):
     mesh.attributes.new("print_order", "INT", "EDGE").data.foreach_set("value", order)
     mesh.attributes.new("strip", "INT", "EDGE").data.foreach_set("value", strip)
     mesh.attributes.new("unprinted", "BOOLEAN", "EDGE").data.foreach_set("value", unprinted)
+    bands = [-1 if o < 0 else min(BANDS - 1, o * BANDS // printed) for o in order]
+    mesh.attributes.new("order_band", "INT", "EDGE").data.foreach_set("value", bands)
     mesh.attributes.new("order_color", "FLOAT_COLOR", "EDGE").data.foreach_set("color", colours)
     vertex_colour_attribute(mesh, order, colours)
     return mesh
@@ -179,7 +185,9 @@ def order_material(name, created):
     mat = created.add(bpy.data.materials.new(name))
     if mat.node_tree is None:  # Blender < 5.0 makes node trees on request
         mat.use_nodes = True
-    mat.diffuse_color = RAMP[2][1] + (1.0,)
+    # Solid view colours by this: the order material is left only on unprinted tubes (the
+    # bands take the rest, see reveal_group), so red.
+    mat.diffuse_color = UNPRINTED_COLOUR
     nodes = mat.node_tree.nodes
     bsdf = next((n for n in nodes if n.type == "BSDF_PRINCIPLED"), None)
     if bsdf is None:
@@ -200,12 +208,34 @@ def order_material(name, created):
     return mat
 
 
+def band_materials(created):
+    """The materials of the ramp's bands (shared between results, made once)."""
+    mats = []
+    for k in range(BANDS):
+        name = f"wireplan band {k + 1}/{BANDS}"
+        mat = bpy.data.materials.get(name)
+        if mat is None or not is_order_material(mat) or mat.get("wireplan_band") != k:
+            mat = order_material(name, created)
+            mat["wireplan_band"] = k
+        mat.diffuse_color = ramp_colour((k + 0.5) / BANDS)
+        mats.append(mat)
+    return mats
+
+
+def assign_band_materials(ng, created):
+    for k, mat in enumerate(band_materials(created)):
+        node = ng.nodes.get(f"band {k + 1}")
+        if node is not None:
+            node.inputs["Material"].default_value = mat
+
+
 def reveal_group(created):
     """The Geometry Nodes group that plays the print: it deletes the edges whose
     `print_order` is at least (frame − Start Frame + 1) × Edges per Frame, optionally turns
     the rest into tubes, and sets the material. Shared between results; made once."""
     ng = bpy.data.node_groups.get(REVEAL_GROUP)
     if ng is not None and ng.bl_idname == "GeometryNodeTree" and ng.get("wireplan_reveal_version") == REVEAL_VERSION:
+        assign_band_materials(ng, created)
         return ng
     ng = created.add(bpy.data.node_groups.new(REVEAL_GROUP, "GeometryNodeTree"))
     ng["wireplan_reveal_version"] = REVEAL_VERSION
@@ -293,7 +323,29 @@ def reveal_group(created):
     set_mat = n.new("GeometryNodeSetMaterial")
     link(switch.outputs[0], set_mat.inputs["Geometry"])
     link(gin.outputs["Material"], set_mat.inputs["Material"])
-    link(set_mat.outputs["Geometry"], gout.inputs[0])
+    # Solid view: band k's faces take band k's material (the band read on the faces is
+    # the mean of their points'; faces between two bands keep the order material).
+    band = n.new("GeometryNodeInputNamedAttribute")
+    band.data_type = "FLOAT"
+    band.inputs["Name"].default_value = "order_band"
+    band.location = (500, -300)
+    last = set_mat
+    for k in range(BANDS):
+        is_k = n.new("ShaderNodeMath")
+        is_k.operation = "COMPARE"
+        link(band.outputs["Attribute"], is_k.inputs[0])
+        is_k.inputs[1].default_value = float(k)
+        is_k.inputs[2].default_value = 0.5
+        is_k.location = (600 + 40 * k, -300 - 40 * k)
+        sm = n.new("GeometryNodeSetMaterial")
+        sm.name = f"band {k + 1}"
+        sm.location = (600 + 40 * k, 200 - 40 * k)
+        link(last.outputs["Geometry"], sm.inputs["Geometry"])
+        link(is_k.outputs[0], sm.inputs["Selection"])
+        last = sm
+    link(last.outputs["Geometry"], gout.inputs[0])
+    gout.location = (1100, 0)
+    assign_band_materials(ng, created)
 
     for i, node in enumerate([since, plus_one, visible, order, future, unprinted, hidden, drop, delete, to_curve, circle, to_mesh, switch, set_mat]):
         node.location = (-600 + 110 * i, 250 - 60 * (i % 5))
