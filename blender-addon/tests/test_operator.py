@@ -772,3 +772,24 @@ def test_incomplete_plan_gives_reasons_without_indices(scene):
     import re
 
     assert not re.search(r"\b(edges?|vertex|vertices) \d", text), text
+
+
+def test_suzanne_remeshed_has_two_eyes_off_the_platform(scene):
+    """The issue's story: after QuadriFlow, Suzanne's eyes are loose parts inside the head
+    that touch no platform; the report counts them and says what to do in Blender."""
+    bpy.ops.mesh.primitive_monkey_add()
+    assert plan(height=40.0, remesh=True, remesh_faces=300, tubes=False) == {"FINISHED"}, reports()
+    res = bpy.data.objects["Suzanne.wireplan"]
+    assert any(m.startswith("2 loose parts do not touch the platform") and "Mesh ▸ Separate ▸ By Loose Parts" in m for _, m in reports()), reports()
+    flags = edge_attr(res.data, "unprinted")
+    assert flags.any()
+
+
+def test_a_result_whose_source_is_gone(scene):
+    wpmesh.cube("cube", cuts=0)
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
+    bpy.data.objects.remove(bpy.data.objects["cube"])
+    bpy.context.view_layer.objects.active = bpy.data.objects["cube.wireplan"]
+    with pytest.raises(RuntimeError, match="cube.wireplan is a wireplan result and its source cube is gone"):
+        plan(height=40.0)
+    assert [o.name for o in bpy.data.objects] == ["cube.wireplan"]

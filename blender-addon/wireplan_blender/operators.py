@@ -256,9 +256,11 @@ def source_object(active):
     """The object to plan: the active object, or, when that is a result of an earlier run
     (`NAME.wireplan` or `NAME.wireprint`), the source it was planned from."""
     if active is not None and "wireplan_status" in active:
-        src = bpy.data.objects.get(active.get("wireplan_source", ""))
-        if src is not None and src.type == "MESH":
-            return src
+        name = active.get("wireplan_source", "")
+        src = bpy.data.objects.get(name)
+        if src is None or src.type != "MESH":
+            raise AddonError(f"{active.name} is a wireplan result and its source {name or '(unnamed)'} is gone; select a mesh to plan")
+        return src
     return active
 
 
