@@ -793,3 +793,24 @@ def test_a_result_whose_source_is_gone(scene):
     with pytest.raises(RuntimeError, match="cube.wireplan is a wireplan result and its source cube is gone"):
         plan(height=40.0)
     assert [o.name for o in bpy.data.objects] == ["cube.wireplan"]
+
+
+def test_the_clis_input_warnings_are_reported_without_indices(scene, tmp_path):
+    import bmesh
+    import re
+
+    bm = bmesh.new()  # two quads side by side, their shared edge doubled (not merged)
+    for x0 in (0.0, 1.0):
+        vs = [bm.verts.new((x0 + dx, 0.0, z)) for dx, z in ((0, 0), (1, 0), (1, 1), (0, 1))]
+        bm.faces.new(vs)
+    wpmesh.link("pair", bm)
+    out = tmp_path / "out"
+    assert plan(height=0.0, up_axis="+z", tubes=False, write_json=True, output_dir=str(out)) == {"FINISHED"}, reports()
+    s = read_plan(out, "pair")
+    welded = [w for w in s["warnings"] if w["kind"] == "welded-vertices"]
+    assert welded, s["warnings"]
+    msgs = [m for k, m in reports() if k == "WARNING" and m.startswith("wireplan: ") and "edges printed" not in m]
+    assert len(msgs) == len([w for w in s["warnings"] if not w["kind"].startswith("prep-")])
+    assert any(re.sub(r"\b(vertex|vertices|edges?) \d+", "", welded[0]["message"])[:20] in m for m in msgs), (msgs, welded)
+    assert not any(re.search(r"\b(edges?|vertex|vertices) \d", m) for m in msgs), msgs
+    assert "wireplan: 2 duplicate vertices welded by position (in Edit Mode, Mesh ▸ Clean Up ▸ Merge by Distance merges them in the object)" in msgs, msgs

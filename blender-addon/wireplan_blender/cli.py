@@ -372,3 +372,16 @@ def figures_text(f):
     if "time_s" in f:
         parts.append(f"{f['time_s'] / 60:.1f} min")
     return f"{f['label']}: " + ", ".join(parts)
+
+
+def input_warnings(s):
+    """The CLI's warnings about its input (`warnings` in the schedule) as (report type,
+    message, kind): problems are WARNING, the summaries of preparation steps asked for
+    (`prep-*` kinds) INFO."""
+    out = []
+    for w in s.get("warnings") or []:
+        if not isinstance(w, dict) or not w.get("message"):
+            continue
+        kind = str(w.get("kind") or "")
+        out.append(("INFO" if kind.startswith("prep-") else "WARNING", str(w["message"]), kind))
+    return out

@@ -223,6 +223,16 @@ def non_manifold_edges(mesh):
     return sum(1 for dirs in uses.values() if len(dirs) > 2 or (len(dirs) == 2 and dirs[0] == dirs[1]))
 
 
+#: What to do in Blender about the CLI's input warnings, by kind.
+BLENDER_HINTS = {
+    "welded-vertices": "in Edit Mode, Mesh ▸ Clean Up ▸ Merge by Distance merges them in the object",
+    "degenerate-face": "Mesh ▸ Clean Up ▸ Degenerate Dissolve removes them",
+    "degenerate-edge": "Mesh ▸ Clean Up ▸ Degenerate Dissolve removes them",
+    "duplicate-face": "Mesh ▸ Clean Up ▸ Merge by Distance, then Select ▸ Select All by Trait ▸ Interior Faces shows them",
+    "unused-vertices": "Mesh ▸ Clean Up ▸ Delete Loose removes them",
+}
+
+
 def loose_parts_message(n, auto_orient):
     parts = "1 loose part does" if n == 1 else f"{n} loose parts do"
     fix = "Mesh ▸ Separate ▸ By Loose Parts to plan it on its own" if n == 1 else "Mesh ▸ Separate ▸ By Loose Parts to plan them on their own"
@@ -513,6 +523,9 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
 
         for note in self.preflight_notes:
             self.tell("WARNING", note)
+        for kind, message, wkind in cli.input_warnings(schedule):
+            hint = BLENDER_HINTS.get(wkind)
+            self.tell(kind, f"wireplan: {message}" + (f" ({hint})" if hint else ""))
         loose = cli.off_platform_parts(schedule)
         if loose:
             self.tell("WARNING", loose_parts_message(loose, self.auto_orient))
