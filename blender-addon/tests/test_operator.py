@@ -5,6 +5,7 @@ import json
 import math
 import os
 import stat
+import subprocess
 import sys
 import tempfile
 
@@ -395,6 +396,22 @@ def test_wireprint_comparison_with_the_installed_cli(scene, prefs, wireplan, tmp
         order[st["edge"]] = k
     assert (edge_attr(wp.data, "print_order") == order).all()
     assert wp["wireplan_printed"] == len(wf["steps"]) and wp["wireplan_edges"] == len(wf["edges"])
+    # The comparison's figures, for both, in the report and on both objects (the sidebar).
+    cmp = json.loads(keep.read_text())
+    for method, label in (("wireplan", "wireplan"), ("wireprint-style", "WirePrint-style")):
+        row = next(r for r in cmp["rows"] if r["method"] == method)
+        line = (f"WirePrint comparison: {label}: {row['printed']}/{row['edges']} edges printed ({row['edges'] - row['printed']} unprinted), "
+                f"{row['strips']} strips, wire {row['depiction']['wire_length_mm']:.0f} mm, {row['time_s'] / 60:.1f} min")
+        assert ("INFO", line) in reports(), reports()
+        for obj in (bpy.data.objects["cube.wireplan"], wp):
+            f = obj["wireplan_comparison"][method]
+            assert f["printed"] == row["printed"] and f["strips"] == row["strips"] and math.isclose(f["time_s"], row["time_s"])
+    rows = mod("panel").comparison_rows(wp["wireplan_comparison"])
+    wpr = next(r for r in cmp["rows"] if r["method"] == "wireprint-style")
+    assert ("WirePrint-style", True) in rows
+    assert (f"Printed: {wpr['printed']} / {wpr['edges']} edges ({wpr['edges'] - wpr['printed']} unprinted)", False) in rows
+    assert (f"Time: {wpr['time_s'] / 60:.1f} min", False) in rows
+
     # Slice points and zigzags lie on the surface of the cube (side 2 at the origin), which
     # the wireframe stands beside.
     pts = world_points(wp) - np.array([2.0 * 1.2, 0.0, 0.0])
@@ -522,3 +539,278 @@ def test_remesh_to_quads_first(scene, tmp_path):
     # Back over the source: every wireframe point lies on the unit sphere around it.
     r = np.linalg.norm(world_points(res) - np.array(src.location), axis=1)
     assert np.allclose(r, 1.0, atol=0.1)
+
+
+def test_planning_again_replaces_the_result_and_keeps_its_material(scene):
+    src = wpmesh.cube("cube", cuts=0)
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
+    first = bpy.data.objects["cube.wireplan"]
+    mat = first.data.materials[0]
+    mat_name = mat.name
+    assert first.modifiers["wireplan reveal"]
+
+    # Again from the result itself (the active object after a run), with the source hidden.
+    assert bpy.context.view_layer.objects.active.name == "cube.wireplan"
+    assert plan(height=30.0, tubes=False, hide_source=True) == {"FINISHED"}, reports()
+    results = [o for o in bpy.data.objects if o.name.startswith("cube.wireplan")]
+    assert [o.name for o in results] == ["cube.wireplan"], [o.name for o in bpy.data.objects]
+    res = results[0]
+    assert sorted(m.name for m in bpy.data.meshes) == ["cube", "cube.wireplan"]
+    assert [m.name for m in bpy.data.materials if "wireplan_band" not in m] == [mat_name]
+    assert res.data.materials[0] == bpy.data.materials[mat_name]
+    reveal = res.modifiers["wireplan reveal"]
+    assert reveal[[i.identifier for i in reveal.node_group.interface.items_tree if getattr(i, "name", "") == "Material"][0]] == res.data.materials[0]
+    # The new plan, not the old one: 30 mm tall now, over the same source.
+    assert res["wireplan_source"] == "cube" and len(res.data.edges) == 12
+    assert src.hide_get() and not src.visible_get()
+    assert bpy.context.view_layer.objects.active == res
+
+    # A third time from the hidden source's result: still one result, the source still hidden.
+    assert plan(height=40.0, tubes=False, hide_source=True) == {"FINISHED"}, reports()
+    assert [o.name for o in bpy.data.objects if o.name.startswith("cube.wireplan")] == ["cube.wireplan"]
+    assert [m.name for m in bpy.data.materials if "wireplan_band" not in m] == [mat_name]
+    assert len(bpy.data.materials) == 1 + mod("build").BANDS, "the bands are shared, made once"
+
+
+def test_an_unrelated_object_of_the_result_name_is_kept(scene):
+    wpmesh.cube("cube", cuts=0)
+    other = wpmesh.cube("cube.wireplan", cuts=0)  # the user's own object, not a result
+    bpy.context.view_layer.objects.active = bpy.data.objects["cube"]
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
+    assert bpy.data.objects["cube.wireplan"] == other and "wireplan_status" not in other
+    assert "wireplan_status" in bpy.data.objects["cube.wireplan.001"]
+
+
+def test_order_colour_is_the_active_colour_attribute(transformed_cube):
+    assert plan(height=40.0) == {"FINISHED"}
+    res = bpy.data.objects["cube.wireplan"]
+    me = res.data
+    ca = me.color_attributes
+    name = mod("build").VERTEX_COLOUR
+    assert ca.active_color_name == name
+    assert ca[ca.render_color_index].name == name
+    attr = ca[name]
+    assert attr.domain == "POINT" and attr.data_type == "FLOAT_COLOR"
+    colours = np.zeros(len(me.vertices) * 4, dtype=np.float32)
+    attr.data.foreach_get("color", colours)
+    colours = colours.reshape(-1, 4)
+    # Each vertex has the colour of the first printed edge at it.
+    order = edge_attr(me, "print_order")
+    edge_colours = edge_attr(me, "order_color")
+    for v in range(len(me.vertices)):
+        at = [e.index for e in me.edges if v in e.vertices]
+        first = min(at, key=lambda i: order[i])
+        assert np.allclose(colours[v], edge_colours[first], atol=1e-6), v
+    assert np.abs(colours.max(axis=0) - colours.min(axis=0))[:3].max() > 0.3, "a ramp, not one colour"
+
+
+def test_solid_view_colours_the_tubes_by_band(transformed_cube):
+    """Solid view colours faces by their material's display colour: the tubes of the
+    first printed edges get the first band's material, the last ones the last band's."""
+    b = mod("build")
+    assert plan(height=40.0, tubes=True) == {"FINISHED"}
+    res = bpy.data.objects["cube.wireplan"]
+    bpy.context.scene.frame_set(bpy.context.scene.frame_end)
+    ev = res.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    me = ev.data
+    idx = [0] * len(me.polygons)
+    me.polygons.foreach_get("material_index", idx)
+    used = [me.materials[i] for i in sorted(set(idx))]
+    bands = sorted(m["wireplan_band"] for m in used if m is not None and "wireplan_band" in m)
+    assert len(bands) >= b.BANDS - 2 and bands[0] <= 1 and bands[-1] == b.BANDS - 1, bands
+    for m in used:
+        if "wireplan_band" in m:
+            k = m["wireplan_band"]
+            assert np.allclose(m.diffuse_color, b.ramp_colour((k + 0.5) / b.BANDS), atol=1e-6)
+            assert b.is_order_material(m), "renders still take the smooth ramp"
+    first = b.ramp_colour(0.5 / b.BANDS)
+    last = b.ramp_colour(1 - 0.5 / b.BANDS)
+    assert np.abs(np.array(first) - np.array(last)).max() > 0.3
+    # Band of each edge, from the plan's order.
+    order = edge_attr(res.data, "print_order")
+    band = edge_attr(res.data, "order_band")
+    n = int((order >= 0).sum())
+    assert all(band[e] == min(b.BANDS - 1, order[e] * b.BANDS // n) for e in range(len(order)))
+
+
+def test_orientation_base_and_field_reach_the_cli(scene, stub, tmp_path):
+    wpmesh.cube("cube")
+    out = tmp_path / "out"
+    assert plan(height=40.0, auto_orient=True, cut_base=2.0, flatten_base=0.5, field="geodesic", write_json=True, output_dir=str(out)) == {"FINISHED"}, reports()
+    (args,) = calls(stub, "plan")
+    assert args[args.index("--orient") + 1] == "auto"
+    assert args[args.index("--field") + 1] == "geodesic"
+    assert float(args[args.index("--cut-base") + 1]) == 2.0
+    assert float(args[args.index("--flatten-base") + 1]) == 0.5
+    # The real CLI ran with them: its plan records the base preparation.
+    s = read_plan(out, "cube")
+    prep = json.dumps(s.get("prep"))
+    assert "cut" in prep and "flatten" in prep, s.get("prep")
+
+    # The defaults pass none of them (the CLI's own defaults hold).
+    stub.write_text("")
+    assert plan(height=40.0) == {"FINISHED"}
+    (args,) = calls(stub, "plan")
+    assert not {"--orient", "--field", "--cut-base", "--flatten-base"} & set(args)
+
+
+def test_poll_message_for_objects_that_are_not_meshes(scene):
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    bpy.context.scene.collection.objects.link(cam)
+    bpy.context.view_layer.objects.active = cam
+    assert not bpy.ops.object.plan_wireframe_print.poll()
+    with pytest.raises(RuntimeError, match=r"Camera is a camera object; wireplan plans mesh objects \(Object ▸ Convert ▸ Mesh first\)"):
+        plan(height=40.0)
+
+
+def test_loose_parts_off_the_platform_are_explained(scene, tmp_path):
+    import bmesh
+
+    bm = bmesh.new()
+    bmesh.ops.create_cube(bm, size=2.0)
+    top = bmesh.ops.create_cube(bm, size=0.5)  # a loose part floating above the cube
+    bmesh.ops.translate(bm, verts=top["verts"], vec=(0.0, 0.0, 2.0))
+    wpmesh.link("two", bm)
+    out = tmp_path / "out"
+    assert plan(height=40.0, tubes=False, write_json=True, output_dir=str(out)) == {"FINISHED"}
+    s = read_plan(out, "two")
+    off = [u for u in s["unprinted"] if u["reason"] == mod("cli").OFF_PLATFORM]
+    assert len(off) == 12, s["unprinted"]
+    assert mod("cli").off_platform_parts(s) == 1
+    msgs = [m for k, m in reports() if k == "WARNING"]
+    assert "1 loose part does not touch the platform and cannot be printed: Mesh ▸ Separate ▸ By Loose Parts to plan it on its own, or enable Automatic orientation" in msgs
+    assert not any(mod("cli").OFF_PLATFORM in m for m in msgs), "said once, in Blender terms"
+
+
+def test_a_flat_mesh_is_told_to_keep_its_size(scene):
+    import bmesh
+
+    bm = bmesh.new()
+    bmesh.ops.create_grid(bm, x_segments=3, y_segments=3, size=1.0)
+    wpmesh.link("grid", bm)
+    before = datablocks()
+    with pytest.raises(RuntimeError, match=r"grid is flat along \+Z: .*set Target height to 0 to keep its size"):
+        plan(height=40.0)
+    assert datablocks() == before
+    assert plan(height=0.0, tubes=False) == {"FINISHED"}, reports()
+    assert "grid.wireplan" in bpy.data.objects
+
+
+def flipped_face_cube(name):
+    import bmesh
+
+    bm = bmesh.new()
+    bmesh.ops.create_cube(bm, size=2.0)
+    bm.faces.ensure_lookup_table()
+    bm.faces[0].normal_flip()
+    return wpmesh.link(name, bm)
+
+
+def test_non_manifold_input_is_a_warning(scene):
+    flipped_face_cube("flip")
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
+    msgs = [m for k, m in reports() if k == "WARNING"]
+    assert any("flip has 4 non-manifold edges" in m and "Select ▸ Select All by Trait ▸ Non Manifold" in m for m in msgs), reports()
+
+    wpmesh.cube("cube")
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
+    assert not any("non-manifold" in m for _, m in reports())
+
+
+def test_quadriflow_gives_its_own_reason(scene):
+    flipped_face_cube("flip")
+    before = datablocks()
+    with pytest.raises(RuntimeError, match=r"QuadriFlow remesh failed: The mesh needs to be manifold and have face normals that point in a consistent direction"):
+        plan(height=40.0, remesh=True, remesh_faces=50)
+    assert datablocks() == before
+
+
+FAILING = r'''#!{python}
+"""A wireplan whose plan fails naming its input file and an edge index."""
+import os, sys
+REAL = {real!r}
+args = sys.argv[1:]
+if args[:1] == ["plan"] and "--help" not in args:
+    print(f"wireplan: error: {{args[1]}}: edge 12 (vertices 3, 4) is degenerate", file=sys.stderr)
+    sys.exit(2)
+os.execv(REAL, [REAL] + args)
+'''
+
+
+def test_messages_name_the_object_not_temp_files_or_indices(scene, prefs, wireplan, tmp_path):
+    failing = tmp_path / "wireplan-failing"
+    failing.write_text(FAILING.format(python=sys.executable, real=wireplan))
+    failing.chmod(failing.stat().st_mode | stat.S_IXUSR)
+    prefs.executable = str(failing)
+    wpmesh.cube("My cube")
+    with pytest.raises(RuntimeError) as e:
+        plan(height=40.0)
+    (kind, text), = reports()
+    assert kind == "ERROR"
+    assert text == "wireplan-failing plan failed (exit 2): wireplan: error: My cube: an edge (vertices) is degenerate", text
+    assert tempfile.gettempdir() not in str(e.value)
+
+
+def test_gcode_header_names_the_object(scene, wireplan, tmp_path):
+    if not mod("cli").capabilities(wireplan).gcode:
+        pytest.skip("this wireplan writes no G-code")
+    wpmesh.cube("My cube")
+    out = tmp_path / "out"
+    assert plan(height=40.0, tubes=False, write_gcode=True, write_json=True, output_dir=str(out)) == {"FINISHED"}, reports()
+    head = (out / "My_cube.gcode").read_text().splitlines()[:5]
+    assert "; source: My cube.obj" in head, head  # the exported file, named after the object
+    assert read_plan(out, "My_cube")["source"] == "My cube.obj"
+    assert not any(tempfile.gettempdir() in m for _, m in reports() if "wrote" not in m)
+
+
+def test_incomplete_plan_gives_reasons_without_indices(scene):
+    wpmesh.cube_with_blind_hole("hole")
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
+    kind, text = next((k, m) for k, m in reports() if "stuck" in m)
+    assert kind == "WARNING" and "Tab into Edit Mode" in text
+    assert "edges: " in text or "edge: " in text, text
+    import re
+
+    assert not re.search(r"\b(edges?|vertex|vertices) \d", text), text
+
+
+def test_suzanne_remeshed_has_two_eyes_off_the_platform(scene):
+    """The issue's story: after QuadriFlow, Suzanne's eyes are loose parts inside the head
+    that touch no platform; the report counts them and says what to do in Blender."""
+    bpy.ops.mesh.primitive_monkey_add()
+    assert plan(height=40.0, remesh=True, remesh_faces=300, tubes=False) == {"FINISHED"}, reports()
+    res = bpy.data.objects["Suzanne.wireplan"]
+    assert any(m.startswith("2 loose parts do not touch the platform") and "Mesh ▸ Separate ▸ By Loose Parts" in m for _, m in reports()), reports()
+    flags = edge_attr(res.data, "unprinted")
+    assert flags.any()
+
+
+def test_a_result_whose_source_is_gone(scene):
+    wpmesh.cube("cube", cuts=0)
+    assert plan(height=40.0, tubes=False) == {"FINISHED"}
+    bpy.data.objects.remove(bpy.data.objects["cube"])
+    bpy.context.view_layer.objects.active = bpy.data.objects["cube.wireplan"]
+    with pytest.raises(RuntimeError, match="cube.wireplan is a wireplan result and its source cube is gone"):
+        plan(height=40.0)
+    assert [o.name for o in bpy.data.objects] == ["cube.wireplan"]
+
+
+def test_the_clis_input_warnings_are_reported_without_indices(scene, tmp_path):
+    import bmesh
+    import re
+
+    bm = bmesh.new()  # two quads side by side, their shared edge doubled (not merged)
+    for x0 in (0.0, 1.0):
+        vs = [bm.verts.new((x0 + dx, 0.0, z)) for dx, z in ((0, 0), (1, 0), (1, 1), (0, 1))]
+        bm.faces.new(vs)
+    wpmesh.link("pair", bm)
+    out = tmp_path / "out"
+    assert plan(height=0.0, up_axis="+z", tubes=False, write_json=True, output_dir=str(out)) == {"FINISHED"}, reports()
+    s = read_plan(out, "pair")
+    welded = [w for w in s["warnings"] if w["kind"] == "welded-vertices"]
+    assert welded, s["warnings"]
+    msgs = [m for k, m in reports() if k == "WARNING" and m.startswith("wireplan: ") and "edges printed" not in m]
+    assert len(msgs) == len([w for w in s["warnings"] if not w["kind"].startswith("prep-")])
+    assert any(re.sub(r"\b(vertex|vertices|edges?) \d+", "", welded[0]["message"])[:20] in m for m in msgs), (msgs, welded)
+    assert not any(re.search(r"\b(edges?|vertex|vertices) \d", m) for m in msgs), msgs
+    assert "wireplan: 2 duplicate vertices welded by position (in Edit Mode, Mesh ▸ Clean Up ▸ Merge by Distance merges them in the object)" in msgs, msgs
