@@ -49,6 +49,7 @@ pub mod printer;
 pub mod recover;
 pub mod render;
 pub mod schedule;
+pub mod stiffness;
 pub mod tolerance;
 
 pub use check::{check_schedule, CheckReport, Violation, ViolationKind};

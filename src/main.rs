@@ -73,6 +73,8 @@ enum Command {
         #[command(flatten)]
         recovery: RecoveryArgs,
         #[command(flatten)]
+        stiffness: StiffnessArgs,
+        #[command(flatten)]
         outputs: OutputArgs,
     },
     /// Build the collision graph and print its statistics.
@@ -492,8 +494,8 @@ fn check_cmd(path: &Path, as_json: bool) -> Result<ExitCode> {
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Info { input, json } => info(&input, json).map(|_| ExitCode::SUCCESS),
-        Command::Plan { input, method, output, no_min_cut, field, timings, recovery, outputs } => {
-            plan_cmd(&input, &method, output, (no_min_cut, field), timings, &recovery, &outputs)
+        Command::Plan { input, method, output, no_min_cut, field, timings, recovery, stiffness, outputs } => {
+            plan_cmd(&input, &method, output, (no_min_cut, field), timings, &recovery, &stiffness, &outputs)
         }
         Command::Collide { input, method, json } => {
             let l = load(&input)?;
@@ -587,6 +589,35 @@ struct RecoveryArgs {
     orient: String,
 }
 
+/// The stiffness analysis of `plan` (issue 16).
+#[derive(Args, Clone)]
+struct StiffnessArgs {
+    /// `off`: no analysis (the plan as before); `report`: every step's self-weight
+    /// deflection and touch compliance in the schedule's `stiffness`; `order`: also prefer
+    /// starting strands at stiff vertices and closing onto floppy ones later.
+    #[arg(long, value_name = "MODE", default_value = "report", value_parser = ["off", "report", "order"])]
+    stiffness: String,
+    /// Warn about steps whose touch compliance exceeds X mm/N (with `order`, also avoid
+    /// them where the constraints allow).
+    #[arg(long, value_name = "X")]
+    max_touch_compliance: Option<f64>,
+}
+
+/// The material of the analysis: the frame JSON's `material_properties`, else the profile's.
+fn stiffness_material(l: &Loaded, input: &InputArgs) -> Result<wireplan::schedule::StiffnessMaterial> {
+    if let (Format::Frame, Some(path)) = (l.format, &input.file) {
+        let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+        if let Some(m) = io::read_frame_material(&bytes, path)? {
+            wireplan::stiffness::validate_material(&m, &format!("{}: material_properties.", path.display()))?;
+            return Ok(m);
+        }
+    }
+    let m = wireplan::stiffness::material_from_profile(&l.printer);
+    wireplan::stiffness::validate_material(&m, "material.")?;
+    Ok(m)
+}
+
+#[allow(clippy::too_many_arguments)]
 fn plan_cmd(
     input: &InputArgs,
     method: &MethodArgs,
@@ -594,9 +625,16 @@ fn plan_cmd(
     (no_min_cut, field): (bool, wireplan::plan::Field),
     timings: bool,
     recovery: &RecoveryArgs,
+    stiffness: &StiffnessArgs,
     outputs: &OutputArgs,
 ) -> Result<ExitCode> {
     let l = load(input)?;
+    if let Some(x) = stiffness.max_touch_compliance {
+        if !(x.is_finite() && x > 0.0) {
+            anyhow::bail!("--max-touch-compliance {x}: must be a positive number of mm/N");
+        }
+    }
+    let material = if stiffness.stiffness == "off" { None } else { Some(stiffness_material(&l, input)?) };
     let out = match output {
         Some(p) => p,
         None => {
@@ -627,6 +665,22 @@ fn plan_cmd(
     sched.extra.insert("warnings".into(), serde_json::to_value(&l.warnings)?);
     if !l.prep.is_empty() {
         sched.extra.insert("prep".into(), serde_json::to_value(&l.prep)?);
+    }
+    if let Some(m) = &material {
+        let rep = wireplan::stiffness::analyse(&sched, m).context("stiffness analysis")?;
+        if let Some(x) = stiffness.max_touch_compliance {
+            let over: Vec<usize> = rep
+                .per_step
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| [p.start_compliance_mm_per_n, p.end_compliance_mm_per_n].into_iter().flatten().any(|c| c > x))
+                .map(|(k, _)| k)
+                .collect();
+            if !over.is_empty() && !input.quiet {
+                eprintln!("wireplan: warning: {} step(s) touch wire more compliant than {x} mm/N (first: step {})", over.len(), over[0]);
+            }
+        }
+        sched.stiffness = Some(rep);
     }
     if out.starts_with("out") {
         // The default folder, made only now that there is something to write.

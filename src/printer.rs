@@ -100,6 +100,36 @@ pub struct Printer {
     pub kinematics: Kinematics,
     /// G-code settings.
     pub gcode: Gcode,
+    /// The strands' material for the stiffness analysis (`[material]`); PLA when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub material: Option<Material>,
+}
+
+/// The `[material]` section: what the strands are made of, for the stiffness analysis.
+/// Every key defaults to PLA; the diameter to the wire diameter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Material {
+    /// Young's modulus E, MPa.
+    pub youngs_modulus_mpa: f64,
+    /// Shear modulus G, MPa.
+    pub shear_modulus_mpa: f64,
+    /// Weight per volume ρg, N/mm³.
+    pub weight_n_mm3: f64,
+    /// Diameter of the strand's circular section, mm (default `gcode.wire_diameter_mm`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diameter_mm: Option<f64>,
+}
+
+impl Default for Material {
+    fn default() -> Material {
+        Material {
+            youngs_modulus_mpa: crate::stiffness::PLA_YOUNGS_MODULUS_MPA,
+            shear_modulus_mpa: crate::stiffness::PLA_SHEAR_MODULUS_MPA,
+            weight_n_mm3: crate::stiffness::PLA_WEIGHT_N_MM3,
+            diameter_mm: None,
+        }
+    }
 }
 
 /// Why a profile was refused.
@@ -151,6 +181,7 @@ impl Default for Printer {
                 start: "G21 ; millimetres\nG90 ; absolute positions\nM83 ; relative extrusion\nG28 ; home".to_string(),
                 end: "M104 S0 ; hotend off\nM84 ; motors off".to_string(),
             },
+            material: None,
         }
     }
 }
@@ -223,6 +254,14 @@ impl Printer {
         nonneg("gcode.lift_mm", g.lift_mm)?;
         nonneg("gcode.dwell_ms", g.dwell_ms)?;
         pos("gcode.max_strand_mm", g.max_strand_mm)?;
+        if let Some(m) = &self.material {
+            pos("material.youngs_modulus_mpa", m.youngs_modulus_mpa)?;
+            pos("material.shear_modulus_mpa", m.shear_modulus_mpa)?;
+            nonneg("material.weight_n_mm3", m.weight_n_mm3)?;
+            if let Some(d) = m.diameter_mm {
+                pos("material.diameter_mm", d)?;
+            }
+        }
         Ok(())
     }
 

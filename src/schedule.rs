@@ -99,9 +99,60 @@ pub struct Schedule {
     /// Per-stage counts (and timings with `--timings`); keys sorted.
     #[serde(default)]
     pub stats: Map<String, Value>,
+    /// The stiffness of every partial print (`--stiffness report|order`); absent with
+    /// `--stiffness off`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<StiffnessReport>,
     /// Extra fields (placement, source file, warnings, split vertices), kept as read.
     #[serde(flatten)]
     pub extra: Map<String, Value>,
+}
+
+/// The material and section of the stiffness analysis, in N and mm.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StiffnessMaterial {
+    /// Young's modulus E, MPa (N/mm²).
+    pub youngs_modulus_mpa: f64,
+    /// Shear modulus G, MPa.
+    pub shear_modulus_mpa: f64,
+    /// Weight per volume ρg, N/mm³.
+    pub weight_n_mm3: f64,
+    /// Diameter d of the circular section, mm.
+    pub diameter_mm: f64,
+}
+
+/// The stiffness figures of one step (issue 16's Definitions).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StepStiffness {
+    /// Largest nodal translation of S_k under its self-weight, gravity tilted by the step's
+    /// platform pose, mm.
+    pub max_deflection_mm: f64,
+    /// Translation of `from` under 1 N along −orientation in S_{k−1}, when the step starts
+    /// a strand anew; null otherwise.
+    pub start_compliance_mm_per_n: Option<f64>,
+    /// Translation of `to` under 1 N along −orientation in S_{k−1}, when `to` is already
+    /// printed (or on the platform); null otherwise.
+    pub end_compliance_mm_per_n: Option<f64>,
+}
+
+/// The schedule's `stiffness` object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StiffnessReport {
+    /// What the strands are made of.
+    pub material: StiffnessMaterial,
+    /// One entry per step, in step order.
+    pub per_step: Vec<StepStiffness>,
+    /// The largest `max_deflection_mm` of all steps, mm.
+    pub max_deflection_mm: f64,
+    /// The 95th percentile (nearest rank) of every non-null start and end compliance,
+    /// mm/N; null when there is none.
+    pub p95_touch_compliance_mm_per_n: Option<f64>,
+    /// The step with the largest touch compliance (start or end), the first of equals; null
+    /// when there is none.
+    pub worst_step: Option<usize>,
 }
 
 /// Why a schedule document was refused.
@@ -138,6 +189,7 @@ impl Schedule {
             steps: Vec::new(),
             unprinted: Vec::new(),
             stats: Map::new(),
+            stiffness: None,
             extra: Map::new(),
         }
     }

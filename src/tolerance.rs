@@ -101,3 +101,18 @@ pub const PLATFORM_SAMPLE_MM: f64 = 0.05;
 /// A step's platform pose must bring its orientation to machine +Z within this (the length
 /// of the difference of unit vectors) for the G-code to drive it.
 pub const POSE_UP: f64 = 1e-6;
+
+/// Stiffness analysis: a strand shorter than this (mm) has no beam stiffness; a schedule
+/// with one is refused by the analysis, naming the step.
+pub const STIFFNESS_MIN_STRAND_MM: f64 = 1e-9;
+
+/// Stiffness analysis: two consecutive steps whose platform angles differ by more than this
+/// (degrees, B or C) change the pose, so the second starts its strand anew.
+pub const STIFFNESS_POSE_DEG: f64 = 1e-9;
+
+/// `check`: its own stiffness figures agree with the schedule's when they differ by at
+/// most this fraction of the larger, or by [`STIFFNESS_CHECK_ABSOLUTE`].
+pub const STIFFNESS_CHECK_RELATIVE: f64 = 1e-6;
+
+/// `check`: absolute agreement of stiffness figures (mm, or mm/N).
+pub const STIFFNESS_CHECK_ABSOLUTE: f64 = 1e-9;

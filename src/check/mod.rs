@@ -7,6 +7,7 @@
 //! repairs, reads no files and never panics: any schedule gets a [`CheckReport`].
 
 mod geometry;
+pub mod stiffness;
 
 use glam::DVec3;
 use serde::Serialize;
@@ -47,6 +48,8 @@ pub enum ViolationKind {
     MissingEdge,
     /// The status or the `unprinted` list contradicts the steps.
     StatusMismatch,
+    /// The schedule's `stiffness` figures differ from those `check` computes itself.
+    StiffnessMismatch,
 }
 
 impl ViolationKind {
@@ -66,6 +69,7 @@ impl ViolationKind {
             ViolationKind::CollisionPlatform => "collision_platform",
             ViolationKind::MissingEdge => "missing_edge",
             ViolationKind::StatusMismatch => "status_mismatch",
+            ViolationKind::StiffnessMismatch => "stiffness_mismatch",
         }
     }
 }
@@ -312,6 +316,13 @@ pub fn check_schedule(s: &Schedule) -> CheckReport {
                     r.violations.push(violation(None, Some(k), ViolationKind::MissingEdge, format!("edge {k} (v{a}–v{b}) is neither printed nor listed as unprinted (status {status})")));
                 }
             }
+        }
+    }
+    // Stiffness: recomputed by check's own assembly (stiffness.rs), only when the schedule
+    // carries figures and its steps are sound enough to analyse.
+    if r.violations.is_empty() {
+        for (step, msg) in stiffness::mismatches(s, 20) {
+            r.violations.push(violation(step, step.map(|k| s.steps[k].edge), ViolationKind::StiffnessMismatch, msg));
         }
     }
     r.valid = r.violations.is_empty();

@@ -130,6 +130,69 @@ pub fn read_frame(bytes: &[u8], path: &Path, limits: &ReadLimits) -> Result<RawM
     Ok(raw)
 }
 
+/// The frame's `material_properties` as the stiffness analysis's material, units
+/// converted to N and mm: E and G (`youngs_modulus`, `shear_modulus` with their `_unit`),
+/// weight per volume (`density`, a weight per volume such as kN/m3), and the diameter of
+/// the circular section of area `cross_sec_area`. `None` when the file has no
+/// `material_properties`.
+///
+/// # Errors
+/// Invalid JSON, a missing or non-numeric value, an unknown unit, naming the key.
+pub fn read_frame_material(bytes: &[u8], path: &Path) -> Result<Option<crate::schedule::StiffnessMaterial>, ReadError> {
+    let syntax = |loc: String, msg: String| ReadError::at(path, loc, ReadErrorKind::Syntax(msg));
+    let doc: Value = serde_json::from_slice(bytes)
+        .map_err(|e| syntax(format!("line {} column {}", e.line(), e.column()), format!("invalid JSON: {}", strip_position(&e.to_string()))))?;
+    let Some(m) = doc.get("material_properties") else { return Ok(None) };
+    let value = |key: &str, units: &dyn Fn(&str) -> Option<f64>| -> Result<f64, ReadError> {
+        let loc = format!("material_properties.{key}");
+        let v = m.get(key).and_then(Value::as_f64).ok_or_else(|| syntax(loc.clone(), "is missing or not a number".into()))?;
+        let unit = m.get(format!("{key}_unit")).and_then(Value::as_str).ok_or_else(|| syntax(format!("{loc}_unit"), "is missing or not a string".into()))?;
+        let f = units(unit).ok_or_else(|| syntax(format!("{loc}_unit"), format!("unknown unit `{unit}`")))?;
+        Ok(v * f)
+    };
+    let e = value("youngs_modulus", &pressure_to_mpa)?;
+    let g = value("shear_modulus", &pressure_to_mpa)?;
+    let w = value("density", &weight_to_n_mm3)?;
+    let area = value("cross_sec_area", &area_to_mm2)?;
+    Ok(Some(crate::schedule::StiffnessMaterial {
+        youngs_modulus_mpa: e,
+        shear_modulus_mpa: g,
+        weight_n_mm3: w,
+        diameter_mm: (4.0 * area / std::f64::consts::PI).max(0.0).sqrt(),
+    }))
+}
+
+/// MPa (N/mm²) per unit of pressure.
+fn pressure_to_mpa(unit: &str) -> Option<f64> {
+    Some(match unit.trim().to_ascii_lowercase().replace(['^', ' '], "").as_str() {
+        "pa" | "n/m2" => 1e-6,
+        "kpa" | "kn/m2" => 1e-3,
+        "mpa" | "n/mm2" => 1.0,
+        "gpa" | "kn/mm2" => 1e3,
+        "kn/cm2" => 10.0,
+        "n/cm2" => 0.01,
+        _ => return None,
+    })
+}
+
+/// N/mm³ per unit of weight per volume.
+fn weight_to_n_mm3(unit: &str) -> Option<f64> {
+    Some(match unit.trim().to_ascii_lowercase().replace(['^', ' '], "").as_str() {
+        "n/m3" => 1e-9,
+        "kn/m3" => 1e-6,
+        "n/cm3" => 1e-3,
+        "n/mm3" => 1.0,
+        _ => return None,
+    })
+}
+
+/// mm² per unit of area.
+fn area_to_mm2(unit: &str) -> Option<f64> {
+    let u = unit.trim().to_ascii_lowercase().replace(['^', ' '], "");
+    let base = u.strip_suffix('2')?;
+    unit_to_mm(base).map(|f| f * f)
+}
+
 /// serde_json appends " at line L column C"; the location already says it.
 fn strip_position(msg: &str) -> &str {
     msg.rfind(" at line ").map_or(msg, |k| &msg[..k])
@@ -157,6 +220,20 @@ mod tests {
         assert_eq!(raw.grounded, vec![0]);
         assert_eq!(raw.unit_mm, Some(1000.0));
         assert!(raw.faces.is_empty());
+    }
+
+    #[test]
+    fn material_units_are_converted() {
+        let text = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/frames/four-frame.json")).unwrap();
+        let m = read_frame_material(&text, Path::new("f.json")).unwrap().unwrap();
+        assert!((m.youngs_modulus_mpa - 3500.0).abs() < 1e-9, "{m:?}");
+        assert!((m.shear_modulus_mpa - 2400.0).abs() < 1e-9, "{m:?}");
+        assert!((m.weight_n_mm3 - 1.22582e-5).abs() < 1e-15, "{m:?}");
+        assert!((m.diameter_mm - 3.0).abs() < 1e-9, "{m:?}");
+        let bad = br#"{"material_properties": {"youngs_modulus": 1, "youngs_modulus_unit": "psi"}}"#;
+        let e = read_frame_material(bad, Path::new("f.json")).unwrap_err().to_string();
+        assert!(e.contains("material_properties.youngs_modulus_unit") && e.contains("psi"), "{e}");
+        assert_eq!(read_frame_material(b"{}", Path::new("f.json")).unwrap(), None);
     }
 
     #[test]

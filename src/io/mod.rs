@@ -21,7 +21,7 @@ pub mod stl_write;
 mod threemf;
 
 pub use self::gltf::read_gltf;
-pub use frame::read_frame;
+pub use frame::{read_frame, read_frame_material};
 pub use obj::{obj_text, read_obj, read_obj_limited};
 pub use stl::read_stl;
 pub use annotated3mf::{read_annotated_3mf, write_annotated_3mf, write_core_3mf, ThreeMfWriteError, SCHEDULE_PART, SCHEDULE_REL, WP_NS};
