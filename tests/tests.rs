@@ -29,6 +29,9 @@
 //!   zero-area and repeated faces, T-junctions, non-manifold edges, flipped faces,
 //!   components off the platform, vertices at the platform tolerance).
 //! - `tidy`: every module opens with `//!`; ARCHITECTURE.md names every top-level module.
+//! - `stiffness`: the frame analysis of every step against beam theory and OpenSeesPy
+//!   (needs Python with openseespy; see `WIREPLAN_OPENSEES_PYTHON`), bad materials,
+//!   mechanisms, `check`'s recomputation, `--stiffness off`.
 //! - `schema`: `schema/schedule.v1.json`, against which every plan the tests write is validated.
 
 mod common;
@@ -44,4 +47,5 @@ mod readers;
 mod recover;
 mod robust;
 mod schema;
+mod stiffness;
 mod tidy;
