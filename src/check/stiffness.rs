@@ -22,7 +22,7 @@ pub type Figures = (f64, Option<f64>, Option<f64>);
 fn beam(p: DVec3, q: DVec3, m: &StiffnessMaterial) -> Option<Vec<[f64; 12]>> {
     let axis = q - p;
     let l = axis.length();
-    if !(l > 0.0) || !l.is_finite() {
+    if l.is_nan() || l <= 0.0 || !l.is_finite() {
         return None;
     }
     let x = axis / l;
@@ -94,48 +94,77 @@ pub fn recompute(s: &Schedule, m: &StiffnessMaterial) -> Result<Vec<Figures>, St
         beams.push(beam(verts[st.from], verts[st.to], m).ok_or_else(|| format!("step {k}: a strand of zero length"))?);
     }
     let weight: Vec<f64> = s.steps.iter().map(|st| m.weight_n_mm3 * std::f64::consts::PI * m.diameter_mm * m.diameter_mm / 4.0 * verts[st.from].distance(verts[st.to])).collect();
-    // Per step k: solve S_k (self-weight) and S_{k−1} (touch), each built from scratch.
-    (0..s.steps.len())
+    // The touch loads of every step: (slot, vertex, force) in S_{k−1}; figures fixed
+    // without a solve (platform, or not asked for) are settled here.
+    let mut figures: Vec<Figures> = Vec::with_capacity(s.steps.len());
+    let mut loads: Vec<Vec<(usize, usize, DVec3)>> = vec![Vec::new(); s.steps.len() + 1];
+    let mut seen = vec![false; verts.len()];
+    for (k, st) in s.steps.iter().enumerate() {
+        let ori = DVec3::from(st.orientation);
+        let anew = k == 0 || {
+            let p = &s.steps[k - 1];
+            p.to != st.from || (p.platform.b_deg - st.platform.b_deg).abs() > STIFFNESS_POSE_DEG || (p.platform.c_deg - st.platform.c_deg).abs() > STIFFNESS_POSE_DEG
+        };
+        let mut fig: Figures = (0.0, None, None);
+        for (slot, (wanted, v)) in [(anew, st.from), (true, st.to)].into_iter().enumerate() {
+            let val = if !wanted {
+                None
+            } else if fixed[v] {
+                Some(0.0)
+            } else if seen[v] {
+                loads[k].push((slot, v, -ori));
+                None
+            } else {
+                None
+            };
+            if slot == 0 {
+                fig.1 = val;
+            } else {
+                fig.2 = val;
+            }
+        }
+        seen[st.from] = true;
+        seen[st.to] = true;
+        figures.push(fig);
+    }
+    // Per structure S_k (built from scratch): its self-weight deflection, and the touch
+    // figures of step k + 1.
+    let solved: Vec<(f64, Vec<(usize, f64)>)> = (0..s.steps.len())
         .into_par_iter()
         .map(|k| {
-            let st = &s.steps[k];
-            let ori = DVec3::from(st.orientation);
-            let anew = k == 0 || {
-                let p = &s.steps[k - 1];
-                p.to != st.from || (p.platform.b_deg - st.platform.b_deg).abs() > STIFFNESS_POSE_DEG || (p.platform.c_deg - st.platform.c_deg).abs() > STIFFNESS_POSE_DEG
+            let (index, mat) = assemble(s, &fixed, &beams, k + 1)?;
+            if index.is_empty() {
+                return Ok((0.0, Vec::new()));
+            }
+            let llt = factor(&mat, k)?;
+            let defl = self_weight(s, &index, &llt, &weight, k)?;
+            let touch = match loads.get(k + 1) {
+                Some(l) if !l.is_empty() => solve_touch(&index, &llt, l),
+                _ => Vec::new(),
             };
-            let before: std::collections::HashSet<usize> = s.steps[..k].iter().flat_map(|p| [p.from, p.to]).collect();
-            let mut loads = Vec::new();
-            let mut want = [false, false];
-            for (slot, (wanted, v)) in [(anew, st.from), (true, st.to)].into_iter().enumerate() {
-                if wanted && !fixed[v] && before.contains(&v) {
-                    want[slot] = true;
-                    loads.push((v, -ori));
+            Ok((defl, touch))
+        })
+        .collect::<Result<_, String>>()?;
+    for (k, (defl, _)) in solved.iter().enumerate() {
+        figures[k].0 = *defl;
+        if k + 1 < figures.len() {
+            for &(slot, c) in &solved[k].1 {
+                if slot == 0 {
+                    figures[k + 1].1 = Some(c);
+                } else {
+                    figures[k + 1].2 = Some(c);
                 }
             }
-            let touch = if loads.is_empty() { Vec::new() } else { solve_touch(s, &fixed, &beams, k, &loads)? };
-            let mut it = touch.into_iter();
-            let fig = |slot: usize, wanted: bool, v: usize, it: &mut std::vec::IntoIter<f64>| -> Option<f64> {
-                if !wanted {
-                    None
-                } else if fixed[v] {
-                    Some(0.0)
-                } else if want[slot] {
-                    it.next()
-                } else {
-                    None
-                }
-            };
-            let start = fig(0, anew, st.from, &mut it);
-            let end = fig(1, true, st.to, &mut it);
-            let defl = self_weight(s, &fixed, &beams, &weight, k)?;
-            Ok((defl, start, end))
-        })
-        .collect()
+        }
+    }
+    Ok(figures)
 }
 
+/// Free nodes (vertex → index) and the matrix of a structure.
+type Assembled = (std::collections::BTreeMap<usize, usize>, SparseColMat<usize, f64>);
+
 /// The structure of steps `0..n`: its free nodes (vertex → index) and matrix.
-fn assemble(s: &Schedule, fixed: &[bool], beams: &[Vec<[f64; 12]>], n: usize) -> Result<(std::collections::BTreeMap<usize, usize>, SparseColMat<usize, f64>), String> {
+fn assemble(s: &Schedule, fixed: &[bool], beams: &[Vec<[f64; 12]>], n: usize) -> Result<Assembled, String> {
     let mut index = std::collections::BTreeMap::new();
     for st in &s.steps[..n] {
         for v in [st.from, st.to] {
@@ -166,29 +195,26 @@ fn factor(mat: &SparseColMat<usize, f64>, k: usize) -> Result<Llt<usize, f64>, S
     mat.sp_cholesky(Side::Lower).map_err(|_| format!("the structure of steps 0..={k} is singular (a mechanism)"))
 }
 
-fn solve_touch(s: &Schedule, fixed: &[bool], beams: &[Vec<[f64; 12]>], k: usize, loads: &[(usize, DVec3)]) -> Result<Vec<f64>, String> {
-    let (index, mat) = assemble(s, fixed, beams, k)?;
-    let llt = factor(&mat, k.saturating_sub(1))?;
+fn solve_touch(index: &std::collections::BTreeMap<usize, usize>, llt: &Llt<usize, f64>, loads: &[(usize, usize, DVec3)]) -> Vec<(usize, f64)> {
     let mut rhs = Mat::<f64>::zeros(index.len() * 6, loads.len());
-    for (j, (v, f)) in loads.iter().enumerate() {
+    for (j, (_, v, f)) in loads.iter().enumerate() {
         let n = index[v];
         for c in 0..3 {
             rhs[(n * 6 + c, j)] = f[c];
         }
     }
     llt.solve_in_place(rhs.as_mut());
-    Ok(loads.iter().enumerate().map(|(j, (v, _))| {
-        let n = index[v];
-        DVec3::new(rhs[(n * 6, j)], rhs[(n * 6 + 1, j)], rhs[(n * 6 + 2, j)]).length()
-    }).collect())
+    loads
+        .iter()
+        .enumerate()
+        .map(|(j, (slot, v, _))| {
+            let n = index[v];
+            (*slot, DVec3::new(rhs[(n * 6, j)], rhs[(n * 6 + 1, j)], rhs[(n * 6 + 2, j)]).length())
+        })
+        .collect()
 }
 
-fn self_weight(s: &Schedule, fixed: &[bool], beams: &[Vec<[f64; 12]>], weight: &[f64], k: usize) -> Result<f64, String> {
-    let (index, mat) = assemble(s, fixed, beams, k + 1)?;
-    if index.is_empty() {
-        return Ok(0.0);
-    }
-    let llt = factor(&mat, k)?;
+fn self_weight(s: &Schedule, index: &std::collections::BTreeMap<usize, usize>, llt: &Llt<usize, f64>, weight: &[f64], k: usize) -> Result<f64, String> {
     // Gravity: Rᵀ(0,0,−1), R = R_B(b)·R_C(c), built as matrices here.
     let p = s.steps[k].platform;
     let (b, c) = (p.b_deg.to_radians(), p.c_deg.to_radians());

@@ -24,7 +24,7 @@ pub struct BeamSection {
 pub fn global_stiffness(p: DVec3, q: DVec3, s: &BeamSection, min_len: f64) -> Option<[[f64; 12]; 12]> {
     let d = q - p;
     let l = d.length();
-    if !(l > min_len) || !l.is_finite() {
+    if l.is_nan() || l <= min_len || !l.is_finite() {
         return None;
     }
     let ex = d / l;
@@ -120,9 +120,9 @@ mod tests {
     fn symmetric_and_rigid_body_modes_are_free() {
         let (p, q) = (DVec3::new(1.0, 2.0, 0.5), DVec3::new(4.0, -1.0, 7.0));
         let k = global_stiffness(p, q, &sec(), 1e-9).unwrap();
-        for r in 0..12 {
-            for c in 0..12 {
-                assert!((k[r][c] - k[c][r]).abs() < 1e-9 * (1.0 + k[r][c].abs()));
+        for (r, row) in k.iter().enumerate() {
+            for (c, v) in row.iter().enumerate() {
+                assert!((v - k[c][r]).abs() < 1e-9 * (1.0 + v.abs()));
             }
         }
         // A rigid translation and a rigid rotation about an axis through p give no force.

@@ -3,7 +3,7 @@
 //! giving each step's self-weight deflection (gravity tilted by the step's platform pose)
 //! and the touch compliance at the vertices the nozzle presses (`from` when a strand starts
 //! anew, `to` when it closes onto printed wire). `element` is the beam matrix, `solver` the
-//! growing sparse frame over faer's Cholesky, `order` the planner's live queries.
+//! growing sparse frame over faer's Cholesky.
 //! Plans nothing and chooses no order itself; shares no code with `check::stiffness`.
 
 pub mod element;
@@ -17,6 +17,9 @@ use crate::schedule::{PlatformAngles, Schedule, StepStiffness, StiffnessMaterial
 use crate::tolerance::{STIFFNESS_MIN_STRAND_MM, STIFFNESS_POSE_DEG};
 use element::BeamSection;
 use solver::{Frame, SolveError};
+
+/// Steps per unit of parallel work in [`analyse`].
+const STIFFNESS_CHUNK_STEPS: usize = 32;
 
 /// PLA: Young's modulus, MPa.
 pub const PLA_YOUNGS_MODULUS_MPA: f64 = 3500.0;
@@ -107,16 +110,14 @@ pub fn starts_anew(s: &Schedule, k: usize) -> bool {
     a.to != b.from || (a.platform.b_deg - b.platform.b_deg).abs() > STIFFNESS_POSE_DEG || (a.platform.c_deg - b.platform.c_deg).abs() > STIFFNESS_POSE_DEG
 }
 
-/// The frame of a schedule's steps (strand k is step k), platform vertices clamped.
-fn frame_of(s: &Schedule, m: &StiffnessMaterial) -> Result<(Frame, Vec<bool>, Vec<DVec3>), StiffnessError> {
-    let verts: Vec<DVec3> = s.vertices.iter().map(|&v| DVec3::from(v)).collect();
-    let clamped: Vec<bool> = verts.iter().map(|p| p.z <= s.printer.platform_tolerance_mm).collect();
-    let strands: Vec<[usize; 2]> = s.steps.iter().map(|st| [st.from, st.to]).collect();
-    let frame = Frame::new(&verts, &clamped, &strands, &section(m), STIFFNESS_MIN_STRAND_MM).map_err(|e| match e {
+/// The frame of a schedule's first `n` steps (strand k is step k), platform vertices
+/// clamped.
+fn frame_of(s: &Schedule, m: &StiffnessMaterial, n: usize, verts: &[DVec3], clamped: &[bool]) -> Result<Frame, StiffnessError> {
+    let strands: Vec<[usize; 2]> = s.steps[..n].iter().map(|st| [st.from, st.to]).collect();
+    Frame::new(verts, clamped, &strands, &section(m), STIFFNESS_MIN_STRAND_MM).map_err(|e| match e {
         SolveError::Degenerate(step) => StiffnessError::Degenerate { step, min: STIFFNESS_MIN_STRAND_MM },
         other => StiffnessError::Backend(format!("{other:?}")),
-    })?;
-    Ok((frame, clamped, verts))
+    })
 }
 
 /// The first step after which part of the structure is held by no strand path to a
@@ -189,19 +190,25 @@ pub fn analyse(s: &Schedule, m: &StiffnessMaterial) -> Result<StiffnessReport, S
     if n == 0 {
         return Ok(summarise(*m, Vec::new()));
     }
-    let (base, clamped, verts) = frame_of(s, m)?;
+    let verts: Vec<DVec3> = s.vertices.iter().map(|&v| DVec3::from(v)).collect();
+    let clamped: Vec<bool> = verts.iter().map(|p| p.z <= s.printer.platform_tolerance_mm).collect();
+    // Zero-length strands are named before any chunk is analysed.
+    if let Some(k) = s.steps.iter().position(|st| verts[st.from].distance(verts[st.to]).is_nan() || verts[st.from].distance(verts[st.to]) <= STIFFNESS_MIN_STRAND_MM) {
+        return Err(StiffnessError::Degenerate { step: k, min: STIFFNESS_MIN_STRAND_MM });
+    }
     if let Some((step, vertex)) = first_floating(s, &clamped) {
         return Err(StiffnessError::Mechanism { step, vertex: Some(vertex) });
     }
     let area = std::f64::consts::PI * m.diameter_mm * m.diameter_mm / 4.0;
     let weights: Vec<f64> = s.steps.iter().map(|st| 0.5 * m.weight_n_mm3 * area * verts[st.from].distance(verts[st.to])).collect();
-    let threads = rayon::current_num_threads().max(1);
-    let chunk = n.div_ceil(threads * 4).max(1);
+    // Each chunk's frame holds only the strands up to its end: early chunks factor small
+    // structures. Chunks of a fixed length keep the output independent of the thread count.
+    let chunk = STIFFNESS_CHUNK_STEPS;
     let chunks: Vec<(usize, usize)> = (0..n).step_by(chunk).map(|a| (a, (a + chunk).min(n))).collect();
     let results: Vec<Result<Vec<StepStiffness>, StiffnessError>> = chunks
         .par_iter()
         .map(|&(a, b)| {
-            let mut frame = base.clone();
+            let mut frame = frame_of(s, m, b, &verts, &clamped)?;
             let mut node_w = vec![0.0f64; frame.dofs() / 6];
             let mut printed = vec![false; s.vertices.len()];
             let add = |frame: &mut Frame, node_w: &mut [f64], printed: &mut [bool], k: usize| {
