@@ -593,12 +593,11 @@ struct RecoveryArgs {
 #[derive(Args, Clone)]
 struct StiffnessArgs {
     /// `off`: no analysis (the plan as before); `report`: every step's self-weight
-    /// deflection and touch compliance in the schedule's `stiffness`; `order`: also prefer
-    /// starting strands at stiff vertices and closing onto floppy ones later.
+    /// deflection and touch compliance in the schedule's `stiffness`; `order` (ordering by
+    /// touch compliance) is not implemented yet and is refused.
     #[arg(long, value_name = "MODE", default_value = "report", value_parser = ["off", "report", "order"])]
     stiffness: String,
-    /// Warn about steps whose touch compliance exceeds X mm/N (with `order`, also avoid
-    /// them where the constraints allow).
+    /// Warn about steps whose touch compliance exceeds X mm/N.
     #[arg(long, value_name = "X")]
     max_touch_compliance: Option<f64>,
 }
@@ -628,6 +627,11 @@ fn plan_cmd(
     stiffness: &StiffnessArgs,
     outputs: &OutputArgs,
 ) -> Result<ExitCode> {
+    if stiffness.stiffness == "order" {
+        // Issue 16's ordering by touch compliance is not built yet: refused rather than
+        // silently planned as `report`.
+        anyhow::bail!("--stiffness order is not implemented yet (issue 16); use --stiffness report for the figures or off");
+    }
     let l = load(input)?;
     if let Some(x) = stiffness.max_touch_compliance {
         if !(x.is_finite() && x > 0.0) {
