@@ -6,6 +6,7 @@
 //! growing sparse frame over faer's Cholesky.
 //! Plans nothing and chooses no order itself; shares no code with `check::stiffness`.
 
+pub mod batch;
 pub mod element;
 pub mod solver;
 
@@ -15,11 +16,16 @@ use rayon::prelude::*;
 use crate::printer::Printer;
 use crate::schedule::{PlatformAngles, Schedule, StepStiffness, StiffnessMaterial, StiffnessReport};
 use crate::tolerance::{STIFFNESS_MIN_STRAND_MM, STIFFNESS_POSE_DEG};
+use batch::Batch;
 use element::BeamSection;
+use faer::Mat;
 use solver::{Frame, SolveError};
 
 /// Steps per unit of parallel work in [`analyse`].
-const STIFFNESS_CHUNK_STEPS: usize = 32;
+const STIFFNESS_CHUNK_STEPS: usize = 64;
+
+/// Degrees of freedom a low-rank update may touch before the structure is refactored.
+const STIFFNESS_UPDATE_DOFS: usize = 48;
 
 /// PLA: Young's modulus, MPa.
 pub const PLA_YOUNGS_MODULUS_MPA: f64 = 3500.0;
@@ -163,23 +169,6 @@ fn first_floating(s: &Schedule, clamped: &[bool]) -> Option<(usize, usize)> {
     None
 }
 
-/// The translation of vertex `v` under unit loads along each of `dirs`, in the factored
-/// structure; `None` entries for a vertex that is not part of it.
-fn touch(frame: &Frame, f: &solver::Factor, v: usize, clamped: &[bool], dirs: &[DVec3]) -> Vec<Option<f64>> {
-    if clamped[v] {
-        return vec![Some(0.0); dirs.len()];
-    }
-    let Some(d0) = frame.dof(v) else { return vec![None; dirs.len()] };
-    let mut rhs = faer::Mat::<f64>::zeros(frame.dofs(), dirs.len());
-    for (j, d) in dirs.iter().enumerate() {
-        for c in 0..3 {
-            rhs[(d0 + c, j)] = d[c];
-        }
-    }
-    f.solve(&mut rhs);
-    (0..dirs.len()).map(|j| Some(DVec3::new(rhs[(d0, j)], rhs[(d0 + 1, j)], rhs[(d0 + 2, j)]).length())).collect()
-}
-
 /// Every step's figures of schedule `s` made of `m`, and their summary.
 ///
 /// # Errors
@@ -209,61 +198,111 @@ pub fn analyse(s: &Schedule, m: &StiffnessMaterial) -> Result<StiffnessReport, S
         .par_iter()
         .map(|&(a, b)| {
             let mut frame = frame_of(s, m, b, &verts, &clamped)?;
-            let mut node_w = vec![0.0f64; frame.dofs() / 6];
+            let nd = frame.dofs();
+            let mut node_w = vec![0.0f64; nd / 6];
             let mut printed = vec![false; s.vertices.len()];
-            let add = |frame: &mut Frame, node_w: &mut [f64], printed: &mut [bool], k: usize| {
-                frame.add(k);
+            let singular = |step| move |e: SolveError| match e {
+                SolveError::Singular => StiffnessError::Mechanism { step, vertex: None },
+                other => StiffnessError::Backend(format!("{other:?}")),
+            };
+            // Adds strand k to the frame; returns the first DOFs of the nodes it printed first.
+            let add = |frame: &mut Frame, node_w: &mut [f64], printed: &mut [bool], k: usize| -> Vec<usize> {
                 let st = &s.steps[k];
+                let mut first = Vec::new();
+                for v in [st.from, st.to] {
+                    if let Some(d0) = frame.dof(v) {
+                        if !frame.node_present(d0) && !first.contains(&d0) {
+                            first.push(d0);
+                        }
+                    }
+                }
+                frame.add(k);
                 for v in [st.from, st.to] {
                     printed[v] = true;
                     if let Some(d0) = frame.dof(v) {
                         node_w[d0 / 6] += weights[k];
                     }
                 }
+                first
             };
             for k in 0..a {
                 add(&mut frame, &mut node_w, &mut printed, k);
             }
-            let singular = |step| move |e: SolveError| match e {
-                SolveError::Singular => StiffnessError::Mechanism { step, vertex: None },
-                other => StiffnessError::Backend(format!("{other:?}")),
+            // K⁻¹ of the factored structure applied to its own weights along x, y, z.
+            let base_weights = |batch: &Batch, node_w: &[f64]| -> Mat<f64> {
+                let mut y = Mat::<f64>::zeros(nd, 3);
+                for (i, w) in node_w.iter().enumerate() {
+                    for c in 0..3 {
+                        y[(i * 6 + c, c)] = *w;
+                    }
+                }
+                batch.base_solve(&mut y);
+                y
             };
-            let mut prev = if a == 0 { None } else { Some(frame.factor().map_err(singular(a - 1))?) };
+            let mut batch = Batch::new(&frame, STIFFNESS_UPDATE_DOFS).map_err(singular(a.saturating_sub(1)))?;
+            let mut base_w = node_w.clone();
+            let mut ybase = base_weights(&batch, &node_w);
             let mut out = Vec::with_capacity(b - a);
             for k in a..b {
                 let st = &s.steps[k];
                 let down = -DVec3::from(st.orientation);
                 let start_wanted = starts_anew(s, k) && (clamped[st.from] || printed[st.from]);
                 let end_wanted = clamped[st.to] || printed[st.to];
-                let touch_at = |v: usize| -> Option<f64> {
+                let mut touch_at = |v: usize| -> Option<f64> {
                     if clamped[v] {
                         return Some(0.0);
                     }
-                    let f = prev.as_ref()?;
-                    touch(&frame, f, v, &clamped, &[down])[0]
+                    let d0 = frame.dof(v)?;
+                    let mut y = vec![0.0; nd];
+                    match batch.slot(d0) {
+                        Some(sl) => {
+                            for c in 0..3 {
+                                for (yi, zi) in y.iter_mut().zip(batch.z(sl * 6 + c)) {
+                                    *yi += down[c] * zi;
+                                }
+                            }
+                        }
+                        None => {
+                            let mut rhs = Mat::<f64>::zeros(nd, 1);
+                            for c in 0..3 {
+                                rhs[(d0 + c, 0)] = down[c];
+                            }
+                            batch.base_solve(&mut rhs);
+                            y.iter_mut().zip(rhs.col(0).iter()).for_each(|(a, b)| *a = *b);
+                        }
+                    }
+                    batch.correct(&mut y);
+                    Some(DVec3::new(y[d0], y[d0 + 1], y[d0 + 2]).length())
                 };
                 let start = if start_wanted { touch_at(st.from) } else { None };
                 let end = if end_wanted { touch_at(st.to) } else { None };
-                add(&mut frame, &mut node_w, &mut printed, k);
-                let f = frame.factor().map_err(singular(k))?;
+                let first = add(&mut frame, &mut node_w, &mut printed, k);
+                if !batch.add(&frame, k, &first) {
+                    batch = Batch::new(&frame, STIFFNESS_UPDATE_DOFS).map_err(singular(k))?;
+                    base_w.clone_from(&node_w);
+                    ybase = base_weights(&batch, &node_w);
+                }
                 let g = gravity(st.platform);
-                let mut rhs = faer::Mat::<f64>::zeros(frame.dofs(), 1);
-                for (i, w) in node_w.iter().enumerate() {
-                    for c in 0..3 {
-                        rhs[(i * 6 + c, 0)] = w * g[c];
+                let mut y: Vec<f64> = (0..nd).map(|r| g.x * ybase[(r, 0)] + g.y * ybase[(r, 1)] + g.z * ybase[(r, 2)]).collect();
+                for (sl, &d0) in batch.nodes().iter().enumerate() {
+                    let dw = node_w[d0 / 6] - base_w[d0 / 6];
+                    if dw != 0.0 {
+                        for c in 0..3 {
+                            for (yi, zi) in y.iter_mut().zip(batch.z(sl * 6 + c)) {
+                                *yi += dw * g[c] * zi;
+                            }
+                        }
                     }
                 }
-                f.solve(&mut rhs);
+                batch.correct(&mut y);
                 let mut max_u = 0.0f64;
-                for i in 0..node_w.len() {
-                    let u = DVec3::new(rhs[(i * 6, 0)], rhs[(i * 6 + 1, 0)], rhs[(i * 6 + 2, 0)]).length();
-                    max_u = max_u.max(u);
+                for i in 0..nd / 6 {
+                    max_u = max_u.max(DVec3::new(y[i * 6], y[i * 6 + 1], y[i * 6 + 2]).length());
                 }
                 if !max_u.is_finite() {
                     return Err(StiffnessError::Mechanism { step: k, vertex: None });
                 }
                 out.push(StepStiffness { max_deflection_mm: max_u, start_compliance_mm_per_n: start, end_compliance_mm_per_n: end });
-                prev = Some(f);
             }
             Ok(out)
         })

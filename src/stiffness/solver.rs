@@ -156,6 +156,18 @@ impl Frame {
         (n != u32::MAX).then_some(n as usize * 6)
     }
 
+    /// Strand `i`'s global 12×12 stiffness and the first DOF of each end (`None` when
+    /// clamped).
+    pub fn strand(&self, i: usize) -> ([Option<usize>; 2], &[[f64; 12]; 12]) {
+        let st = &self.strands[i];
+        ([self.dof(st.ends[0]), self.dof(st.ends[1])], &st.k)
+    }
+
+    /// Whether the free node whose first DOF is `d0` has a printed strand.
+    pub fn node_present(&self, d0: usize) -> bool {
+        self.degree[d0 / 6] > 0
+    }
+
     /// Whether strand `i` is printed.
     pub fn has(&self, i: usize) -> bool {
         self.present[i]
