@@ -51,6 +51,7 @@ pub mod recover;
 pub mod report;
 pub mod schedule;
 pub mod simulate;
+pub mod stiffness;
 pub mod tolerance;
 #[cfg(test)]
 mod testutil;

@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result};
 use clap::Parser;
 
-use cli::args::{Cli, Command, InputArgs, MethodArgs, OutputArgs, RecoveryArgs, ThreeMfArgs};
+use cli::args::{Cli, Command, InputArgs, MethodArgs, OutputArgs, RecoveryArgs, StiffnessArgs, ThreeMfArgs};
 use cli::progress::Progress;
 use wireplan::io;
 use wireplan::report::{self, CheckText, CollideReport, InfoReport, PlanSummary};
@@ -32,9 +32,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Plan { input, method, output, no_min_cut, field, timings, recovery, outputs } => {
+        Command::Plan { input, method, output, no_min_cut, field, timings, recovery, stiffness, outputs } => {
             let popts = wireplan::plan::PlanOptions { min_cut: !no_min_cut, field, timings, ..Default::default() };
-            plan_cmd(&input, &method, output, popts, &recovery, &outputs)
+            plan_cmd(&input, &method, output, popts, &recovery, &stiffness, &outputs)
         }
         Command::Collide { input, method, json } => collide_cmd(&input, &method, json),
         Command::Check { plan, json } => {
@@ -115,8 +115,35 @@ fn run(cli: Cli) -> Result<ExitCode> {
     }
 }
 
-fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, popts: wireplan::plan::PlanOptions, recovery: &RecoveryArgs, outputs: &OutputArgs) -> Result<ExitCode> {
+/// The material of the stiffness analysis: the frame JSON's `material_properties`, else
+/// the profile's.
+fn stiffness_material(l: &pipeline::Loaded, input: &InputArgs) -> Result<wireplan::schedule::StiffnessMaterial> {
+    if let (io::Format::Frame, Some(path)) = (l.format, &input.file) {
+        let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+        if let Some(m) = io::read_frame_material(&bytes, path)? {
+            wireplan::stiffness::validate_material(&m, &format!("{}: material_properties.", path.display()))?;
+            return Ok(m);
+        }
+    }
+    let m = wireplan::stiffness::material_from_profile(&l.printer);
+    wireplan::stiffness::validate_material(&m, "material.")?;
+    Ok(m)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, popts: wireplan::plan::PlanOptions, recovery: &RecoveryArgs, stiffness: &StiffnessArgs, outputs: &OutputArgs) -> Result<ExitCode> {
+    if stiffness.stiffness == "order" {
+        // Issue 16's ordering by touch compliance is not built yet: refused rather than
+        // silently planned as `report`.
+        anyhow::bail!("--stiffness order is not implemented yet (issue 16); use --stiffness report for the figures, or off");
+    }
+    if let Some(x) = stiffness.max_touch_compliance {
+        if !(x.is_finite() && x > 0.0) {
+            anyhow::bail!("--max-touch-compliance {x}: must be a positive number of mm/N");
+        }
+    }
     let l = input.load()?;
+    let material = if stiffness.stiffness == "off" { None } else { Some(stiffness_material(&l, input)?) };
     let out = output.unwrap_or_else(|| pipeline::default_plan_path(&l.name));
     if !input.quiet {
         eprint!("{}", report::load_messages(&l));
@@ -127,10 +154,20 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, pop
     let ropts = wireplan::recover::RecoverOptions { enabled: !recovery.no_recovery, orient_auto: recovery.orient == "auto", ..Default::default() };
     let rec = pipeline::plan(&l, &popts, &ropts, &copts);
     progress.finish();
-    let sched = rec?.schedule;
+    let mut sched = rec?.schedule;
     // Interrupted after the last check inside planning: write nothing.
     if INTERRUPTED.load(Ordering::SeqCst) {
         return Err(wireplan::collide::CollideError::Interrupted.into());
+    }
+    if let Some(m) = &material {
+        let rep = wireplan::stiffness::analyse(&sched, m).context("stiffness analysis")?;
+        if let Some(x) = stiffness.max_touch_compliance {
+            let over: Vec<usize> = rep.per_step.iter().enumerate().filter(|(_, p)| [p.start_compliance_mm_per_n, p.end_compliance_mm_per_n].into_iter().flatten().any(|c| c > x)).map(|(k, _)| k).collect();
+            if !over.is_empty() && !input.quiet {
+                eprintln!("wireplan: warning: {} step(s) touch wire more compliant than {x} mm/N (first: step {})", over.len(), over[0]);
+            }
+        }
+        sched.stiffness = Some(rep);
     }
     if out.starts_with("out") {
         // The default folder, made only now that there is something to write.

@@ -320,6 +320,10 @@ pub struct Schedule {
     pub unprinted: Vec<Unprinted>,
     /// Per-stage counts (and timings with `--timings`).
     pub stats: Stats,
+    /// The stiffness of every partial print (`--stiffness report|order`); absent with
+    /// `--stiffness off`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness: Option<StiffnessReport>,
     /// Peeling level of every edge (`None` in R or inactive), planner only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub peel_levels: Option<Vec<Option<usize>>>,
@@ -373,6 +377,8 @@ struct ScheduleDoc {
     unprinted: Vec<Unprinted>,
     #[serde(default)]
     stats: Map<String, Value>,
+    #[serde(default)]
+    stiffness: Option<StiffnessReport>,
     #[serde(flatten)]
     extra: Map<String, Value>,
 }
@@ -399,6 +405,7 @@ impl From<ScheduleDoc> for Schedule {
             steps: d.steps,
             unprinted: d.unprinted,
             stats,
+            stiffness: d.stiffness,
             peel_levels: take(&mut extra, "peel_levels"),
             placement: take(&mut extra, "placement"),
             prep: take(&mut extra, "prep"),
@@ -409,6 +416,53 @@ impl From<ScheduleDoc> for Schedule {
             extra,
         }
     }
+}
+
+/// The material and section of the stiffness analysis, in N and mm.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StiffnessMaterial {
+    /// Young's modulus E, MPa (N/mm²).
+    pub youngs_modulus_mpa: f64,
+    /// Shear modulus G, MPa.
+    pub shear_modulus_mpa: f64,
+    /// Weight per volume ρg, N/mm³.
+    pub weight_n_mm3: f64,
+    /// Diameter d of the circular section, mm.
+    pub diameter_mm: f64,
+}
+
+/// The stiffness figures of one step (issue 16's Definitions).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StepStiffness {
+    /// Largest nodal translation of S_k under its self-weight, gravity tilted by the step's
+    /// platform pose, mm.
+    pub max_deflection_mm: f64,
+    /// Translation of `from` under 1 N along −orientation in S_{k−1}, when the step starts
+    /// a strand anew; null otherwise.
+    pub start_compliance_mm_per_n: Option<f64>,
+    /// Translation of `to` under 1 N along −orientation in S_{k−1}, when `to` is already
+    /// printed (or on the platform); null otherwise.
+    pub end_compliance_mm_per_n: Option<f64>,
+}
+
+/// The schedule's `stiffness` object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StiffnessReport {
+    /// What the strands are made of.
+    pub material: StiffnessMaterial,
+    /// One entry per step, in step order.
+    pub per_step: Vec<StepStiffness>,
+    /// The largest `max_deflection_mm` of all steps, mm.
+    pub max_deflection_mm: f64,
+    /// The 95th percentile (nearest rank) of every non-null start and end compliance,
+    /// mm/N; null when there is none.
+    pub p95_touch_compliance_mm_per_n: Option<f64>,
+    /// The step with the largest touch compliance (start or end), the first of equals; null
+    /// when there is none.
+    pub worst_step: Option<usize>,
 }
 
 /// Why a schedule document was refused.
@@ -464,6 +518,7 @@ impl Schedule {
             steps: Vec::new(),
             unprinted: Vec::new(),
             stats: Stats::default(),
+            stiffness: None,
             peel_levels: None,
             placement: None,
             prep: None,

@@ -33,6 +33,9 @@
 //! - `simulate`: `wireplan simulate` on hand-built scenes with exact verdicts, on the
 //!   bundled example's G-code corrupted at known lines, against `check`, with other
 //!   kinematics, on bad input, and its time estimate.
+//! - `stiffness`: the frame analysis of every step against beam theory and OpenSeesPy
+//!   (needs Python with openseespy; see `WIREPLAN_OPENSEES_PYTHON`), bad materials,
+//!   mechanisms, `check`'s recomputation, `--stiffness off`.
 //! - `schema`: `schema/schedule.v1.json`, against which every plan the tests write is validated.
 
 mod common;
@@ -50,4 +53,5 @@ mod recover;
 mod robust;
 mod schema;
 mod simulate;
+mod stiffness;
 mod tidy;

@@ -69,6 +69,8 @@ pub enum Command {
         #[command(flatten)]
         recovery: RecoveryArgs,
         #[command(flatten)]
+        stiffness: StiffnessArgs,
+        #[command(flatten)]
         outputs: OutputArgs,
     },
     /// Build the collision graph and print its statistics.
@@ -211,6 +213,19 @@ pub enum Command {
         #[arg(long, value_name = "NAME", group = "profile")]
         show: Option<String>,
     },
+}
+
+/// The stiffness analysis of `plan` (issue 16).
+#[derive(Args, Clone)]
+pub struct StiffnessArgs {
+    /// `off`: no analysis (the plan as before); `report`: every step's self-weight
+    /// deflection and touch compliance in the schedule's `stiffness`; `order` (ordering by
+    /// touch compliance) is not implemented yet and is refused.
+    #[arg(long, value_name = "MODE", default_value = "off", value_parser = ["off", "report", "order"])]
+    pub stiffness: String,
+    /// With `report`: warn about steps whose touch compliance exceeds X mm/N.
+    #[arg(long, value_name = "X")]
+    pub max_touch_compliance: Option<f64>,
 }
 
 /// `wireplan simulate`'s flags.

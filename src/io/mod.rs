@@ -20,7 +20,7 @@ mod stl;
 mod threemf;
 
 pub use self::gltf::read_gltf;
-pub use frame::read_frame;
+pub use frame::{read_frame, read_frame_material};
 pub use obj::{obj_text, read_obj, read_obj_limited};
 pub use stl::read_stl;
 pub use crate::output::{SCHEDULE_PART, SCHEDULE_REL, WP_NS};
