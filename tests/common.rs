@@ -1,5 +1,6 @@
 //! What the integration test modules share: the skip switches (`WIREPLAN_SKIP_PYTHON`,
-//! `WIREPLAN_SKIP_CURA`, `WIREPLAN_SKIP_LIB3MF`, `WIREPLAN_SKIP_CHROMIUM`), read by one
+//! `WIREPLAN_SKIP_CURA`, `WIREPLAN_SKIP_LIB3MF`, `WIREPLAN_SKIP_CHROMIUM`,
+//! `WIREPLAN_SKIP_PRUSASLICER`), read by one
 //! function, and the verdict of `tests/contract/check_plan.py` told apart from a crash.
 //!
 //! A skip switch is either unset (the test runs, and fails clearly when its tool is
