@@ -33,6 +33,11 @@
 //! - `simulate`: `wireplan simulate` on hand-built scenes with exact verdicts, on the
 //!   bundled example's G-code corrupted at known lines, against `check`, with other
 //!   kinematics, on bad input, and its time estimate.
+//! - `slicers`: the annotated and the core 3MF of a shared mesh's plan read by PrusaSlicer
+//!   (`prusa-slicer --info` under `xvfb-run`; see `WIREPLAN_SKIP_PRUSASLICER`).
+//! - `pictures`: the README's pictures of the bundled example (docs/pictures/) made again
+//!   and compared with the committed ones (tools/pictures.sh writes them; Chromium for the
+//!   preview frame, see `WIREPLAN_SKIP_CHROMIUM`).
 //! - `schema`: `schema/schedule.v1.json`, against which every plan the tests write is validated.
 
 mod common;
@@ -50,4 +55,6 @@ mod recover;
 mod robust;
 mod schema;
 mod simulate;
+mod slicers;
+mod pictures;
 mod tidy;
