@@ -52,9 +52,10 @@ fn run(cmd: &mut Command) {
     assert!(out.status.success(), "{cmd:?} failed: {}", String::from_utf8_lossy(&out.stderr));
 }
 
-/// The bundled example's plan as `wireplan plan` (no input) writes it, in a folder of its own.
-fn bundled_plan() -> PathBuf {
-    let dir = tmp("bundled");
+/// The bundled example's plan as `wireplan plan` (no input) writes it, in a folder of its
+/// own for each test (`tag`), since the tests run at once.
+fn bundled_plan(tag: &str) -> PathBuf {
+    let dir = tmp(&format!("bundled-{tag}"));
     std::fs::create_dir_all(&dir).unwrap();
     let plan = dir.join("plan.json");
     run(wireplan().current_dir(&dir).args(["plan", "-q", "-o"]).arg(&plan));
@@ -108,7 +109,7 @@ fn settle(name: &str, bytes: &[u8], by: u8, max_share: f64) {
 
 #[test]
 fn order_and_levels_pictures_are_current() {
-    let plan = bundled_plan();
+    let plan = bundled_plan("order");
     for (name, levels) in [("order.png", false), ("levels.png", true)] {
         let out = tmp(&format!("new-{name}"));
         let mut cmd = wireplan();
@@ -168,7 +169,7 @@ fn preview_frame_picture_is_current() {
         return;
     }
     let browser = std::env::var("WIREPLAN_CHROMIUM").unwrap_or_else(|_| "chromium".into());
-    let plan = bundled_plan();
+    let plan = bundled_plan("preview");
     let page = tmp("preview.html");
     run(wireplan().arg("render").arg(&plan).arg("--html").arg(&page));
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();

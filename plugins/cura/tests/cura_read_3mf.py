@@ -1,5 +1,6 @@
 """Reads 3MF files with Cura 4.13's own 3MF reader and prints what it got, one JSON line
-per file: `python3 cura_read_3mf.py FILE...` (QT_QPA_PLATFORM=offscreen, HOME private).
+per file: `python3 cura_read_3mf.py FILE...` (with QT_QPA_PLATFORM=offscreen; Cura's
+configuration goes to a private HOME of its own, removed at the end).
 
 Run in a process of its own by test_threemf_reader.py: the reader builds CuraSceneNodes,
 which need a machine (global and extruder stacks), so this starts Cura further than
@@ -10,7 +11,9 @@ their Cura without a machine."""
 
 import json
 import os
+import shutil
 import sys
+import tempfile
 
 CURA_PLUGINS = "/usr/lib/cura/plugins"
 if CURA_PLUGINS not in sys.path:
@@ -72,4 +75,13 @@ def main(paths):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    home = tempfile.mkdtemp(prefix="wireplan-cura-3mf-home-")
+    os.environ["HOME"] = home
+    os.environ["XDG_RUNTIME_DIR"] = home
+    for var in ("XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_CACHE_HOME"):
+        os.environ.pop(var, None)
+    os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+    try:
+        main(sys.argv[1:])
+    finally:
+        shutil.rmtree(home, ignore_errors=True)
