@@ -11,7 +11,8 @@
 //! The tiny-skia pictures must come out the same pixel for pixel (within a rounding of
 //! the anti-aliasing); Chromium's frame within a tolerance (its text and anti-aliasing
 //! may move by a pixel between versions). Every picture is a PNG under 200 KB.
-//! `tools/pictures.sh` (`WIREPLAN_WRITE_PICTURES=1`) writes them into docs/pictures/.
+//! `tools/pictures.sh` (`WIREPLAN_WRITE_PICTURES=1`) writes them into docs/pictures/; the
+//! README shows all four near its top, after the two opening commands.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -198,4 +199,23 @@ fn preview_frame_picture_is_current() {
     });
     assert!(orange.count() > 20, "no current strand in the frame");
     settle("preview.png", &p.encode_png().unwrap(), 32, 0.02);
+}
+
+#[test]
+fn readme_shows_the_pictures_after_the_opening_commands() {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    // The two opening commands come first, in the first code block.
+    let block_end = readme.find("```sh\n").and_then(|a| readme[a + 6..].find("```\n").map(|b| a + 6 + b)).expect("the opening code block");
+    assert!(readme[..block_end].contains("cargo run --release -- plan") && readme[..block_end].contains("bash .ci/run"));
+    let shown: Vec<&str> = readme.match_indices("](docs/pictures/").map(|(i, _)| {
+        let rest = &readme[i + 2..];
+        &rest[..rest.find(')').unwrap()]
+    }).collect();
+    for name in ["order.png", "levels.png", "preview.png", "wireprint.png"] {
+        let rel = format!("docs/pictures/{name}");
+        assert!(shown.contains(&rel.as_str()), "README does not show {rel}");
+        let at = readme.find(&format!("]({rel})")).unwrap();
+        assert!(at > block_end && at < readme.find("\n## ").unwrap(), "{rel} is not near the top, after the opening commands");
+        assert!(Path::new(env!("CARGO_MANIFEST_DIR")).join(&rel).is_file(), "{rel} is not in the repository");
+    }
 }
