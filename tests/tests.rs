@@ -36,6 +36,11 @@
 //! - `stiffness`: the frame analysis of every step against beam theory and OpenSeesPy
 //!   (needs Python with openseespy; see `WIREPLAN_OPENSEES_PYTHON`), bad materials,
 //!   mechanisms, `check`'s recomputation, `--stiffness off`.
+//! - `slicers`: the annotated and the core 3MF of a shared mesh's plan read by PrusaSlicer
+//!   (`prusa-slicer --info` under `xvfb-run`; see `WIREPLAN_SKIP_PRUSASLICER`).
+//! - `pictures`: the README's pictures of the bundled example (docs/pictures/) made again
+//!   and compared with the committed ones (tools/pictures.sh writes them; Chromium for the
+//!   preview frame, see `WIREPLAN_SKIP_CHROMIUM`).
 //! - `schema`: `schema/schedule.v1.json`, against which every plan the tests write is validated.
 
 mod common;
@@ -54,4 +59,6 @@ mod robust;
 mod schema;
 mod simulate;
 mod stiffness;
+mod slicers;
+mod pictures;
 mod tidy;
