@@ -152,6 +152,19 @@ def cli_plan(wireplan, work, name, *args):
     return json.loads(plan.read_text()), gcode.read_text()
 
 
+def assert_replays_cleanly(wireplan, work, name, text):
+    """The wireplan section of the spliced G-code `text` (from the replace-mode header to
+    the end marker), replayed by `wireplan simulate` against the plan `work/NAME.plan.json`
+    that `cli_plan` wrote: no move may collide."""
+    lines = text.splitlines()
+    first = next(i for i, l in enumerate(lines) if l.startswith(";WIREPLAN: replace mode"))
+    last = next(i for i, l in enumerate(lines) if l.startswith(";WIREPLAN: end of wireplan's paths"))
+    section = work / (name + ".cura-section.gcode")
+    section.write_text("\n".join(lines[first:last]) + "\n")
+    sim = run([wireplan, "simulate", str(section), "--plan", str(work / (name + ".plan.json"))])
+    assert sim.returncode == 0 and b"No move collides" in sim.stdout, (sim.stdout + sim.stderr).decode()
+
+
 # Tests.
 
 def test_cura_loads_the_script_and_its_settings(post_processing):
@@ -212,13 +225,7 @@ def test_replace_mode_prints_the_plan_between_curas_start_and_end(post_processin
     assert [l for l in body.splitlines() if l[:2] in ("G0", "G1", "G4")] == motion_lines(reference)
     # What the printer runs between Cura's start and end blocks, replayed independently
     # against the plan: no move may collide.
-    lines = text.splitlines()
-    first = next(i for i, l in enumerate(lines) if l.startswith(";WIREPLAN: replace mode"))
-    last = next(i for i, l in enumerate(lines) if l.startswith(";WIREPLAN: end of wireplan's paths"))
-    section = work / "box.cura-section.gcode"
-    section.write_text("\n".join(lines[first:last]) + "\n")
-    sim = run([wireplan, "simulate", str(section), "--plan", str(work / "box.plan.json")])
-    assert sim.returncode == 0 and b"No move collides" in sim.stdout, (sim.stdout + sim.stderr).decode()
+    assert_replays_cleanly(wireplan, work, "box", text)
     for i, layer in enumerate(layers):
         assert {int(m) for m in re.findall(r"; step \d+: .*strip (\d+)", layer)} == {strips[i]}
     # Relative extrusion for the strands, absolute again for Cura's end block.
@@ -272,15 +279,7 @@ def test_replace_mode_plans_the_mesh_of_curas_scene(post_processing, cura_app, w
     body = "".join(out[2:-1])
     assert len(extruding_moves(body)) == len(plan["steps"])
     assert [l for l in body.splitlines() if l[:2] in ("G0", "G1", "G4")] == motion_lines(reference)
-    # What the printer runs between Cura's start and end blocks, replayed independently
-    # against the plan: no move may collide.
-    lines = text.splitlines()
-    first = next(i for i, l in enumerate(lines) if l.startswith(";WIREPLAN: replace mode"))
-    last = next(i for i, l in enumerate(lines) if l.startswith(";WIREPLAN: end of wireplan's paths"))
-    section = work / "tall-box.cura-section.gcode"
-    section.write_text("\n".join(lines[first:last]) + "\n")
-    sim = run([wireplan, "simulate", str(section), "--plan", str(work / "tall-box.plan.json")])
-    assert sim.returncode == 0 and b"No move collides" in sim.stdout, (sim.stdout + sim.stderr).decode()
+    assert_replays_cleanly(wireplan, work, "tall-box", text)
     assert any(l.startswith("G0 B") and " C" in l for l in body.splitlines())
 
 
