@@ -338,6 +338,11 @@ fn transition(sc: &Scene<'_>, poses: &[Pose], j: usize) -> Result<Vec<Move>, Mot
     let lift = sc.lift;
     let turn = pi != pj;
     let turn_s = if turn { (pj.b_deg - pi.b_deg).hypot(pj.c_deg - pi.c_deg) / g.rotary_feed_deg_min * 60.0 } else { 0.0 };
+    // The highest printed points in both poses and the turn bound, computed once here;
+    // `safe` still checks each candidate's moves on its own.
+    let top_i = sc.top(pi, printed) + lift;
+    let top_j = if turn { sc.top(pj, printed) + lift } else { top_i };
+    let zt = if turn { sc.turn_height(pi, pj, printed) } else { f64::NEG_INFINITY };
     let mut candidates: Vec<Candidate> = Vec::new();
     // Heights to try above the higher end: doubling from the minimum lift up to the level
     // that clears every printed point.
@@ -355,12 +360,9 @@ fn transition(sc: &Scene<'_>, poses: &[Pose], j: usize) -> Result<Vec<Move>, Mot
     // poses (and above the turn bound), turning at stations beside the platform (see
     // `turn_stations`); kept to say what blocks it when nothing is safe.
     let fallback = {
-        let mut z = (top_i_j(sc, pi, pj, printed) + lift).max(v.z + lift).max(u.z + lift);
         let stations = if turn { sc.turn_stations(pi, pj) } else { Vec::new() };
-        if turn {
-            z = z.max(sc.turn_height(pi, pj, printed));
-        }
-        z = stations.iter().map(|(t, _)| t.z).fold(z, f64::max);
+        let z = top_i.max(top_j).max(zt).max(v.z + lift).max(u.z + lift);
+        let z = stations.iter().map(|(t, _)| t.z).fold(z, f64::max);
         let mut moves = vec![Move::Lift(v.with_z(z))];
         let mut path = (z - v.z) + (z - u.z);
         let mut at = v.with_z(z);
@@ -376,7 +378,7 @@ fn transition(sc: &Scene<'_>, poses: &[Pose], j: usize) -> Result<Vec<Move>, Mot
         moves
     };
     if !turn {
-        let top = sc.top(pi, printed) + lift;
+        let top = top_i;
         for z in ladder(v.z.max(u.z), top) {
             let a = v.with_z(z);
             let b = u.with_z(z);
@@ -390,9 +392,7 @@ fn transition(sc: &Scene<'_>, poses: &[Pose], j: usize) -> Result<Vec<Move>, Mot
             h *= 2.0;
         }
     } else {
-        let zt = sc.turn_height(pi, pj, printed);
         // Turn first, above v, then travel at the new pose.
-        let top_j = sc.top(pj, printed) + lift;
         let turn_z = zt.max(v.z + lift);
         let a = v.with_z(turn_z);
         let mut zs = ladder(u.z, top_j);
@@ -405,7 +405,6 @@ fn transition(sc: &Scene<'_>, poses: &[Pose], j: usize) -> Result<Vec<Move>, Mot
             });
         }
         // Travel first at the old pose, turn above u, then come down.
-        let top_i = sc.top(pi, printed) + lift;
         let turn_z = zt.max(u.z + lift);
         let b = u.with_z(turn_z);
         let mut zs = ladder(v.z, top_i);
@@ -435,11 +434,6 @@ fn transition(sc: &Scene<'_>, poses: &[Pose], j: usize) -> Result<Vec<Move>, Mot
     }
     let blocked = safe(sc, &fallback, pi, v, printed).err().unwrap_or("moves");
     Err(MotionError::NoExit { step: j, edge: st.edge, vertex: prev.to, blocked })
-}
-
-/// The higher of the highest printed points in two poses.
-fn top_i_j(sc: &Scene<'_>, a: Pose, b: Pose, printed: usize) -> f64 {
-    sc.top(a, printed).max(sc.top(b, printed))
 }
 
 /// The highest tool-point Z of a sequence starting at `start`.
