@@ -104,6 +104,10 @@ pub struct Row {
     /// motion exists, [`depict::estimate_time_s`]'s plain lift and travel); G-code from its
     /// own feeds and dwells.
     pub time_s: f64,
+    /// p95 of the schedule's touch compliances (issue 16: `stiffness::analyse` with the
+    /// profile's material), mm/N; `None` for G-code, or when the analysis has no touch or
+    /// fails.
+    pub p95_touch_compliance_mm_per_n: Option<f64>,
     /// The schedule, for schedule rows.
     #[serde(skip)]
     pub schedule: Option<Schedule>,
@@ -173,6 +177,7 @@ pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, op
             depiction: depict::depict(&surface, faces, &wires, &opts.depict),
             gcode_filament_mm: None,
             time_s: schedule_time_s(&s, &wires),
+            p95_touch_compliance_mm_per_n: crate::stiffness::analyse(&s, &crate::stiffness::material_from_profile(&s.printer)).ok().and_then(|r| r.p95_touch_compliance_mm_per_n),
             schedule: Some(s),
         }
     };
@@ -234,6 +239,7 @@ pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, op
             depiction: depict::depict(&surface, faces, model, &opts.depict),
             gcode_filament_mm: Some(g.filament_mm),
             time_s: g.time_s,
+            p95_touch_compliance_mm_per_n: None,
             schedule: None,
         });
     }
@@ -300,7 +306,7 @@ fn check_text(r: &Row) -> String {
 
 /// The comparison as an aligned text table with a legend.
 pub fn table(c: &Comparison) -> String {
-    let head = ["method", "edges", "printed", "unprinted", "check", "strips", "rotation°", "s→w mean", "s→w p95", "s→w max", "w→s mean", "w→s p95", "wire mm", "time min"];
+    let head = ["method", "edges", "printed", "unprinted", "check", "strips", "rotation°", "s→w mean", "s→w p95", "s→w max", "w→s mean", "w→s p95", "wire mm", "time min", "touch p95"];
     let mut lines: Vec<Vec<String>> = vec![head.iter().map(|s| s.to_string()).collect()];
     for r in &c.rows {
         let s = r.depiction.surface_to_wire;
@@ -320,6 +326,7 @@ pub fn table(c: &Comparison) -> String {
             opt(w.map(|d| d.p95_mm), 2),
             format!("{:.0}", r.depiction.wire_length_mm),
             format!("{:.1}", r.time_s / 60.0),
+            opt(r.p95_touch_compliance_mm_per_n, 3),
         ]);
     }
     let widths: Vec<usize> = (0..head.len()).map(|k| lines.iter().map(|l| l[k].chars().count()).max().unwrap_or(0)).collect();
@@ -330,7 +337,7 @@ pub fn table(c: &Comparison) -> String {
         out.push('\n');
     }
     out.push_str(&format!(
-        "\ns→w: surface samples to the nearest printed strand, w→s: strand samples to the surface (mm).\nwireprint-style layer {:.2} mm ({}).\n",
+        "\ns→w: surface samples to the nearest printed strand, w→s: strand samples to the surface (mm).\ntouch p95: 95th percentile of the touch compliances (mm/N, issue 16).\nwireprint-style layer {:.2} mm ({}).\n",
         c.wireprint_layer_mm, c.wireprint_layer_rule
     ));
     for r in &c.rows {
@@ -341,13 +348,13 @@ pub fn table(c: &Comparison) -> String {
 
 /// The comparison as CSV, one row per method, with a header line.
 pub fn csv(c: &Comparison) -> String {
-    let mut out = String::from("method,edges,printed,unprinted,check_valid,violations,strips,total_rotation_deg,surface_to_wire_mean_mm,surface_to_wire_p95_mm,surface_to_wire_max_mm,wire_to_surface_mean_mm,wire_to_surface_p95_mm,wire_to_surface_max_mm,wire_length_mm,gcode_filament_mm,time_s\n");
+    let mut out = String::from("method,edges,printed,unprinted,check_valid,violations,strips,total_rotation_deg,surface_to_wire_mean_mm,surface_to_wire_p95_mm,surface_to_wire_max_mm,wire_to_surface_mean_mm,wire_to_surface_p95_mm,wire_to_surface_max_mm,wire_length_mm,gcode_filament_mm,time_s,p95_touch_compliance_mm_per_n\n");
     let f = |x: Option<f64>| x.map_or_else(String::new, |v| format!("{v:.4}"));
     for r in &c.rows {
         let s = r.depiction.surface_to_wire;
         let w = r.depiction.wire_to_surface;
         out.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{:.1}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{},{:.1},{}\n",
             r.method,
             r.edges,
             r.printed,
@@ -364,7 +371,8 @@ pub fn csv(c: &Comparison) -> String {
             f(w.map(|d| d.max_mm)),
             r.depiction.wire_length_mm,
             f(r.gcode_filament_mm),
-            r.time_s
+            r.time_s,
+            f(r.p95_touch_compliance_mm_per_n)
         ));
     }
     out

@@ -132,11 +132,6 @@ fn stiffness_material(l: &pipeline::Loaded, input: &InputArgs) -> Result<wirepla
 
 #[allow(clippy::too_many_arguments)]
 fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, popts: wireplan::plan::PlanOptions, recovery: &RecoveryArgs, stiffness: &StiffnessArgs, outputs: &OutputArgs) -> Result<ExitCode> {
-    if stiffness.stiffness == "order" {
-        // Issue 16's ordering by touch compliance is not built yet: refused rather than
-        // silently planned as `report`.
-        anyhow::bail!("--stiffness order is not implemented yet (issue 16); use --stiffness report for the figures, or off");
-    }
     if let Some(x) = stiffness.max_touch_compliance {
         if !(x.is_finite() && x > 0.0) {
             anyhow::bail!("--max-touch-compliance {x}: must be a positive number of mm/N");
@@ -144,6 +139,10 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, pop
     }
     let l = input.load()?;
     let material = if stiffness.stiffness == "off" { None } else { Some(stiffness_material(&l, input)?) };
+    let mut popts = popts;
+    if stiffness.stiffness == "order" {
+        popts.touch = material.map(|material| wireplan::plan::TouchOptions { material, max_compliance: stiffness.max_touch_compliance });
+    }
     let out = output.unwrap_or_else(|| pipeline::default_plan_path(&l.name));
     if !input.quiet {
         eprint!("{}", report::load_messages(&l));
@@ -163,8 +162,15 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, pop
         let rep = wireplan::stiffness::analyse(&sched, m).context("stiffness analysis")?;
         if let Some(x) = stiffness.max_touch_compliance {
             let over: Vec<usize> = rep.per_step.iter().enumerate().filter(|(_, p)| [p.start_compliance_mm_per_n, p.end_compliance_mm_per_n].into_iter().flatten().any(|c| c > x)).map(|(k, _)| k).collect();
-            if !over.is_empty() && !input.quiet {
-                eprintln!("wireplan: warning: {} step(s) touch wire more compliant than {x} mm/N (first: step {})", over.len(), over[0]);
+            if !over.is_empty() {
+                let w = wireplan::mesh::Warning {
+                    kind: wireplan::mesh::WarningKind::TouchCompliance,
+                    message: format!("{} step(s) touch wire more compliant than {x} mm/N (first: step {})", over.len(), over[0]),
+                };
+                if !input.quiet {
+                    eprintln!("wireplan: warning: {}", w.message);
+                }
+                sched.warnings.get_or_insert_with(Vec::new).push(w);
             }
         }
         sched.stiffness = Some(rep);

@@ -72,6 +72,8 @@ pub enum WarningKind {
     PrepCutBase,
     /// Summary of base flattening.
     PrepFlattenBase,
+    /// Steps touch printed wire more compliant than `--max-touch-compliance`.
+    TouchCompliance,
 }
 
 impl WarningKind {
@@ -90,6 +92,7 @@ impl WarningKind {
             WarningKind::PrepFaces => "prep-faces",
             WarningKind::PrepCutBase => "prep-cut-base",
             WarningKind::PrepFlattenBase => "prep-flatten-base",
+            WarningKind::TouchCompliance => "touch-compliance",
         }
     }
 

@@ -270,10 +270,6 @@ fn stiffness_off_leaves_the_plan_as_it_was() {
     let mut rep: Value = serde_json::from_str(&std::fs::read_to_string(&b).unwrap()).unwrap();
     rep.as_object_mut().unwrap().remove("stiffness");
     let off: Value = serde_json::from_str(&off).unwrap();
-    // `order` is not built yet: refused, naming the flag, not planned as `report`.
-    let o = wireplan().args(["plan", mesh, "--height", "80", "-q", "--stiffness", "order", "-o"]).arg(&a).output().unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--stiffness order"));
     // A bad --max-touch-compliance is refused.
     let o = wireplan().args(["plan", mesh, "--height", "80", "-q", "--max-touch-compliance", "-1", "-o"]).arg(&a).output().unwrap();
     assert_eq!(o.status.code(), Some(2));

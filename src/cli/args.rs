@@ -219,11 +219,13 @@ pub enum Command {
 #[derive(Args, Clone)]
 pub struct StiffnessArgs {
     /// `off`: no analysis (the plan as before); `report`: every step's self-weight
-    /// deflection and touch compliance in the schedule's `stiffness`; `order` (ordering by
-    /// touch compliance) is not implemented yet and is refused.
+    /// deflection and touch compliance in the schedule's `stiffness`; `order`: the same
+    /// figures, and strip starts and closures chosen by touch compliance (stiff first).
     #[arg(long, value_name = "MODE", default_value = "off", value_parser = ["off", "report", "order"])]
     pub stiffness: String,
-    /// With `report`: warn about steps whose touch compliance exceeds X mm/N.
+    /// Warn about steps whose touch compliance exceeds X mm/N (a `touch-compliance`
+    /// warning in the schedule); with `order`, such touches are also avoided where the
+    /// constraints allow.
     #[arg(long, value_name = "X")]
     pub max_touch_compliance: Option<f64>,
 }

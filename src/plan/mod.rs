@@ -8,6 +8,7 @@ mod order;
 mod peel;
 mod prune;
 mod strips;
+mod touch;
 
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -20,6 +21,8 @@ use crate::schedule::{PlatformAngles, Reason, Schedule, Stats, Status, Step, Tim
 
 use order::Traversal;
 use strips::RawStep;
+pub use touch::TouchOptions;
+use touch::TouchOracle;
 
 /// The scalar field that guides the contours (section 5.2) and the order within sets.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -156,11 +159,13 @@ pub struct PlanOptions {
     pub min_cut: bool,
     /// Write per-stage timings into `stats` (they make the JSON differ run to run).
     pub timings: bool,
+    /// `--stiffness order`: rank strip starts and closures by touch compliance.
+    pub touch: Option<TouchOptions>,
 }
 
 impl Default for PlanOptions {
     fn default() -> PlanOptions {
-        PlanOptions { field: Field::Height, constraints: Constraints::Paper, min_cut: true, timings: false }
+        PlanOptions { field: Field::Height, constraints: Constraints::Paper, min_cut: true, timings: false, touch: None }
     }
 }
 
@@ -218,13 +223,15 @@ pub(crate) struct Traverser<'a> {
     /// The printed steps in order, orientations not yet chosen.
     steps: Vec<RawStep>,
     counts: Counters,
+    /// The touch-compliance oracle of `--stiffness order`.
+    touch: Option<TouchOracle>,
 }
 
 impl<'a> Traverser<'a> {
     /// Nothing printed yet: only the platform vertices hold.
     fn new(input: &'a Inputs<'a>, rules: &'a Precedence) -> Traverser<'a> {
         let progress = Progress { printed: vec![false; input.mesh.edges().len()], supported: input.platform.clone() };
-        Traverser { input, rules, progress, steps: Vec::new(), counts: Counters::default() }
+        Traverser { input, rules, progress, steps: Vec::new(), counts: Counters::default(), touch: None }
     }
 }
 
@@ -315,6 +322,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     let input = Inputs { mesh, graph, platform: platform.clone(), vertex_field, edge_field };
     let rules = Precedence { active: traversal_active, succ, pred };
     let mut traverser = Traverser::new(&input, &rules);
+    traverser.touch = opts.touch.as_ref().and_then(|t| TouchOracle::new(mesh, &input.platform, t));
     let outcome = if rules.active.iter().any(|a| *a) { traverser.traverse(opts.min_cut) } else { Traversal::Done };
     let Traverser { progress, steps: raw_steps, counts, .. } = traverser;
     let order_ms = t_order.elapsed().as_secs_f64() * 1e3;

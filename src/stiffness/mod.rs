@@ -22,10 +22,10 @@ use faer::Mat;
 use solver::{Frame, SolveError};
 
 /// Steps per unit of parallel work in [`analyse`].
-const STIFFNESS_CHUNK_STEPS: usize = 64;
+const STIFFNESS_CHUNK_STEPS: usize = 128;
 
-/// Degrees of freedom a low-rank update may touch before the structure is refactored.
-const STIFFNESS_UPDATE_DOFS: usize = 48;
+/// Degrees of freedom T of a run of steps may hold before the structure is refactored.
+const STIFFNESS_UPDATE_DOFS: usize = 120;
 
 /// PLA: Young's modulus, MPa.
 pub const PLA_YOUNGS_MODULUS_MPA: f64 = 3500.0;
@@ -196,122 +196,120 @@ pub fn analyse(s: &Schedule, m: &StiffnessMaterial) -> Result<StiffnessReport, S
     let chunks: Vec<(usize, usize)> = (0..n).step_by(chunk).map(|a| (a, (a + chunk).min(n))).collect();
     let results: Vec<Result<Vec<StepStiffness>, StiffnessError>> = chunks
         .par_iter()
-        .map(|&(a, b)| {
-            let mut frame = frame_of(s, m, b, &verts, &clamped)?;
-            let nd = frame.dofs();
-            let mut node_w = vec![0.0f64; nd / 6];
-            let mut printed = vec![false; s.vertices.len()];
-            let singular = |step| move |e: SolveError| match e {
-                SolveError::Singular => StiffnessError::Mechanism { step, vertex: None },
-                other => StiffnessError::Backend(format!("{other:?}")),
-            };
-            // Adds strand k to the frame; returns the first DOFs of the nodes it printed first.
-            let add = |frame: &mut Frame, node_w: &mut [f64], printed: &mut [bool], k: usize| -> Vec<usize> {
-                let st = &s.steps[k];
-                let mut first = Vec::new();
-                for v in [st.from, st.to] {
-                    if let Some(d0) = frame.dof(v) {
-                        if !frame.node_present(d0) && !first.contains(&d0) {
-                            first.push(d0);
-                        }
-                    }
-                }
-                frame.add(k);
-                for v in [st.from, st.to] {
-                    printed[v] = true;
-                    if let Some(d0) = frame.dof(v) {
-                        node_w[d0 / 6] += weights[k];
-                    }
-                }
-                first
-            };
-            for k in 0..a {
-                add(&mut frame, &mut node_w, &mut printed, k);
-            }
-            // K⁻¹ of the factored structure applied to its own weights along x, y, z.
-            let base_weights = |batch: &Batch, node_w: &[f64]| -> Mat<f64> {
-                let mut y = Mat::<f64>::zeros(nd, 3);
-                for (i, w) in node_w.iter().enumerate() {
-                    for c in 0..3 {
-                        y[(i * 6 + c, c)] = *w;
-                    }
-                }
-                batch.base_solve(&mut y);
-                y
-            };
-            let mut batch = Batch::new(&frame, STIFFNESS_UPDATE_DOFS).map_err(singular(a.saturating_sub(1)))?;
-            let mut base_w = node_w.clone();
-            let mut ybase = base_weights(&batch, &node_w);
-            let mut out = Vec::with_capacity(b - a);
-            for k in a..b {
-                let st = &s.steps[k];
-                let down = -DVec3::from(st.orientation);
-                let start_wanted = starts_anew(s, k) && (clamped[st.from] || printed[st.from]);
-                let end_wanted = clamped[st.to] || printed[st.to];
-                let mut touch_at = |v: usize| -> Option<f64> {
-                    if clamped[v] {
-                        return Some(0.0);
-                    }
-                    let d0 = frame.dof(v)?;
-                    let mut y = vec![0.0; nd];
-                    match batch.slot(d0) {
-                        Some(sl) => {
-                            for c in 0..3 {
-                                for (yi, zi) in y.iter_mut().zip(batch.z(sl * 6 + c)) {
-                                    *yi += down[c] * zi;
-                                }
-                            }
-                        }
-                        None => {
-                            let mut rhs = Mat::<f64>::zeros(nd, 1);
-                            for c in 0..3 {
-                                rhs[(d0 + c, 0)] = down[c];
-                            }
-                            batch.base_solve(&mut rhs);
-                            y.iter_mut().zip(rhs.col(0).iter()).for_each(|(a, b)| *a = *b);
-                        }
-                    }
-                    batch.correct(&mut y);
-                    Some(DVec3::new(y[d0], y[d0 + 1], y[d0 + 2]).length())
-                };
-                let start = if start_wanted { touch_at(st.from) } else { None };
-                let end = if end_wanted { touch_at(st.to) } else { None };
-                let first = add(&mut frame, &mut node_w, &mut printed, k);
-                if !batch.add(&frame, k, &first) {
-                    batch = Batch::new(&frame, STIFFNESS_UPDATE_DOFS).map_err(singular(k))?;
-                    base_w.clone_from(&node_w);
-                    ybase = base_weights(&batch, &node_w);
-                }
-                let g = gravity(st.platform);
-                let mut y: Vec<f64> = (0..nd).map(|r| g.x * ybase[(r, 0)] + g.y * ybase[(r, 1)] + g.z * ybase[(r, 2)]).collect();
-                for (sl, &d0) in batch.nodes().iter().enumerate() {
-                    let dw = node_w[d0 / 6] - base_w[d0 / 6];
-                    if dw != 0.0 {
-                        for c in 0..3 {
-                            for (yi, zi) in y.iter_mut().zip(batch.z(sl * 6 + c)) {
-                                *yi += dw * g[c] * zi;
-                            }
-                        }
-                    }
-                }
-                batch.correct(&mut y);
-                let mut max_u = 0.0f64;
-                for i in 0..nd / 6 {
-                    max_u = max_u.max(DVec3::new(y[i * 6], y[i * 6 + 1], y[i * 6 + 2]).length());
-                }
-                if !max_u.is_finite() {
-                    return Err(StiffnessError::Mechanism { step: k, vertex: None });
-                }
-                out.push(StepStiffness { max_deflection_mm: max_u, start_compliance_mm_per_n: start, end_compliance_mm_per_n: end });
-            }
-            Ok(out)
-        })
+        .map(|&(a, b)| analyse_chunk(s, m, &verts, &clamped, &weights, a, b))
         .collect();
     let mut per_step = Vec::with_capacity(n);
     for r in results {
         per_step.extend(r?);
     }
     Ok(summarise(*m, per_step))
+}
+
+/// The figures of steps `a..b`: a frame of the strands up to `b`, strands `0..a` printed,
+/// then runs of steps whose strands touch at most [`STIFFNESS_UPDATE_DOFS`] degrees of
+/// freedom, each on one factorization ([`Batch`]).
+#[allow(clippy::too_many_arguments)]
+fn analyse_chunk(s: &Schedule, m: &StiffnessMaterial, verts: &[DVec3], clamped: &[bool], weights: &[f64], a: usize, b: usize) -> Result<Vec<StepStiffness>, StiffnessError> {
+    let mut frame = frame_of(s, m, b, verts, clamped)?;
+    let nd = frame.dofs();
+    let mut node_w = vec![0.0f64; nd / 6];
+    let mut printed = vec![false; s.vertices.len()];
+    let singular = |step: usize| {
+        move |e: SolveError| match e {
+            SolveError::Singular => StiffnessError::Mechanism { step, vertex: None },
+            other => StiffnessError::Backend(format!("{other:?}")),
+        }
+    };
+    // Adds strand k to the frame; returns the first DOFs of the nodes it printed first.
+    let add = |frame: &mut Frame, node_w: &mut [f64], printed: &mut [bool], k: usize| -> Vec<usize> {
+        let st = &s.steps[k];
+        let mut first = Vec::new();
+        for v in [st.from, st.to] {
+            if let Some(d0) = frame.dof(v) {
+                if !frame.node_present(d0) && !first.contains(&d0) {
+                    first.push(d0);
+                }
+            }
+        }
+        frame.add(k);
+        for v in [st.from, st.to] {
+            printed[v] = true;
+            if let Some(d0) = frame.dof(v) {
+                node_w[d0 / 6] += weights[k];
+            }
+        }
+        first
+    };
+    for k in 0..a {
+        add(&mut frame, &mut node_w, &mut printed, k);
+    }
+    let mut out = Vec::with_capacity(b - a);
+    let mut k0 = a;
+    while k0 < b {
+        // The run: steps k0..k1 whose free ends fit in T.
+        let mut nodes: Vec<usize> = Vec::new();
+        let mut k1 = k0;
+        while k1 < b {
+            let st = &s.steps[k1];
+            let mut more: Vec<usize> = [st.from, st.to].into_iter().filter_map(|v| frame.dof(v)).filter(|d| !nodes.contains(d)).collect();
+            more.dedup();
+            if k1 > k0 && 6 * (nodes.len() + more.len()) > STIFFNESS_UPDATE_DOFS {
+                break;
+            }
+            nodes.extend(more);
+            k1 += 1;
+        }
+        // Base loads: the structure's own weights along x, y and z.
+        let mut loads = Mat::<f64>::zeros(nd, 3);
+        for (i, w) in node_w.iter().enumerate() {
+            for c in 0..3 {
+                loads[(i * 6 + c, c)] = *w;
+            }
+        }
+        let base_w = node_w.clone();
+        let mut batch = Batch::new(&frame, &nodes, loads).map_err(singular(k0.saturating_sub(1)))?;
+        let t = batch.len();
+        for k in k0..k1 {
+            let st = &s.steps[k];
+            let down = -DVec3::from(st.orientation);
+            let start_wanted = starts_anew(s, k) && (clamped[st.from] || printed[st.from]);
+            let end_wanted = clamped[st.to] || printed[st.to];
+            let mut touch_at = |v: usize| -> Result<Option<f64>, StiffnessError> {
+                if clamped[v] {
+                    return Ok(Some(0.0));
+                }
+                let Some(d0) = frame.dof(v) else { return Ok(None) };
+                let u = batch.touch(d0, down.to_array()).map_err(singular(k.saturating_sub(1)))?;
+                Ok(Some(DVec3::from(u).length()))
+            };
+            let start = if start_wanted { touch_at(st.from)? } else { None };
+            let end = if end_wanted { touch_at(st.to)? } else { None };
+            let first = add(&mut frame, &mut node_w, &mut printed, k);
+            batch.add(&frame, k, &first);
+            let g = gravity(st.platform);
+            let mut delta = vec![0.0; t];
+            for (i, (w, w0)) in node_w.iter().zip(&base_w).enumerate() {
+                let dw = w - w0;
+                if dw != 0.0 {
+                    let sl = batch.slot(i * 6).expect("a weighted node of the run in T");
+                    for c in 0..3 {
+                        delta[sl * 6 + c] = dw * g[c];
+                    }
+                }
+            }
+            let y = batch.displacement(&g.to_array(), &delta).map_err(singular(k))?;
+            let mut max_u = 0.0f64;
+            for i in 0..nd / 6 {
+                max_u = max_u.max(DVec3::new(y[i * 6], y[i * 6 + 1], y[i * 6 + 2]).length());
+            }
+            if !max_u.is_finite() {
+                return Err(StiffnessError::Mechanism { step: k, vertex: None });
+            }
+            out.push(StepStiffness { max_deflection_mm: max_u, start_compliance_mm_per_n: start, end_compliance_mm_per_n: end });
+        }
+        k0 = k1;
+    }
+    Ok(out)
 }
 
 /// The summary of per-step figures: the largest deflection, the p95 (nearest rank) of every
