@@ -276,3 +276,60 @@ fn stiffness_off_leaves_the_plan_as_it_was() {
     assert!(rep == off, "report changed more than the stiffness object");
     let _ = (std::fs::remove_file(&a), std::fs::remove_file(&b));
 }
+
+/// Plans `input` (extra `args`) with `--stiffness MODE` into a plan JSON and G-code of its
+/// own; returns the schedule and both paths.
+fn plan_mode(input: &str, args: &[&str], mode: &str, name: &str) -> (Schedule, std::path::PathBuf, std::path::PathBuf) {
+    let dir = std::env::temp_dir();
+    let (json, gc) = (dir.join(format!("wp-mode-{}-{name}-{mode}.json", std::process::id())), dir.join(format!("wp-mode-{}-{name}-{mode}.gcode", std::process::id())));
+    let o = wireplan().arg("plan").arg(input).args(args).args(["-q", "--stiffness", mode, "-o"]).arg(&json).arg("--gcode").arg(&gc).output().unwrap();
+    assert!(o.status.success(), "{name} {mode}: {}", String::from_utf8_lossy(&o.stderr));
+    (Schedule::from_json(&std::fs::read_to_string(&json).unwrap()).unwrap(), json, gc)
+}
+
+#[test]
+fn order_lowers_the_p95_touch_compliance_and_plans_stay_checked() {
+    let mesh = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/meshes/bunny_tri_200f.obj");
+    let frame = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/frames/semi_sphere.json");
+    let py = crate::check::python();
+    for (name, input, args) in [("bunny", mesh, &["--height", "80"][..]), ("semi_sphere", frame, &[][..])] {
+        let (report, _, _) = plan_mode(input, args, "report", name);
+        let (order, json, gc) = plan_mode(input, args, "order", name);
+        assert_eq!(order.status, Status::Complete, "{name}");
+        assert_eq!(order.steps.len(), report.steps.len(), "{name}");
+        let (a, b) = (report.stiffness.as_ref().unwrap().p95_touch_compliance_mm_per_n.unwrap(), order.stiffness.as_ref().unwrap().p95_touch_compliance_mm_per_n.unwrap());
+        assert!(b <= 0.75 * a, "{name}: p95 touch compliance {b} mm/N with order, {a} with report");
+        let r = wireplan::check_schedule(&order);
+        assert!(r.valid, "{name}: {:?}", r.violations);
+        let o = wireplan().arg("simulate").arg(&gc).arg("--plan").arg(&json).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{name}: simulate: {}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+        if let Some(py) = &py {
+            let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/contract/check_plan.py");
+            let o = Command::new(py).arg(script).arg(&json).arg("--platform-tol").arg(order.printer.platform_tolerance_mm.to_string()).output().unwrap();
+            let v = crate::common::check_plan_verdict(&o).unwrap();
+            assert!(v.valid, "{name}: check_plan.py: {:?}", v.errors);
+        }
+        let _ = (std::fs::remove_file(&json), std::fs::remove_file(&gc));
+    }
+}
+
+#[test]
+fn max_touch_compliance_warns_in_the_schedule() {
+    let mesh = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/meshes/bunny_tri_200f.obj");
+    let (order, json, gc) = plan_mode(mesh, &["--height", "80"], "order", "max");
+    let p95 = order.stiffness.as_ref().unwrap().p95_touch_compliance_mm_per_n.unwrap();
+    let x = format!("{}", p95 * 0.5);
+    let dir = std::env::temp_dir().join(format!("wp-max-{}.json", std::process::id()));
+    let o = wireplan().args(["plan", mesh, "--height", "80", "-q", "--stiffness", "order", "--max-touch-compliance", &x, "-o"]).arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = Schedule::from_json(&std::fs::read_to_string(&dir).unwrap()).unwrap();
+    assert!(wireplan::check_schedule(&s).valid);
+    let rep = s.stiffness.as_ref().unwrap();
+    let over = rep.per_step.iter().filter(|p| [p.start_compliance_mm_per_n, p.end_compliance_mm_per_n].into_iter().flatten().any(|c| c > p95 * 0.5)).count();
+    let over_before = order.stiffness.as_ref().unwrap().per_step.iter().filter(|p| [p.start_compliance_mm_per_n, p.end_compliance_mm_per_n].into_iter().flatten().any(|c| c > p95 * 0.5)).count();
+    // Avoided where the open orientations allow: no more steps over X than without it.
+    assert!(over <= over_before, "{over} steps over {x} mm/N with the maximum, {over_before} without");
+    let w = s.warnings.as_ref().map(|w| w.iter().filter(|w| w.kind == wireplan::mesh::WarningKind::TouchCompliance).count()).unwrap_or(0);
+    assert_eq!(w, usize::from(over > 0), "{:?}", s.warnings);
+    let _ = (std::fs::remove_file(&json), std::fs::remove_file(&gc), std::fs::remove_file(&dir));
+}

@@ -22,7 +22,6 @@ use crate::schedule::{PlatformAngles, Reason, Schedule, Stats, Status, Step, Tim
 use order::Traversal;
 use strips::RawStep;
 pub use touch::TouchOptions;
-use touch::TouchOracle;
 
 /// The scalar field that guides the contours (section 5.2) and the order within sets.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -159,7 +158,7 @@ pub struct PlanOptions {
     pub min_cut: bool,
     /// Write per-stage timings into `stats` (they make the JSON differ run to run).
     pub timings: bool,
-    /// `--stiffness order`: rank strip starts and closures by touch compliance.
+    /// `--stiffness order`: orientations chosen with each touch's compliance priced in.
     pub touch: Option<TouchOptions>,
 }
 
@@ -223,15 +222,13 @@ pub(crate) struct Traverser<'a> {
     /// The printed steps in order, orientations not yet chosen.
     steps: Vec<RawStep>,
     counts: Counters,
-    /// The touch-compliance oracle of `--stiffness order`.
-    touch: Option<TouchOracle>,
 }
 
 impl<'a> Traverser<'a> {
     /// Nothing printed yet: only the platform vertices hold.
     fn new(input: &'a Inputs<'a>, rules: &'a Precedence) -> Traverser<'a> {
         let progress = Progress { printed: vec![false; input.mesh.edges().len()], supported: input.platform.clone() };
-        Traverser { input, rules, progress, steps: Vec::new(), counts: Counters::default(), touch: None }
+        Traverser { input, rules, progress, steps: Vec::new(), counts: Counters::default() }
     }
 }
 
@@ -322,13 +319,17 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     let input = Inputs { mesh, graph, platform: platform.clone(), vertex_field, edge_field };
     let rules = Precedence { active: traversal_active, succ, pred };
     let mut traverser = Traverser::new(&input, &rules);
-    traverser.touch = opts.touch.as_ref().and_then(|t| TouchOracle::new(mesh, &input.platform, t));
     let outcome = if rules.active.iter().any(|a| *a) { traverser.traverse(opts.min_cut) } else { Traversal::Done };
     let Traverser { progress, steps: raw_steps, counts, .. } = traverser;
     let order_ms = t_order.elapsed().as_secs_f64() * 1e3;
 
     let t_orient = Instant::now();
-    let chosen = strips::choose_orientations(&raw_steps, dirs.dirs());
+    // `--stiffness order`: the orientations price in the touches (issue 16).
+    let touch_costs = opts.touch.as_ref().and_then(|t| touch::TouchCosts::new(mesh, &input.platform, t, &raw_steps));
+    let chosen = match &touch_costs {
+        Some(tc) => touch::choose_orientations(&raw_steps, dirs.dirs(), tc),
+        None => strips::choose_orientations(&raw_steps, dirs.dirs()),
+    };
     let orient_ms = t_orient.elapsed().as_secs_f64() * 1e3;
 
     // Status and unprinted edges with reasons.

@@ -83,7 +83,6 @@ impl Traverser<'_> {
             self.counts.strips += 1;
             loop {
                 let to = self.input.mesh.other_end(e, from);
-                self.touch_printed(e, to); // [touch hook]
                 self.progress.printed[e] = true;
                 in_set[e] = false;
                 self.progress.supported[from] = true;
@@ -104,8 +103,8 @@ impl Traverser<'_> {
                     }
                     let far = self.input.mesh.other_end(f, to);
                     let more = self.input.mesh.vertex_edges(far).iter().filter(|&&h| h != f && in_set[h] && !self.progress.printed[h]).count();
-                    // [touch hook] closures ranked by the far end's compliance with an oracle.
-                    let (key, fld) = self.touch_rank((more.min(1), self.progress.supported[far] as u8), far, self.input.edge_field[f]);
+                    let key = (more.min(1), self.progress.supported[far] as u8);
+                    let fld = self.input.edge_field[f];
                     let better = match &best {
                         None => true,
                         Some((k, bf, id, _)) => key > *k || (key == *k && (fld < *bf || (fld == *bf && f < *id))),

@@ -1,16 +1,14 @@
 //! Touch compliance for the planner (issue 16, `--stiffness order`): an oracle over the
 //! strands printed so far — the frame of every mesh edge over `stiffness::solver`, strands
-//! switched on as the traversal prints them, answered through the Schur complement on the
-//! nodes touched since a lazy refactorization — and the scoring hooks the strip builder
-//! calls when it chooses the next edge: a closure onto a floppy printed vertex is left for
-//! later, when more wire holds it. The compliance is the translation under 1 N along −z
-//! (orientations are chosen after the order); the schedule's figures are
-//! `stiffness::analyse`'s, not these. Changes no constraint: it only ranks what the strip
-//! builder may print next.
+//! switched on in print order, answered through the Schur complement on the nodes touched
+//! since a lazy refactorization — giving each step's 3×3 compliance where it touches wire,
+//! and the choice of orientations that prices those touches in: the nozzle presses along
+//! −orientation, and a node of a partial shell is often tens of times stiffer in one
+//! direction than another. Changes neither the order nor any constraint: orientations are
+//! chosen from the same open sets. The schedule's figures are `stiffness::analyse`'s.
 
 use glam::DVec3;
 
-use super::Traverser;
 use crate::mesh::{EdgeId, VertexId, WireMesh};
 use crate::schedule::StiffnessMaterial;
 use faer::linalg::solvers::Solve;
@@ -49,12 +47,7 @@ pub(crate) struct TouchOracle {
     /// Cholesky factor of M for the current epoch.
     m: Option<(u64, faer::linalg::solvers::Llt<f64>)>,
     clamped: Vec<bool>,
-    /// Per vertex: (epoch, compliance) of the last answer.
-    cache: Vec<(u64, f64)>,
     epoch: u64,
-    max: Option<f64>,
-    /// Sum and count of the compliances of the closures printed so far.
-    taken: (f64, usize),
 }
 
 impl TouchOracle {
@@ -77,10 +70,7 @@ impl TouchOracle {
             delta: Mat::zeros(cap, cap),
             m: None,
             clamped: platform.to_vec(),
-            cache: vec![(u64::MAX, 0.0); verts.len()],
             epoch: 0,
-            max: opts.max_compliance,
-            taken: (0.0, 0),
         })
     }
 
@@ -183,18 +173,24 @@ impl TouchOracle {
         }
     }
 
-    /// The translation (mm) of vertex `v` under 1 N along −z now: 0 on the platform,
-    /// `None` where no printed wire holds it (no touch) or the structure cannot be solved.
-    pub(crate) fn compliance(&mut self, v: VertexId) -> Option<f64> {
+    /// The 3×3 compliance of vertex `v` now (column j: its translation under 1 N along
+    /// axis j): zero on the platform, `None` where no printed wire holds it or the
+    /// structure cannot be solved.
+    pub(crate) fn matrix(&mut self, v: VertexId) -> Option<[DVec3; 3]> {
         if self.clamped[v] {
-            return Some(0.0);
+            return Some([DVec3::ZERO; 3]);
         }
+        let u = self.translations(v, &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])?;
+        let m = [DVec3::from(u[0]), DVec3::from(u[1]), DVec3::from(u[2])];
+        m.iter().all(|c| c.is_finite()).then_some(m)
+    }
+
+    /// The translations of free vertex `v` under each of `forces` (N, on its three
+    /// translations) in the structure printed so far.
+    fn translations(&mut self, v: VertexId, forces: &[[f64; 3]]) -> Option<Vec<[f64; 3]>> {
         let d0 = self.frame.dof(v)?;
         if !self.frame.node_present(d0) {
             return None;
-        }
-        if self.cache[v].0 == self.epoch {
-            return Some(self.cache[v].1);
         }
         if self.factor.is_none() || !self.join(d0) {
             self.refactor()?;
@@ -210,68 +206,126 @@ impl TouchOracle {
             self.m = Some((self.epoch, m.llt(Side::Lower).ok()?));
         }
         let s = self.slot[d0 / 6] as usize;
-        let mut f = Mat::<f64>::zeros(t, 1);
-        f[(6 * s + 2, 0)] = -1.0;
-        let u = self.m.as_ref()?.1.solve(f);
-        let c = DVec3::new(u[(6 * s, 0)], u[(6 * s + 1, 0)], u[(6 * s + 2, 0)]).length();
-        let c = c.is_finite().then_some(c)?;
-        self.cache[v] = (self.epoch, c);
-        Some(c)
-    }
-
-    /// Whether compliance `c` is over `--max-touch-compliance`.
-    fn over(&self, c: f64) -> bool {
-        self.max.is_some_and(|x| c > x)
-    }
-
-    /// Whether a closure of compliance `c` is left for later: over the maximum, or more
-    /// than [`TOUCH_DEFER_FACTOR`] times the mean of the closures printed so far.
-    fn defer(&self, c: f64) -> bool {
-        self.over(c) || (self.taken.1 >= TOUCH_DEFER_MIN_CLOSURES && c > TOUCH_DEFER_FACTOR * self.taken.0 / self.taken.1 as f64)
-    }
-}
-
-impl Traverser<'_> {
-    /// [touch hook] The strip builder's ranking of extension `f` to far end `far`: its key
-    /// (more to print, far end held) and the value compared on a tie of keys (the field).
-    /// With an oracle, a closure onto a held vertex that is floppy — over
-    /// `--max-touch-compliance`, or more than [`TOUCH_DEFER_FACTOR`] times the mean of the
-    /// closures printed so far — is left for later: it drops below every extension with
-    /// as much more to print that closes onto nothing. Without one, the key and field
-    /// unchanged.
-    pub(crate) fn touch_rank(&mut self, key: (usize, u8), far: VertexId, field: f64) -> ((usize, u8), f64) {
-        let Some(o) = self.touch.as_mut() else { return (key, field) };
-        if key.1 == 0 {
-            return (key, field);
-        }
-        match o.compliance(far) {
-            Some(c) if o.defer(c) => ((key.0, 0), TOUCH_OVER_RANK + c),
-            _ => (key, field),
-        }
-    }
-
-    /// [touch hook] Tells the oracle that `e` is printed towards `to`; call it before `to`
-    /// is marked supported (a closure is a `to` held before).
-    pub(crate) fn touch_printed(&mut self, e: EdgeId, to: VertexId) {
-        if let Some(o) = self.touch.as_mut() {
-            if self.progress.supported[to] {
-                if let Some(c) = o.compliance(to) {
-                    o.taken.0 += c;
-                    o.taken.1 += 1;
-                }
+        let mut f = Mat::<f64>::zeros(t, forces.len());
+        for (j, fj) in forces.iter().enumerate() {
+            for c in 0..3 {
+                f[(6 * s + c, j)] = fj[c];
             }
-            o.print(e);
         }
+        let u = self.m.as_ref()?.1.solve(f);
+        Some((0..forces.len()).map(|j| [u[(6 * s, j)], u[(6 * s + 1, j)], u[(6 * s + 2, j)]]).collect())
+    }
+
+}
+
+/// The touches of a printed order, for the choice of orientations: per step, the 3×3
+/// compliance at `from` (a touch when the step starts anew) and at `to` (when it closes
+/// onto printed wire), in the structure of the steps before it; and how much a touch
+/// weighs against rotation.
+pub(crate) struct TouchCosts {
+    pub start: Vec<Option<[DVec3; 3]>>,
+    pub end: Vec<Option<[DVec3; 3]>>,
+    /// Radians of rotation one mm/N of touch compliance is worth.
+    pub weight: f64,
+    pub max: Option<f64>,
+}
+
+impl TouchCosts {
+    /// The compliances of `steps` (printed in this order) with the oracle of `opts`;
+    /// `None` when the frame cannot be built or no step touches free wire. The weight makes
+    /// a touch of the median compliance (mean of the three axes) worth π radians.
+    pub(crate) fn new(mesh: &WireMesh, platform: &[bool], opts: &TouchOptions, steps: &[super::strips::RawStep]) -> Option<TouchCosts> {
+        let mut o = TouchOracle::new(mesh, platform, opts)?;
+        let (mut start, mut end) = (Vec::with_capacity(steps.len()), Vec::with_capacity(steps.len()));
+        for st in steps {
+            start.push(o.matrix(st.from));
+            end.push(o.matrix(st.to));
+            o.print(st.edge);
+        }
+        let mut scale: Vec<f64> = start.iter().chain(&end).flatten().map(|m| (m[0].x + m[1].y + m[2].z) / 3.0).filter(|c| *c > 0.0).collect();
+        if scale.is_empty() {
+            return None;
+        }
+        scale.sort_by(f64::total_cmp);
+        let median = scale[scale.len() / 2];
+        Some(TouchCosts { start, end, weight: std::f64::consts::PI / median, max: opts.max_compliance })
+    }
+
+    /// The cost (radians) of touching with compliance matrix `m` while pressing along −`d`.
+    pub(crate) fn cost(&self, m: &Option<[DVec3; 3]>, d: DVec3) -> f64 {
+        let Some(m) = m else { return 0.0 };
+        let c = (m[0] * d.x + m[1] * d.y + m[2] * d.z).length();
+        self.weight * c + if self.max.is_some_and(|x| c > x) { TOUCH_OVER_COST } else { 0.0 }
     }
 }
 
-/// A closure more compliant than this many times the mean of the closures printed so far
-/// is left for later where another extension exists.
-const TOUCH_DEFER_FACTOR: f64 = 1.5;
+/// The cost (radians) of a touch over `--max-touch-compliance`: more than any rotation
+/// saved, so such a touch is taken only where every open orientation exceeds it.
+const TOUCH_OVER_COST: f64 = 1e3;
 
-/// Closures printed before [`TOUCH_DEFER_FACTOR`] applies (the mean needs a few).
-const TOUCH_DEFER_MIN_CLOSURES: usize = 8;
-
-/// Added to the rank of a closure over the maximum so that it sorts after every field
-/// value (mm) of a mesh.
-const TOUCH_OVER_RANK: f64 = 1e12;
+/// [`super::strips::choose_orientations`] with the touches priced in: per strip, the path
+/// through the open sets of minimum total rotation plus low tilt plus each touch's cost —
+/// the closure onto `to` along the step's orientation, and the restart at `from` that
+/// every change of orientation (a new platform pose) makes, as the first step of a strip
+/// away from the previous end does. A touch over `--max-touch-compliance` is taken only
+/// where every open orientation exceeds it.
+pub(crate) fn choose_orientations(steps: &[super::strips::RawStep], dirs: &[DVec3], touch: &TouchCosts) -> Vec<usize> {
+    let nd = dirs.len();
+    let table: Vec<f64> = (0..nd * nd).map(|i| dirs[i / nd].dot(dirs[i % nd]).clamp(-1.0, 1.0).acos()).collect();
+    let angle = |a: usize, b: usize| table[a * nd + b];
+    let tilt = |a: usize| dirs[a].z.clamp(-1.0, 1.0).acos();
+    let tilt_weight = 1e-3;
+    let mut chosen = vec![0usize; steps.len()];
+    let mut prev: usize = 0; // +z
+    let mut prev_to: Option<VertexId> = None;
+    let mut i = 0;
+    while i < steps.len() {
+        let mut j = i;
+        while j < steps.len() && steps[j].strip == steps[i].strip {
+            j += 1;
+        }
+        let anew = prev_to != Some(steps[i].from);
+        let layer_cost = |s: usize, c: usize| tilt_weight * tilt(c) + touch.cost(&touch.end[s], dirs[c]);
+        let mut cost: Vec<f64> = steps[i]
+            .open
+            .iter()
+            .map(|&k| {
+                let k = k as usize;
+                let restart = if anew || k != prev { touch.cost(&touch.start[i], dirs[k]) } else { 0.0 };
+                angle(prev, k) + restart + layer_cost(i, k)
+            })
+            .collect();
+        let mut back: Vec<Vec<usize>> = vec![Vec::new()];
+        for s in i + 1..j {
+            let (cur, last) = (&steps[s].open, &steps[s - 1].open);
+            let mut ncost = vec![f64::INFINITY; cur.len()];
+            let mut nb = vec![0usize; cur.len()];
+            for (ci, &c) in cur.iter().enumerate() {
+                let c = c as usize;
+                let restart = touch.cost(&touch.start[s], dirs[c]);
+                for (li, &l) in last.iter().enumerate() {
+                    let l = l as usize;
+                    let v = cost[li] + if l == c { 0.0 } else { angle(l, c) + restart };
+                    if v < ncost[ci] {
+                        ncost[ci] = v;
+                        nb[ci] = li;
+                    }
+                }
+                ncost[ci] += layer_cost(s, c);
+            }
+            cost = ncost;
+            back.push(nb);
+        }
+        let mut at = (0..cost.len()).fold(0, |b, x| if cost[x] < cost[b] { x } else { b });
+        for s in (i..j).rev() {
+            chosen[s] = steps[s].open[at] as usize;
+            if s > i {
+                at = back[s - i][at];
+            }
+        }
+        prev = chosen[j - 1];
+        prev_to = Some(steps[j - 1].to);
+        i = j;
+    }
+    chosen
+}
