@@ -127,5 +127,5 @@ fn plan_json_with_prep_recovery_and_the_bundled_mesh_is_pinned() {
 
 #[test]
 fn compare_json_is_pinned() {
-    check(&[("tests/data/meshes/bunny_tri_200f.obj", 0xab0c9442cf29e93c)], |f| run(&["compare", f, "--height", "80", "--json", "--samples", "500"]));
+    check(&[("tests/data/meshes/bunny_tri_200f.obj", 0xa94fc03620aaf63e)], |f| run(&["compare", f, "--height", "80", "--json", "--samples", "500"]));
 }
