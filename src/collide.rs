@@ -515,7 +515,7 @@ pub fn full_set(n: usize) -> Vec<u64> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use glam::DVec3;
     use crate::mesh::RawMesh;

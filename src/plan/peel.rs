@@ -6,6 +6,10 @@
 //! of the *absent* outgoing arcs whose R_c holds that orientation; an orientation is open
 //! for a node when its counter is zero and it is outside the node's self and platform
 //! sets. Adding an arc back decrements counters; each arc is added at most once.
+//!
+//! The counters are bit-sliced: plane p of a node holds bit p of all its counters, one
+//! bit per orientation, so adding or removing an arc is a ripple-carry add of its set,
+//! a few word operations per 64 orientations instead of one counter per orientation.
 
 use crate::collide::CollisionGraph;
 use crate::mesh::EdgeId;
@@ -13,16 +17,30 @@ use crate::mesh::EdgeId;
 /// Per-node open-orientation bookkeeping shared by peeling and pruning.
 #[derive(Debug, Clone)]
 pub(crate) struct OpenSets {
-    pub dirs: usize,
     words: usize,
-    /// `counts[v * dirs + k]`: absent out-arcs of v colliding in orientation k.
-    counts: Vec<u32>,
+    /// Bit planes of the counters of absent out-arcs: plane p of node v is
+    /// `counts[(v * planes + p) * words ..][.. words]`, bit k of it being bit p of the
+    /// number of v's absent out-arcs colliding in orientation k.
+    counts: Vec<u64>,
+    /// Planes per node: enough for the largest out-degree.
+    planes: usize,
     /// `zero[v * words ..]`: orientations whose counter is zero, as a bitset.
     zero: Vec<u64>,
     /// `closed[(2 v + end) * words ..]`: self ∪ platform set of v drawn from `end`.
     closed: Vec<u64>,
     /// Open orientations per node and start end: |zero ∖ closed_end|.
     pub open: Vec<[u32; 2]>,
+}
+
+/// One node's share of [`OpenSets`]: everything an arc (v, ·) added or removed touches.
+/// Nodes are independent of each other, which lets pruning run node by node in parallel.
+pub(crate) struct NodeSets<'a> {
+    /// The node's counter planes, `planes × words`.
+    counts: &'a mut [u64],
+    zero: &'a mut [u64],
+    /// Both ends' closed sets, `words` each.
+    closed: &'a [u64],
+    open: &'a mut [u32; 2],
 }
 
 impl OpenSets {
@@ -32,23 +50,26 @@ impl OpenSets {
         let n = g.nodes();
         let nd = g.dirs();
         let words = g.words();
-        let mut counts = vec![0u32; n * nd];
-        counts.par_chunks_mut(nd.max(1)).enumerate().for_each(|(v, row)| {
+        // Planes enough for the largest count: a node's number of active out-arcs.
+        let degree = (0..n).filter(|&v| active[v]).map(|v| g.out_arcs(v).filter(|&(_, b)| active[b]).count()).max().unwrap_or(0);
+        let planes = (usize::BITS - degree.leading_zeros()).max(1) as usize;
+        let mut counts = vec![0u64; n * planes * words];
+        counts.par_chunks_mut((planes * words).max(1)).enumerate().for_each(|(v, node)| {
             if active[v] {
                 for (arc, b) in g.out_arcs(v) {
                     if active[b] {
-                        for_each_bit(g.arc_set(arc), |k| row[k] += 1);
+                        increment(node, words, g.arc_set(arc));
                     }
                 }
             }
         });
         let mut zero = vec![0u64; n * words];
         let mut closed = vec![0u64; 2 * n * words];
+        let last = if nd % 64 == 0 { u64::MAX } else { (1u64 << (nd % 64)) - 1 };
         for v in 0..n {
-            for k in 0..nd {
-                if counts[v * nd + k] == 0 {
-                    zero[v * words + k / 64] |= 1 << (k % 64);
-                }
+            for i in 0..words {
+                let any = (0..planes).fold(0, |acc, p| acc | counts[(v * planes + p) * words + i]);
+                zero[v * words + i] = !any & if i + 1 == words { last } else { u64::MAX };
             }
             for end in 0..2 {
                 let at = (2 * v + end) * words;
@@ -57,67 +78,99 @@ impl OpenSets {
                 }
             }
         }
-        let mut o = OpenSets { dirs: nd, words, counts, zero, closed, open: vec![[0, 0]; n] };
+        let mut o = OpenSets { words, counts, planes, zero, closed, open: vec![[0, 0]; n] };
         for v in 0..n {
-            o.open[v] = o.lost_if_cleared(v, None);
+            let node = o.node(v);
+            let open = node.lost_if_cleared(None);
+            *node.open = open;
         }
         o
     }
 
-    /// Per end, |set ∩ zero ∖ closed_end| (`None`: the whole of D).
-    fn lost_if_cleared(&self, v: EdgeId, set: Option<&[u64]>) -> [u32; 2] {
-        let w = self.words;
-        let z = &self.zero[v * w..(v + 1) * w];
-        let mut r = [0u32; 2];
-        for (end, slot) in r.iter_mut().enumerate() {
-            let c = &self.closed[(2 * v + end) * w..(2 * v + end + 1) * w];
-            *slot = (0..w).map(|i| (z[i] & !c[i] & set.map_or(u64::MAX, |s| s[i])).count_ones()).sum();
+    /// Node v's share.
+    pub fn node(&mut self, v: EdgeId) -> NodeSets<'_> {
+        let (c, w) = (self.planes * self.words, self.words);
+        NodeSets {
+            counts: &mut self.counts[v * c..(v + 1) * c],
+            zero: &mut self.zero[v * w..(v + 1) * w],
+            closed: &self.closed[2 * v * w..2 * (v + 1) * w],
+            open: &mut self.open[v],
         }
-        r
+    }
+
+    /// Every node's share, in node order, for parallel work.
+    pub fn par_nodes(&mut self) -> impl rayon::iter::IndexedParallelIterator<Item = NodeSets<'_>> {
+        use rayon::prelude::*;
+        let w = self.words.max(1);
+        self.counts
+            .par_chunks_mut(self.planes * w)
+            .zip(self.zero.par_chunks_mut(w))
+            .zip(self.closed.par_chunks(2 * w))
+            .zip(self.open.par_iter_mut())
+            .map(|(((counts, zero), closed), open)| NodeSets { counts, zero, closed, open })
     }
 
     /// Whether node v has an open orientation from either end.
     pub fn is_open(&self, v: EdgeId) -> bool {
         self.open[v][0] > 0 || self.open[v][1] > 0
     }
+}
 
-    /// Adds arc (v, ·) with orientation set `set` back into G'.
-    pub fn add_arc(&mut self, v: EdgeId, set: &[u64]) {
-        let (nd, w) = (self.dirs, self.words);
+impl NodeSets<'_> {
+    /// Per end, |set ∩ zero ∖ closed_end| (`None`: the whole of D).
+    fn lost_if_cleared(&self, set: Option<&[u64]>) -> [u32; 2] {
+        let w = self.zero.len();
+        let mut r = [0u32; 2];
+        for (end, slot) in r.iter_mut().enumerate() {
+            let c = &self.closed[end * w..(end + 1) * w];
+            *slot = (0..w).map(|i| (self.zero[i] & !c[i] & set.map_or(u64::MAX, |s| s[i])).count_ones()).sum();
+        }
+        r
+    }
+
+    /// Open orientations per start end.
+    pub fn open(&self) -> [u32; 2] {
+        *self.open
+    }
+
+    /// Adds an arc (v, ·) with orientation set `set` back into G'.
+    pub fn add_arc(&mut self, set: &[u64]) {
         // D has at most 4096 orientations (the profile's limit): 64 words.
         let mut newly = [0u64; 64];
-        for_each_bit(set, |k| {
-            let c = &mut self.counts[v * nd + k];
-            *c -= 1;
-            if *c == 0 {
-                newly[k / 64] |= 1 << (k % 64);
-            }
-        });
-        for (i, n) in newly[..w].iter().enumerate() {
-            self.zero[v * w + i] |= n;
+        let w = self.zero.len();
+        decrement(self.counts, w, set, &mut newly[..w]);
+        for (z, n) in self.zero.iter_mut().zip(&newly[..w]) {
+            *z |= n;
         }
-        let gained = self.lost_if_cleared(v, Some(&newly[..w]));
-        self.open[v][0] += gained[0];
-        self.open[v][1] += gained[1];
+        let gained = self.lost_if_cleared(Some(&newly[..w]));
+        self.open[0] += gained[0];
+        self.open[1] += gained[1];
     }
 
-    /// Open orientations of v that removing an arc with `set` would close, per end.
-    pub fn would_close(&self, v: EdgeId, set: &[u64]) -> [u32; 2] {
-        self.lost_if_cleared(v, Some(set))
+    /// Open orientations that removing an arc with `set` would close, per end.
+    pub fn would_close(&self, set: &[u64]) -> [u32; 2] {
+        self.lost_if_cleared(Some(set))
     }
 
-    /// Removes arc (v, ·) with orientation set `set` from G'.
-    pub fn remove_arc(&mut self, v: EdgeId, set: &[u64]) {
-        let lost = self.would_close(v, set);
-        let (nd, w) = (self.dirs, self.words);
-        for_each_bit(set, |k| self.counts[v * nd + k] += 1);
-        for (i, s) in set.iter().enumerate() {
-            self.zero[v * w + i] &= !s;
+    /// Removes an arc (v, ·) with orientation set `set` from G'.
+    pub fn remove_arc(&mut self, set: &[u64]) {
+        let lost = self.would_close(set);
+        increment(self.counts, self.zero.len(), set);
+        for (z, s) in self.zero.iter_mut().zip(set) {
+            *z &= !s;
         }
-        self.open[v][0] -= lost[0];
-        self.open[v][1] -= lost[1];
+        self.open[0] -= lost[0];
+        self.open[1] -= lost[1];
     }
 }
+
+/// `at[v]` of a node not peeled yet.
+const UNPEELED: u32 = u32::MAX;
+
+/// A level's arcs are found by scanning every unpeeled node's out-arcs when the level has
+/// at least 1/SCAN_RATIO as many in-arcs as those scans would read: following an in-arc
+/// costs a few cache misses, scanning an out-arc a few nanoseconds of streaming.
+const SCAN_RATIO: usize = 64;
 
 /// The result of peeling.
 #[derive(Debug, Clone)]
@@ -140,11 +193,30 @@ pub(crate) struct Peeled {
 /// `single`: peel one node per level, the one of maximum (label, `tie`, id), instead of
 /// every open node of maximum label (the paper's choice).
 pub(crate) fn peel(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<&[u64]>) -> Peeled {
+    peel_with(g, label, active, single, SCAN_RATIO)
+}
+
+/// [`peel`] with the choice between scanning and following in-arcs made by `scan_ratio`
+/// (tests force either way).
+fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<&[u64]>, scan_ratio: usize) -> Peeled {
+    use rayon::prelude::*;
     let n = g.nodes();
     let mut open = OpenSets::empty_graph(g, active);
-    let mut kept = vec![false; g.arcs()];
     let mut level_of: Vec<Option<usize>> = vec![None; n];
+    // The same as `level_of`, compact for the scans below.
+    let mut at: Vec<u32> = vec![UNPEELED; n];
     let mut levels: Vec<Vec<EdgeId>> = Vec::new();
+    // Degrees, from one pass over the out-arcs (in-arcs are scattered).
+    let mut out_degree = vec![0usize; n];
+    let mut in_degree = vec![0usize; n];
+    for (x, d) in out_degree.iter_mut().enumerate() {
+        for (_, b) in g.out_arcs(x) {
+            *d += 1;
+            in_degree[b] += 1;
+        }
+    }
+    // Out-arcs of the active nodes not yet peeled: what a scan reads.
+    let mut unpeeled_out: usize = (0..n).filter(|&v| active[v]).map(|v| out_degree[v]).sum();
     loop {
         // S^i: open, unpeeled nodes of maximum label.
         let mut best: Option<u64> = None;
@@ -162,35 +234,204 @@ pub(crate) fn peel(g: &CollisionGraph, label: &[u64], active: &[bool], single: O
         let i = levels.len();
         for &u in &level {
             level_of[u] = Some(i);
+            at[u] = i as u32;
+            unpeeled_out -= out_degree[u];
         }
-        // Add back arcs (x, u) into the level from nodes not yet peeled.
-        for &u in &level {
-            for (arc, x) in g.in_arcs(u) {
-                if active[x] && level_of[x].is_none() && !kept[arc] {
-                    kept[arc] = true;
-                    open.add_arc(x, g.arc_set(arc));
+        // Add back arcs (x, u) into the level from nodes not yet peeled. Each arc is met
+        // here once, when its end node is peeled, so none is added twice, and the order
+        // of additions does not matter (counters are sums). Two ways to find them, with
+        // the same result: a big level's in-arcs lie all over the arc arrays, so every
+        // unpeeled node scans its own out-arcs instead (contiguous, in parallel); a small
+        // level's in-arcs are followed one by one.
+        let incoming: usize = level.iter().map(|&u| in_degree[u]).sum();
+        if incoming.saturating_mul(scan_ratio) >= unpeeled_out {
+            let (level_id, at) = (i as u32, &at);
+            open.par_nodes().enumerate().for_each(|(x, mut node)| {
+                if active[x] && at[x] == UNPEELED {
+                    for (arc, b) in g.out_arcs(x) {
+                        if at[b] == level_id {
+                            node.add_arc(g.arc_set(arc));
+                        }
+                    }
+                }
+            });
+        } else {
+            for &u in &level {
+                for (arc, x) in g.in_arcs(u) {
+                    if active[x] && level_of[x].is_none() {
+                        open.node(x).add_arc(g.arc_set(arc));
+                    }
                 }
             }
         }
         levels.push(level);
     }
+    // G' holds the arcs added back above: (x, u) with u peeled while x was not.
+    let kept: Vec<bool> = (0..g.arcs())
+        .into_par_iter()
+        .map(|arc| {
+            let (x, u) = g.arc_ends(arc);
+            match (level_of[u], level_of[x]) {
+                (Some(lu), Some(lx)) => active[x] && lx > lu,
+                (Some(_), None) => active[x],
+                (None, _) => false,
+            }
+        })
+        .collect();
     let remaining = (0..n).filter(|&v| active[v] && level_of[v].is_none()).collect();
     Peeled { levels, level_of, remaining, kept, open }
 }
 
-/// Calls `f` for every set bit.
-pub(crate) fn for_each_bit(words: &[u64], mut f: impl FnMut(usize)) {
-    for (i, &w) in words.iter().enumerate() {
-        let mut w = w;
-        while w != 0 {
-            let b = w.trailing_zeros() as usize;
-            f(i * 64 + b);
-            w &= w - 1;
+/// Adds one to the bit-sliced counters (`planes × words`) of the orientations in `set`.
+/// The planes are enough for every count, so no carry leaves the last one.
+fn increment(planes: &mut [u64], words: usize, set: &[u64]) {
+    for (i, &s) in set.iter().enumerate() {
+        let mut carry = s;
+        for plane in planes.chunks_exact_mut(words) {
+            if carry == 0 {
+                break;
+            }
+            let word = &mut plane[i];
+            let next = *word & carry;
+            *word ^= carry;
+            carry = next;
         }
+        debug_assert_eq!(carry, 0, "counter overflow");
+    }
+}
+
+/// Subtracts one from the bit-sliced counters of the orientations in `set` (each at least
+/// one) and marks in `newly` those that reached zero.
+fn decrement(planes: &mut [u64], words: usize, set: &[u64], newly: &mut [u64]) {
+    for (i, &s) in set.iter().enumerate() {
+        let mut borrow = s;
+        for plane in planes.chunks_exact_mut(words) {
+            if borrow == 0 {
+                break;
+            }
+            let word = &mut plane[i];
+            let next = !*word & borrow;
+            *word ^= borrow;
+            borrow = next;
+        }
+        debug_assert_eq!(borrow, 0, "counter underflow");
+        // Zero now where no plane holds a bit.
+        let mut zero = s;
+        for plane in planes.chunks_exact(words) {
+            zero &= !plane[i];
+            if zero == 0 {
+                break;
+            }
+        }
+        newly[i] = zero;
     }
 }
 
 /// Whether bit `k` is set.
 pub(crate) fn bit(words: &[u64], k: usize) -> bool {
     words[k / 64] >> (k % 64) & 1 == 1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collide::{collide, CollideOptions};
+    use crate::printer::Printer;
+    use crate::testutil::Lcg;
+
+    #[test]
+    fn bit_sliced_counters_count() {
+        // Random sets added and removed against plain counters, 130 orientations (three
+        // words, the last partial) and five planes (counts up to 31).
+        let (words, planes) = (3, 5);
+        let mut sliced = vec![0u64; planes * words];
+        let mut plain = [0u32; 130];
+        let mut rng = Lcg::new(7);
+        let mut added: Vec<Vec<u64>> = Vec::new();
+        for round in 0..400 {
+            let remove = !added.is_empty() && (added.len() >= 31 || rng.next_u64() % 3 == 0);
+            if remove {
+                let set = added.swap_remove((rng.next_u64() % added.len() as u64) as usize);
+                let mut newly = vec![0u64; words];
+                decrement(&mut sliced, words, &set, &mut newly);
+                for k in 0..130 {
+                    if bit(&set, k) {
+                        plain[k] -= 1;
+                        assert_eq!(bit(&newly, k), plain[k] == 0, "round {round}, orientation {k}");
+                    } else {
+                        assert!(!bit(&newly, k));
+                    }
+                }
+            } else {
+                let mut set = vec![rng.next_u64() & rng.next_u64(), rng.next_u64(), rng.next_u64() & 3];
+                set[1] &= rng.next_u64();
+                increment(&mut sliced, words, &set);
+                for (k, c) in plain.iter_mut().enumerate() {
+                    *c += bit(&set, k) as u32;
+                }
+                added.push(set);
+            }
+            for (k, &c) in plain.iter().enumerate() {
+                let v: u32 = (0..planes).map(|p| (bit(&sliced[p * words..(p + 1) * words], k) as u32) << p).sum();
+                assert_eq!(v, c, "round {round}, orientation {k}");
+            }
+        }
+    }
+
+    /// A graph with many near and far pairs and several levels.
+    fn graph() -> (CollisionGraph, Vec<u64>) {
+        let mesh = crate::collide::tests::grid_mesh(7, 5, 6.0, 1.5);
+        let p = Printer { orientation_count: 150, ..Printer::default() };
+        let g = collide(&mesh, &p, &p.orientations(), &CollideOptions::default()).unwrap();
+        // Labels that peel in several levels of several nodes each.
+        let label = (0..g.nodes() as u64).map(|v| v % 7).collect();
+        (g, label)
+    }
+
+    #[test]
+    fn scanning_and_following_in_arcs_peel_alike() {
+        let (g, label) = graph();
+        let mut active = vec![true; g.nodes()];
+        active[3] = false;
+        let tie: Vec<u64> = (0..g.nodes() as u64).map(|v| v * 37 % 11).collect();
+        for single in [None, Some(&tie[..])] {
+            let follow = peel_with(&g, &label, &active, single, 0);
+            let scan = peel_with(&g, &label, &active, single, usize::MAX);
+            assert!(follow.levels.len() > 3, "too few levels to test: {}", follow.levels.len());
+            assert_eq!(follow.levels, scan.levels);
+            assert_eq!(follow.kept, scan.kept);
+            assert_eq!(follow.open.open, scan.open.open);
+            assert_eq!(follow.open.counts, scan.open.counts);
+            assert!(follow.kept.iter().any(|k| *k));
+        }
+    }
+
+    #[test]
+    fn pruning_node_by_node_equals_the_single_pass() {
+        let (g, label) = graph();
+        let active = vec![true; g.nodes()];
+        let key = |a: usize| ((g.arc_ends(a).1 * 13) % 17) as f64;
+        let mut p = peel(&g, &label, &active, None);
+        let mut reference = p.clone();
+        let removed = super::super::prune::prune(&g, &mut p, key);
+        // The paper's single pass over all arcs in ascending key.
+        let mut order: Vec<(f64, usize)> = (0..g.arcs()).filter(|&a| reference.kept[a]).map(|a| (key(a), a)).collect();
+        order.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        let mut count = 0;
+        for (_, arc) in order {
+            let (v, _) = g.arc_ends(arc);
+            let mut node = reference.open.node(v);
+            let lost = node.would_close(g.arc_set(arc));
+            let [o1, o2] = node.open();
+            if o1 > lost[0] || o2 > lost[1] {
+                node.remove_arc(g.arc_set(arc));
+                reference.kept[arc] = false;
+                count += 1;
+            }
+        }
+        assert!(removed > 0);
+        assert_eq!(removed, count);
+        assert_eq!(p.kept, reference.kept);
+        assert_eq!(p.open.open, reference.open.open);
+    }
 }
