@@ -148,7 +148,7 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, pop
     if !input.quiet {
         eprint!("{}", report::load_messages(&l));
     }
-    let progress = Progress::new("collision graph", input.quiet);
+    let progress = Progress::new("collision graph", input.quiet, input.progress);
     let update = |d: usize, t: usize| progress.update(d, t);
     let copts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: Some(&INTERRUPTED) };
     let ropts = wireplan::recover::RecoverOptions { enabled: !recovery.no_recovery, orient_auto: recovery.orient == "auto", ..Default::default() };
@@ -205,7 +205,7 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, pop
 fn collide_cmd(input: &InputArgs, method: &MethodArgs, json: bool) -> Result<ExitCode> {
     let l = input.load()?;
     let dirs = l.printer.orientations();
-    let progress = Progress::new("collision graph", input.quiet);
+    let progress = Progress::new("collision graph", input.quiet, input.progress);
     let update = |d: usize, t: usize| progress.update(d, t);
     let opts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: Some(&INTERRUPTED) };
     let g = wireplan::collide::collide(&l.mesh, &l.printer, &dirs, &opts);

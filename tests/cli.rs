@@ -90,3 +90,36 @@ fn a_missing_file_names_its_cause_once() {
     assert!(err.contains("missing.obj: cannot read: "), "{err}");
     assert_eq!(err.matches("No such file").count(), 1, "{err}");
 }
+
+// Issue 17: `--progress json` gives programs that run wireplan (the Blender add-on) the
+// progress as one JSON line per update on stderr, even when stderr is a pipe and with
+// --quiet; without it a pipe gets no progress at all.
+#[test]
+fn progress_json_reports_the_collision_graph_on_stderr() {
+    let json = std::env::temp_dir().join(format!("wp-progress-{}.json", std::process::id()));
+    let out = wireplan().args(["plan", "--quiet", "--progress", "json", "--height", "80", "-o"]).arg(&json).arg(data("meshes/bunny_quad_im60.obj")).output().unwrap();
+    let _ = std::fs::remove_file(&json);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let lines: Vec<serde_json::Value> = err.lines().map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not JSON: {l:?}: {e}"))).collect();
+    assert!(lines.len() >= 2, "{err}");
+    let mut last = (0, 0);
+    for v in &lines {
+        assert_eq!(v["stage"], "collision graph", "{v}");
+        let (done, total) = (v["done"].as_u64().unwrap(), v["total"].as_u64().unwrap());
+        assert!(done <= total && total > 0, "{v}");
+        if total == last.1 {
+            assert!(done > last.0, "done went from {} to {done} of {total}", last.0);
+        }
+        last = (done, total);
+    }
+    assert_eq!(last.0, last.1, "the last line is the whole graph: {err}");
+
+    // The default: a bar on a terminal only, so a pipe has no progress lines.
+    let out = wireplan().args(["collide", "--height", "80"]).arg(data("meshes/bunny_quad_im60.obj")).output().unwrap();
+    assert!(out.status.success());
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("\"stage\""));
+    let out = wireplan().args(["collide", "--progress", "xml"]).arg(data("meshes/bunny_quad_im60.obj")).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("xml"));
+}

@@ -30,9 +30,13 @@ def register():
     for cls in operators.classes:
         bpy.utils.register_class(cls)
     panel.register()
+    bpy.app.handlers.load_pre.append(operators.cancel_on_load)
 
 
 def unregister():
+    operators.BACKGROUND.cancel()
+    if operators.cancel_on_load in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.remove(operators.cancel_on_load)
     panel.unregister()
     for cls in reversed(operators.classes):
         bpy.utils.unregister_class(cls)

@@ -2,7 +2,8 @@
 
 Everything the add-on learns about a print comes from `wireplan plan` (the schedule
 JSON, format `wireplan-schedule` version 1) or `wireplan compare --json`; this module
-only finds the executable, asks it what it supports, runs it and checks that what came
+only finds the executable, asks it what it supports, runs it (at once, or in the
+background as a `CliJob` that is polled and can be cancelled) and checks that what came
 back has the shape of the contract.
 """
 
@@ -11,6 +12,7 @@ import os
 import re
 import shutil
 import subprocess
+import tempfile
 from dataclasses import dataclass, field
 
 #: Exit codes of `wireplan plan`.
@@ -35,6 +37,8 @@ class Capabilities:
     gcode: bool = False
     threemf: bool = False
     compare: bool = False
+    #: `--progress json`: the CLI reports its progress as JSON lines on stderr.
+    progress: bool = False
 
 
 @dataclass
@@ -91,10 +95,11 @@ def capabilities(exe):
     caps = Capabilities()
     plan_help = _run([exe, "plan", "--help"], timeout=60)
     if plan_help.returncode != 0:
-        raise CliError(_failure_message([exe, "plan", "--help"], plan_help))
+        raise CliError(_failure_message([exe, "plan", "--help"], plan_help.returncode, plan_help.stderr, plan_help.stdout))
     text = plan_help.stdout + plan_help.stderr
     caps.gcode = re.search(r"--gcode(?![\w-])", text) is not None
     caps.threemf = re.search(r"--3mf(?![\w-])", text) is not None
+    caps.progress = re.search(r"--progress(?![\w-])", text) is not None and "json" in text
     cmp_help = _run([exe, "compare", "--help"], timeout=60)
     caps.compare = cmp_help.returncode == 0 and "--json" in cmp_help.stdout
     return caps
@@ -117,18 +122,14 @@ def input_args(mesh_path, height_mm=None, up="+z", printer=None, cut_base_mm=Non
     return args
 
 
-def run_plan(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gcode=None, threemf=None, timeout=None,
-             orient="keep", field="height", cut_base_mm=None, flatten_base_mm=None, cwd=None):
-    """Runs `wireplan plan` and reads the schedule it wrote.
+def plan_args(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gcode=None, threemf=None,
+              orient="keep", field="height", cut_base_mm=None, flatten_base_mm=None, progress=False):
+    """The command line of `wireplan plan` and the outputs it will write: (args, written).
 
     `orient` is `--orient` (`auto`: try the stable resting orientations), `field` is
     `--field` (the field that guides the contours); both are passed only when not the
-    CLI's default. `cwd` is the folder the CLI runs in (a relative `mesh_path` is read from
-    there, and the outputs name the input by that relative name).
-
-    `gcode` and `threemf` are output paths passed as `--gcode` / `--3mf`; the caller
-    checks `capabilities` first. Exit 0 (complete) and 3 (infeasible or stuck, the plan
-    still written) give a PlanResult; anything else raises CliError with the CLI's stderr.
+    CLI's default. `gcode` and `threemf` are output paths passed as `--gcode` / `--3mf`;
+    the caller checks `capabilities` first, as for `progress` (`--progress json`).
     """
     if orient not in ORIENTS:
         raise CliError(f"unknown orientation mode {orient!r}")
@@ -146,38 +147,197 @@ def run_plan(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gc
     if threemf:
         args += ["--3mf", threemf]
         written["3mf"] = threemf
-    proc = _run(args, timeout=timeout, cwd=cwd)
-    if proc.returncode not in (EXIT_COMPLETE, EXIT_INCOMPLETE):
-        raise CliError(_failure_message(args, proc))
+    if progress:
+        args += ["--progress", "json"]
+    return args, written
+
+
+def plan_result(args, returncode, stderr, written, stdout=""):
+    """What a finished `wireplan plan` gave: exit 0 (complete) and 3 (infeasible or stuck,
+    the plan still written) give a PlanResult; anything else raises CliError with the
+    CLI's stderr."""
+    if returncode not in (EXIT_COMPLETE, EXIT_INCOMPLETE):
+        raise CliError(_failure_message(args, returncode, stderr, stdout))
+    out_json = written["json"]
     try:
         with open(out_json, encoding="utf-8") as f:
             schedule = json.load(f)
     except (OSError, ValueError) as e:
-        raise CliError(f"wireplan plan exited {proc.returncode} but its plan {out_json} is unreadable: {e}") from e
+        raise CliError(f"wireplan plan exited {returncode} but its plan {out_json} is unreadable: {e}") from e
     check_schedule(schedule)
-    return PlanResult(schedule=schedule, returncode=proc.returncode, stderr=proc.stderr, written=written)
+    return PlanResult(schedule=schedule, returncode=returncode, stderr=stderr, written=written)
+
+
+def run_plan(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gcode=None, threemf=None, timeout=None,
+             orient="keep", field="height", cut_base_mm=None, flatten_base_mm=None, cwd=None):
+    """Runs `wireplan plan` to the end and reads the schedule it wrote (see `plan_args`
+    for the options and `plan_result` for what comes back). `cwd` is the folder the CLI
+    runs in (a relative `mesh_path` is read from there, and the outputs name the input by
+    that relative name)."""
+    args, written = plan_args(exe, mesh_path, out_json, height_mm, up, printer, gcode, threemf, orient, field, cut_base_mm, flatten_base_mm)
+    proc = _run(args, timeout=timeout, cwd=cwd)
+    return plan_result(args, proc.returncode, proc.stderr, written, proc.stdout)
+
+
+#: A progress line of `--progress json` on stderr.
+_PROGRESS_LINE = re.compile(r'^\{.*"stage"\s*:.*\}$')
+
+
+class CliJob:
+    """One run of the CLI in the background: `start` returns at once, `poll` never waits,
+    `cancel` kills it. Its stdout and stderr go to files in `log_dir` (read a little on
+    each poll: no pipe to fill up, no thread), and `--progress json` lines on stderr become
+    `progress`. Knows nothing of what the command does; `wait` runs it to the end."""
+
+    def __init__(self, args, cwd=None, log_dir=None):
+        self.args = list(args)
+        self.cwd = cwd
+        self.log_dir = log_dir
+        self.proc = None
+        self.returncode = None
+        #: The last progress line: {"stage": str, "done": int, "total": int}, or None.
+        self.progress = None
+        #: Every progress update, in order, as (stage, done, total).
+        self.updates = []
+        self.cancelled = False
+        self._out = self._err = None
+        self._read_at = 0
+        self._pending = b""
+        self._lines = []
+
+    def start(self):
+        name = os.path.basename(self.args[1]) if len(self.args) > 1 else "run"
+        self._out = tempfile.TemporaryFile(prefix=f"wireplan-{name}-out-", dir=self.log_dir)
+        self._err = tempfile.TemporaryFile(prefix=f"wireplan-{name}-err-", dir=self.log_dir)
+        try:
+            self.proc = subprocess.Popen(self.args, stdin=subprocess.DEVNULL, stdout=self._out, stderr=self._err, cwd=self.cwd)
+        except FileNotFoundError as e:
+            self._close()
+            raise CliError(f"wireplan executable not found: {self.args[0]}") from e
+        except PermissionError as e:
+            self._close()
+            raise CliError(f"wireplan executable is not runnable: {self.args[0]} ({e.strerror})") from e
+        except OSError as e:
+            self._close()
+            raise CliError(f"cannot run {self.args[0]}: {e}") from e
+        return self
+
+    @property
+    def running(self):
+        return self.proc is not None and self.returncode is None
+
+    def poll(self):
+        """Reads what stderr gained since the last call; True once the process has ended
+        (or was cancelled). Never waits for the process."""
+        if self.proc is None:
+            raise CliError("the wireplan job was not started")
+        if self.returncode is None and not self.cancelled:
+            rc = self.proc.poll()
+            self._read_stderr()
+            if rc is not None:
+                self.returncode = rc
+                self._read_stderr()
+        return self.returncode is not None or self.cancelled
+
+    def wait(self, timeout=None):
+        """Runs the job to its end (blocking); raises CliError after `timeout` seconds."""
+        try:
+            self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired as e:
+            self.cancel()
+            raise CliError(f"{' '.join(self.args[:2])} took longer than {timeout} s") from e
+        self.poll()
+        return self
+
+    def cancel(self):
+        """Kills the process if it still runs and waits for it to be gone."""
+        self.cancelled = True
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                pass
+        if self.proc is not None and self.returncode is None:
+            self.returncode = self.proc.poll()
+        self._close()
+
+    def _read_stderr(self):
+        if self._err is None:
+            return
+        self._err.seek(self._read_at)
+        data = self._err.read()
+        self._read_at += len(data)
+        data = self._pending + data
+        *whole, self._pending = data.split(b"\n")
+        for raw in whole:
+            line = raw.decode("utf-8", "replace").rstrip("\r")
+            if _PROGRESS_LINE.match(line):
+                try:
+                    p = json.loads(line)
+                    update = (str(p["stage"]), int(p["done"]), int(p["total"]))
+                except (ValueError, KeyError, TypeError):
+                    self._lines.append(line)
+                    continue
+                self.progress = {"stage": update[0], "done": update[1], "total": update[2]}
+                self.updates.append(update)
+            else:
+                self._lines.append(line)
+
+    @property
+    def stderr(self):
+        """What the CLI wrote on stderr, without the progress lines."""
+        tail = [self._pending.decode("utf-8", "replace")] if self._pending else []
+        return "\n".join(self._lines + tail)
+
+    @property
+    def stdout(self):
+        if self._out is None:
+            return ""
+        self._out.seek(0)
+        return self._out.read().decode("utf-8", "replace")
+
+    def _close(self):
+        for f in (self._out, self._err):
+            if f is not None:
+                f.close()
+        self._out = self._err = None
+
+    def close(self):
+        """Frees the files once the caller has read stdout and stderr."""
+        self._close()
 
 
 def run_compare(exe, mesh_path, height_mm=None, up="+z", printer=None, timeout=None, cut_base_mm=None, flatten_base_mm=None, cwd=None):
     """Runs `wireplan compare FILE --json` and returns its JSON."""
-    args = [exe, "compare", *input_args(mesh_path, height_mm, up, printer, cut_base_mm, flatten_base_mm), "--json"]
+    args = compare_args(exe, mesh_path, height_mm, up, printer, cut_base_mm, flatten_base_mm)
     proc = _run(args, timeout=timeout, cwd=cwd)
-    if proc.returncode != 0:
-        raise CliError(_failure_message(args, proc))
+    return compare_result(args, proc.returncode, proc.stdout, proc.stderr)
+
+
+def compare_args(exe, mesh_path, height_mm=None, up="+z", printer=None, cut_base_mm=None, flatten_base_mm=None):
+    """The command line of `wireplan compare FILE --json`."""
+    return [exe, "compare", *input_args(mesh_path, height_mm, up, printer, cut_base_mm, flatten_base_mm), "--json"]
+
+
+def compare_result(args, returncode, stdout, stderr):
+    """The JSON a finished `wireplan compare --json` printed; CliError when it failed."""
+    if returncode != 0:
+        raise CliError(_failure_message(args, returncode, stderr, stdout))
     try:
-        return json.loads(proc.stdout)
+        return json.loads(stdout)
     except ValueError as e:
         raise CliError(f"wireplan compare --json printed no JSON: {e}") from e
 
 
-def _failure_message(args, proc):
-    err = (proc.stderr or "").strip() or (proc.stdout or "").strip() or "(no output)"
+def _failure_message(args, returncode, stderr, stdout=""):
+    err = (stderr or "").strip() or (stdout or "").strip() or "(no output)"
     name = os.path.basename(args[0])
     sub = args[1] if len(args) > 1 else ""
-    if proc.returncode < 0:
-        how = f"was killed by signal {-proc.returncode}"
+    if returncode < 0:
+        how = f"was killed by signal {-returncode}"
     else:
-        how = f"failed (exit {proc.returncode})"
+        how = f"failed (exit {returncode})"
     return f"{name} {sub} {how}: {err}"
 
 

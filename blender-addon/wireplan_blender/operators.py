@@ -1,6 +1,9 @@
 """The operator Object ▸ Plan wireframe print: exports the active object, runs the
-wireplan CLI on it and builds the result object. Plans nothing itself; its layout is
-drawn by panel.py.
+wireplan CLI on it and builds the result object. With a window (Blender's event loop) the
+CLI runs in the background, watched by a modal operator (progress in the status bar, Esc
+or right-click cancels); without one (`blender -b`, bpy as a module) it runs to the end
+in the operator. Both are a `PlanRun`. Plans nothing itself; its layout is drawn by
+panel.py.
 """
 
 import io
@@ -9,7 +12,9 @@ import re
 import shutil
 import sys
 import tempfile
+import time
 import traceback
+import types
 
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
@@ -392,119 +397,302 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
 
         panel.draw_plan_options(self.layout, self)
 
-    def tell(self, kind, message):
-        message = user_words(message, getattr(self, "_temp_dir", None), getattr(self, "_object_name", None), getattr(self, "_mesh_name", None))
-        LAST_REPORTS.append((kind, message))
-        self.report({kind}, message)
-
     def execute(self, context):
         LAST_REPORTS.clear()
-        self._temp_dir = self._object_name = self._mesh_name = None
-        self._comparison = []
+        opts = plan_options(**{name: getattr(self, name) for name in OPTION_NAMES})
+
+        def report(kind, message):
+            self.report({kind}, message)
+
+        if not interactive(context):
+            # No event loop (`blender -b`, bpy as a module): plan to the end here.
+            run = PlanRun(opts, report)
+            if not run.start(context):
+                return {"CANCELLED"}
+            run.wait()
+            return {"FINISHED"} if run.finish(context) else {"CANCELLED"}
+
+        if BACKGROUND.run is not None:
+            BACKGROUND.run.cancel()
+            BACKGROUND.run = None
+            self.report({"INFO"}, "Planning cancelled: planning again with the new options")
+        run = PlanRun(opts, report)
+        if not run.start(context):
+            return {"CANCELLED"}
+        BACKGROUND.run = run
+        if not BACKGROUND.watching:
+            bpy.ops.object.wireplan_progress("INVOKE_DEFAULT")
+        self.report({"INFO"}, f"Planning {run.object_name} in the background (Esc or right-click cancels)")
+        # FINISHED: the options stay in Adjust Last Operation, and changing one plans
+        # again (in the background too, replacing this run).
+        return {"FINISHED"}
+
+
+#: The options of Object ▸ Plan wireframe print that PlanRun reads.
+OPTION_NAMES = (
+    "printer", "height", "up_axis", "auto_orient", "cut_base", "flatten_base", "field", "remesh", "remesh_faces",
+    "write_gcode", "write_3mf", "write_json", "output_dir", "tubes", "hide_source", "compare_wireprint",
+)
+
+
+def plan_options(**given):
+    """The operator's options as a plain object: each the operator's default unless given."""
+    unknown = sorted(set(given) - set(OPTION_NAMES))
+    if unknown:
+        raise TypeError(f"unknown plan options: {', '.join(unknown)}")
+    props = bpy.ops.object.plan_wireframe_print.get_rna_type().properties
+    opts = {name: props[name].default for name in OPTION_NAMES}
+    opts.update(given)
+    return types.SimpleNamespace(**opts)
+
+
+def interactive(context):
+    """Whether Blender runs its event loop here (a window to draw in), so that planning can
+    run in the background; not in `blender -b` nor with bpy as a module."""
+    return not bpy.app.background and getattr(context, "window", None) is not None
+
+
+class Background:
+    """The one planning that runs in the background, and whether its watcher runs."""
+
+    def __init__(self):
+        self.run = None
+        self.watching = False
+
+    def cancel(self):
+        if self.run is not None:
+            self.run.cancel()
+            self.run = None
+
+
+BACKGROUND = Background()
+
+
+class PlanRun:
+    """One planning of an object, from its export to its result object, in steps that each
+    return at once: `start` (checks, export, the CLI started), `poll` (True once the CLI
+    is done; never waits), then `finish` (the result built, the reports made) or `cancel`
+    (the CLI killed, nothing built). `wait` blocks until the CLI is done (background mode).
+
+    Between steps it holds Blender data by name only (an undo in between invalidates
+    Python's references). Nothing is added to the scene before `finish`, and the temporary
+    folder is gone after `finish` and `cancel`. Reports go to LAST_REPORTS, `reports` and
+    the `report(kind, message)` given (an operator's report).
+    """
+
+    def __init__(self, options, report=None):
+        self.opts = options
+        self.report = report
+        self.reports = []
+        self.temp_dir = self.object_name = self.mesh_name = None
+        self.job = self.compare_job = None
+        self.compare_error = None
+        self.state = "new"  # new, running, done, finished, failed, cancelled
+        self.started = None
+
+    # -- reports ---------------------------------------------------------------------
+
+    def tell(self, kind, message):
+        message = user_words(message, self.temp_dir, self.object_name, self.mesh_name)
+        LAST_REPORTS.append((kind, message))
+        self.reports.append((kind, message))
+        if self.report is not None:
+            self.report(kind, message)
+
+    def _guarded(self, step, *args):
+        """Runs a step; a failure is reported (in Blender's terms), everything the run made
+        is removed, and False returned."""
         try:
-            return self.plan(context)
+            step(*args)
+            return True
         except (AddonError, cli.CliError) as e:
             self.tell("ERROR", str(e))
-            return {"CANCELLED"}
         except Exception as e:  # noqa: BLE001 - every failure reaches the user
             traceback.print_exc()
             self.tell("ERROR", f"wireplan add-on failed: {type(e).__name__}: {e}")
-            return {"CANCELLED"}
+        self._stop()
+        self.state = "failed"
+        return False
+
+    # -- the steps -------------------------------------------------------------------
+
+    def start(self, context):
+        """Checks the object and the options, exports it and starts `wireplan plan`."""
+        self.started = time.monotonic()
+        return self._guarded(self._start, context)
+
+    def poll(self):
+        """True once the CLI (and the comparison, when asked for) has ended. Never waits."""
+        if self.state != "running":
+            return True
+        if not self.job.poll():
+            return False
+        if self.want_compare and self.compare_job is None and self.compare_error is None and self.job.returncode in (cli.EXIT_COMPLETE, cli.EXIT_INCOMPLETE):
+            try:
+                args = cli.compare_args(self.exe, self.mesh_name, self.height, self.opts.up_axis, self.printer, self.opts.cut_base or None, self.opts.flatten_base or None)
+                self.compare_job = cli.CliJob(args, cwd=self.temp_dir, log_dir=self.temp_dir).start()
+            except cli.CliError as e:
+                self.compare_error = e
+            return False
+        if self.compare_job is not None and not self.compare_job.poll():
+            return False
+        self.state = "done"
+        return True
+
+    def wait(self):
+        while not self.poll():
+            (self.compare_job or self.job).wait()
+
+    def finish(self, context):
+        """Builds the result object from the finished plan and makes the reports."""
+        if self.state != "done":
+            raise RuntimeError(f"the planning is {self.state}, not done")
+        ok = self._guarded(self._finish, context)
+        if ok:
+            self._stop()
+            self.state = "finished"
+        return ok
+
+    def cancel(self):
+        """Kills the CLI, removes the temporary folder; nothing was built."""
+        if self.state in ("finished", "failed", "cancelled"):
+            return
+        self._stop()
+        self.state = "cancelled"
+
+    def _stop(self):
+        for job in (self.job, self.compare_job):
+            if job is not None:
+                job.cancel() if job.running else job.close()
+        if self.temp_dir is not None:
+            shutil.rmtree(self.temp_dir, ignore_errors=True)
+
+    @property
+    def elapsed(self):
+        return time.monotonic() - self.started if self.started is not None else 0.0
+
+    def progress(self):
+        """What the run is doing: (text, fraction done or None when unknown)."""
+        if self.compare_job is not None and self.compare_job.running:
+            return "comparing with the WirePrint-style slicing", None
+        p = self.job.progress if self.job is not None else None
+        if p is None:
+            return "reading the mesh", None
+        if p["done"] < p["total"]:
+            return f"{p['stage']} {p['done']}/{p['total']}", p["done"] / p["total"]
+        return "ordering the print", None
+
+    # -- the work --------------------------------------------------------------------
 
     def output_folder(self):
-        if not (self.write_gcode or self.write_3mf or self.write_json):
+        o = self.opts
+        if not (o.write_gcode or o.write_3mf or o.write_json):
             return None
-        raw = self.output_dir.strip() or "//"
+        raw = o.output_dir.strip() or "//"
         if raw.startswith("//") and not bpy.data.filepath:
             raise AddonError("choose an output folder, or save the .blend file first ('//' is its folder)")
         return os.path.abspath(bpy.path.abspath(raw))
 
-    def plan(self, context):
+    def _start(self, context):
+        o = self.opts
         src = source_object(context.active_object)
         if src is None or src.type != "MESH":
             raise AddonError("select a mesh object to plan")
         if not src.visible_get() and not src.hide_get():
             raise AddonError(f"{src.name} is hidden; make it visible to plan it")
-        exe = cli.find_executable(configured_executable(context))
-        out_dir = self.output_folder()
+        self.exe = exe = cli.find_executable(configured_executable(context))
+        self.out_dir = self.output_folder()
         # Absolute: the CLI runs in the temporary folder.
-        printer = os.path.abspath(bpy.path.abspath(self.printer.strip())) if self.printer.strip() else None
-        height = self.height if self.height > 0 else None
-        caps = cli.capabilities(exe)
-        notes = []
-        if self.write_gcode and not caps.gcode:
+        self.printer = os.path.abspath(bpy.path.abspath(o.printer.strip())) if o.printer.strip() else None
+        height = o.height if o.height > 0 else None
+        self.caps = caps = cli.capabilities(exe)
+        self.notes = notes = []
+        if o.write_gcode and not caps.gcode:
             notes.append("G-code not written: this wireplan has no --gcode (update the CLI)")
-        if self.write_3mf and not caps.threemf:
+        if o.write_3mf and not caps.threemf:
             notes.append("annotated 3MF not written: this wireplan has no --3mf (update the CLI)")
-        if self.compare_wireprint and not caps.compare:
+        if o.compare_wireprint and not caps.compare:
             notes.append("WirePrint comparison unavailable: this wireplan has no `compare` command")
+        self.want_compare = o.compare_wireprint and caps.compare
 
         if context.mode != "OBJECT":
             bpy.ops.object.mode_set(mode="OBJECT")
-        base = safe_name(src.name)
-        height = self.preflight(context, src, height)
+        self.base = base = safe_name(src.name)
+        self.height = self.preflight(context, src, height)
+        self.temp_dir = tmp = tempfile.mkdtemp(prefix="wireplan-")
+        self.object_name = src.name
+        # Named after the object: the CLI names its input file in the outputs (the
+        # G-code's `; source:` line, the schedule's `source`).
+        self.mesh_name = f"{file_name(src.name)}.obj"
+        mesh_path = os.path.join(tmp, self.mesh_name)
+        if o.remesh:
+            remeshed = remeshed_copy(context, src, o.remesh_faces)
+            try:
+                export_obj(context, remeshed, mesh_path)
+            finally:
+                remove_object(remeshed)
+        else:
+            export_obj(context, src, mesh_path)
+        args, self.written = cli.plan_args(
+            exe,
+            self.mesh_name,
+            os.path.join(tmp, f"{base}.plan.json"),
+            height_mm=self.height,
+            up=o.up_axis,
+            printer=self.printer,
+            gcode=os.path.join(tmp, f"{base}.gcode") if o.write_gcode and caps.gcode else None,
+            threemf=os.path.join(tmp, f"{base}.3mf") if o.write_3mf and caps.threemf else None,
+            orient="auto" if o.auto_orient else "keep",
+            field=o.field,
+            cut_base_mm=o.cut_base or None,
+            flatten_base_mm=o.flatten_base or None,
+            progress=caps.progress,
+        )
+        self.job = cli.CliJob(args, cwd=tmp, log_dir=tmp).start()
+        self.state = "running"
+
+    def _finish(self, context):
+        o = self.opts
+        job = self.job
+        plan = cli.plan_result(job.args, job.returncode, job.stderr, self.written, job.stdout)
+        schedule = plan.schedule
+        src = bpy.data.objects.get(self.object_name)
+        if src is None or src.type != "MESH":
+            raise AddonError(f"{self.object_name} was removed or renamed while it was planned; plan it again")
+        if context.mode != "OBJECT":
+            bpy.ops.object.mode_set(mode="OBJECT")
+        notes = list(self.notes)
         created = build.Created()
         try:
-            with tempfile.TemporaryDirectory(prefix="wireplan-") as tmp:
-                self._temp_dir, self._object_name = tmp, src.name
-                # Named after the object: the CLI names its input file in the outputs
-                # (the G-code's `; source:` line, the schedule's `source`).
-                mesh_name = f"{file_name(src.name)}.obj"
-                mesh_path = os.path.join(tmp, mesh_name)
-                self._mesh_name = mesh_name
-                if self.remesh:
-                    remeshed = remeshed_copy(context, src, self.remesh_faces)
-                    try:
-                        export_obj(context, remeshed, mesh_path)
-                    finally:
-                        remove_object(remeshed)
-                else:
-                    export_obj(context, src, mesh_path)
+            collection = src.users_collection[0] if src.users_collection else context.scene.collection
+            name = f"{src.name}.wireplan"
+            previous = build.previous_result(name, "plan")
+            if previous is not None and previous.users_collection:
+                collection = previous.users_collection[0]
+            result, build_notes = build.build_result(
+                context, name, schedule, src, collection, created, tubes=o.tubes, material=reused_material(previous)
+            )
+            notes += build_notes
 
-                plan = cli.run_plan(
-                    exe,
-                    mesh_name,
-                    os.path.join(tmp, f"{base}.plan.json"),
-                    height_mm=height,
-                    up=self.up_axis,
-                    printer=printer,
-                    gcode=os.path.join(tmp, f"{base}.gcode") if self.write_gcode and caps.gcode else None,
-                    threemf=os.path.join(tmp, f"{base}.3mf") if self.write_3mf and caps.threemf else None,
-                    orient="auto" if self.auto_orient else "keep",
-                    field=self.field,
-                    cut_base_mm=self.cut_base or None,
-                    flatten_base_mm=self.flatten_base or None,
-                    cwd=tmp,
-                )
-                schedule = plan.schedule
-                collection = src.users_collection[0] if src.users_collection else context.scene.collection
-                name = f"{src.name}.wireplan"
-                previous = build.previous_result(name, "plan")
-                if previous is not None and previous.users_collection:
-                    collection = previous.users_collection[0]
-                result, build_notes = build.build_result(
-                    context, name, schedule, src, collection, created, tubes=self.tubes, material=reused_material(previous)
-                )
-                notes += build_notes
+            blocking = []
+            if not plan.complete:
+                blocking = cli.blocking_edges(schedule)
+                build.select_edges(result, blocking)
+                result["wireplan_blocking_edges"] = len(blocking)
+            else:
+                build.select_edges(result, [])
 
-                blocking = []
-                if not plan.complete:
-                    blocking = cli.blocking_edges(schedule)
-                    build.select_edges(result, blocking)
-                    result["wireplan_blocking_edges"] = len(blocking)
-                else:
-                    build.select_edges(result, [])
+            wireprint = None
+            self._comparison = []
+            wireprint_previous = build.previous_result(f"{src.name}.wireprint", "wireprint")
+            if self.want_compare:
+                wireprint, more = self.import_wireprint(context, src, collection, schedule, created, wireprint_previous)
+                notes += more
 
-                wireprint = None
-                wireprint_previous = build.previous_result(f"{src.name}.wireprint", "wireprint")
-                if self.compare_wireprint and caps.compare:
-                    wireprint, more = self.import_wireprint(context, exe, mesh_path, height, printer, src, collection, schedule, created, wireprint_previous)
-                    notes += more
-
-                written = []
-                if out_dir is not None:
-                    written, more = self.copy_outputs(plan, out_dir, base)
-                    notes += more
+            written = []
+            if self.out_dir is not None:
+                written, more = self.copy_outputs(plan, self.out_dir, self.base)
+                notes += more
         except Exception:
             created.discard()
             raise
@@ -512,10 +700,10 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         build.replace_previous(previous, result, name)
         if wireprint is not None:
             build.replace_previous(wireprint_previous, wireprint, f"{src.name}.wireprint")
-        if self.hide_source:
+        if o.hide_source:
             src.hide_set(True)
-        for o in context.selected_objects:
-            o.select_set(False)
+        for obj in context.selected_objects:
+            obj.select_set(False)
         result.select_set(True)
         if wireprint is not None:
             wireprint.select_set(True)
@@ -528,7 +716,7 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
             self.tell(kind, f"wireplan: {message}" + (f" ({hint})" if hint else ""))
         loose = cli.off_platform_parts(schedule)
         if loose:
-            self.tell("WARNING", loose_parts_message(loose, self.auto_orient))
+            self.tell("WARNING", loose_parts_message(loose, o.auto_orient))
         text = cli.summary_text(schedule)
         if plan.complete:
             self.tell("INFO", text)
@@ -554,18 +742,18 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         for note in notes:
             self.tell("WARNING", note)
         result["wireplan_summary"] = "\n".join(m for _, m in LAST_REPORTS)
-        return {"FINISHED"}
 
     def preflight(self, context, src, height):
         """What can be said about `src` in Blender's terms before the CLI runs: a flat mesh
         asked to be scaled to a height is refused with the fix; non-manifold edges are a
         warning (kept in `preflight_notes`). Returns the height to pass."""
+        up_axis = self.opts.up_axis
         self.preflight_notes = []
         depsgraph = context.evaluated_depsgraph_get()
         ev = src.evaluated_get(depsgraph)
         me = ev.to_mesh()
         try:
-            axis = "xyz".index(self.up_axis[1])
+            axis = "xyz".index(up_axis[1])
             coords = [(src.matrix_world @ v.co)[axis] for v in me.vertices]
             if not coords or not me.edges:
                 raise AddonError(f"{src.name} has no edges to print")
@@ -573,8 +761,8 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
             size = max(src.dimensions) if max(src.dimensions) > 0 else 1.0
             if height is not None and extent <= 1e-9 * size:
                 raise AddonError(
-                    f"{src.name} is flat along {self.up_axis.upper()}: it has no height to scale to "
-                    f"{self.height:g} mm; set Target height to 0 to keep its size, or choose another Up axis"
+                    f"{src.name} is flat along {up_axis.upper()}: it has no height to scale to "
+                    f"{self.opts.height:g} mm; set Target height to 0 to keep its size, or choose another Up axis"
                 )
             bad = non_manifold_edges(me)
             if bad:
@@ -587,16 +775,17 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
             ev.to_mesh_clear()
         return height
 
-    def import_wireprint(self, context, exe, mesh_path, height, printer, src, collection, schedule, created, previous=None):
-        """The WirePrint-style wireframe from `wireplan compare`, beside `src`; failures
-        here are notes, and whatever this step made is removed again."""
+    def import_wireprint(self, context, src, collection, schedule, created, previous=None):
+        """The WirePrint-style wireframe from the finished `wireplan compare`, beside `src`;
+        failures here are notes, and whatever this step made is removed again."""
         own = build.Created()
         try:
-            comparison = cli.run_compare(
-                exe, os.path.basename(mesh_path), height_mm=height, up=self.up_axis, printer=printer,
-                cut_base_mm=self.cut_base or None, flatten_base_mm=self.flatten_base or None,
-                cwd=os.path.dirname(mesh_path),
-            )
+            if self.compare_error is not None:
+                raise self.compare_error
+            job = self.compare_job
+            if job is None:  # the plan itself failed: never reached here
+                raise cli.CliError("wireplan compare did not run")
+            comparison = cli.compare_result(job.args, job.returncode, job.stdout, job.stderr)
             self._comparison = cli.comparison_figures(comparison)
             wf = cli.wireprint_wireframe(comparison)
             if wf is None:
@@ -610,7 +799,7 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
             wf.setdefault("stats", {})
             offset = Vector((world_width_x(src) * 1.2, 0.0, 0.0))
             obj, build_notes = build.build_result(
-                context, f"{src.name}.wireprint", wf, src, collection, own, world_offset=offset, tubes=self.tubes, material=reused_material(previous)
+                context, f"{src.name}.wireprint", wf, src, collection, own, world_offset=offset, tubes=self.opts.tubes, material=reused_material(previous)
             )
             obj["wireplan_role"] = "wireprint"
             created.items.extend(own.items)
@@ -626,11 +815,11 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         (paths written, notes)."""
         os.makedirs(out_dir, exist_ok=True)
         wanted = []
-        if self.write_json:
+        if self.opts.write_json:
             wanted.append(("json", f"{base}.plan.json"))
-        if self.write_gcode and "gcode" in plan.written:
+        if self.opts.write_gcode and "gcode" in plan.written:
             wanted.append(("gcode", f"{base}.gcode"))
-        if self.write_3mf and "3mf" in plan.written:
+        if self.opts.write_3mf and "3mf" in plan.written:
             wanted.append(("3mf", f"{base}.3mf"))
         notes, written = [], []
         for key, name in wanted:
@@ -644,4 +833,79 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         return written, notes
 
 
-classes = (OBJECT_OT_plan_wireframe_print,)
+class OBJECT_OT_wireplan_progress(bpy.types.Operator):
+    """The planning running in the background: its progress in the status bar; Esc or right-click cancels it"""
+
+    bl_idname = "object.wireplan_progress"
+    bl_label = "wireplan planning"
+    bl_options = {"INTERNAL"}
+
+    #: Seconds between polls of the CLI.
+    INTERVAL = 0.1
+
+    def invoke(self, context, event):
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(self.INTERVAL, window=context.window)
+        wm.modal_handler_add(self)
+        BACKGROUND.watching = True
+        self.show(context)
+        return {"RUNNING_MODAL"}
+
+    def show(self, context, text=None):
+        run = BACKGROUND.run
+        if text is None and run is not None:
+            what, fraction = run.progress()
+            pct = f" ({fraction:.0%})" if fraction is not None else ""
+            text = f"wireplan: planning {run.object_name}: {what}{pct}, {run.elapsed:.0f} s (Esc or right-click cancels)"
+        if context.workspace is not None:
+            context.workspace.status_text_set(text)
+
+    def end(self, context):
+        context.window_manager.event_timer_remove(self._timer)
+        BACKGROUND.watching = False
+        if context.workspace is not None:
+            context.workspace.status_text_set(None)
+
+    def modal(self, context, event):
+        run = BACKGROUND.run
+        if run is None:  # cancelled elsewhere (a file loaded, the add-on disabled)
+            self.end(context)
+            return {"CANCELLED"}
+        if event.type in {"ESC", "RIGHTMOUSE"} and event.value == "PRESS":
+            BACKGROUND.cancel()
+            self.end(context)
+            self.report({"INFO"}, "Planning cancelled")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        try:
+            done = run.poll()
+        except Exception:  # noqa: BLE001 - a failing poll must not leave the CLI running
+            BACKGROUND.cancel()
+            self.end(context)
+            raise
+        if not done:
+            self.show(context)
+            return {"PASS_THROUGH"}
+        BACKGROUND.run = None
+        self.end(context)
+        LAST_REPORTS.clear()
+        run.report = lambda kind, message: self.report({kind}, message)
+        if not run.finish(context):
+            return {"CANCELLED"}
+        # The result as an undo step of its own: Ctrl Z removes it, Ctrl Shift Z brings it
+        # back (named apart from the operator, so Adjust Last Operation undoes both).
+        try:
+            bpy.ops.ed.undo_push(message="wireplan result")
+        except RuntimeError:
+            pass
+        return {"FINISHED"}
+
+
+@bpy.app.handlers.persistent
+def cancel_on_load(*_args):
+    """A file being loaded ends the planning of the old one."""
+    BACKGROUND.cancel()
+
+
+classes = (OBJECT_OT_plan_wireframe_print, OBJECT_OT_wireplan_progress)

@@ -14,6 +14,8 @@ use wireplan::io::{self, ReadLimits};
 use wireplan::pipeline::{self, Input, LoadOptions, Loaded};
 use wireplan::{Printer, UpAxis};
 
+use crate::cli::progress::ProgressMode;
+
 #[derive(Parser)]
 #[command(name = "wireplan", version, about = "Plan wireframe prints for 5-axis printers", long_about = LONG_ABOUT)]
 pub struct Cli {
@@ -260,6 +262,11 @@ pub struct InputArgs {
     /// No progress bars or summaries on stderr.
     #[arg(short, long)]
     pub quiet: bool,
+    /// How the long stages report progress on stderr: `bar` (on a terminal, after a
+    /// second) or `json` (one line per update, `{"stage":S,"done":D,"total":T}`, also when
+    /// stderr is not a terminal and with --quiet; for programs that run wireplan).
+    #[arg(long, value_name = "MODE", value_enum, default_value_t = ProgressMode::Bar)]
+    pub progress: ProgressMode,
     /// Refuse input files larger than this, MiB.
     #[arg(long, value_name = "MIB", default_value_t = 512)]
     pub max_file_mb: u64,
