@@ -412,14 +412,9 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
             run.wait()
             return {"FINISHED"} if run.finish(context) else {"CANCELLED"}
 
-        if BACKGROUND.run is not None:
-            BACKGROUND.run.cancel()
-            BACKGROUND.run = None
-            self.report({"INFO"}, "Planning cancelled: planning again with the new options")
         run = PlanRun(opts, report)
-        if not run.start(context):
+        if not BACKGROUND.begin(run, context):
             return {"CANCELLED"}
-        BACKGROUND.run = run
         if not BACKGROUND.watching:
             bpy.ops.object.wireplan_progress("INVOKE_DEFAULT")
         self.report({"INFO"}, f"Planning {run.object_name} in the background (Esc or right-click cancels)")
@@ -458,6 +453,18 @@ class Background:
     def __init__(self):
         self.run = None
         self.watching = False
+
+    def begin(self, run, context):
+        """Starts `run` as the background planning, cancelling the one that was running
+        (planning again replaces it); False when `run` did not start (it reported why)."""
+        replaced = self.run is not None
+        self.cancel()
+        if not run.start(context):
+            return False
+        if replaced:
+            run.tell("INFO", "Planning cancelled: planning again with the new options")
+        self.run = run
+        return True
 
     def cancel(self):
         if self.run is not None:
@@ -577,7 +584,7 @@ class PlanRun:
             return "comparing with the WirePrint-style slicing", None
         p = self.job.progress if self.job is not None else None
         if p is None:
-            return "reading the mesh", None
+            return ("reading the mesh" if self.caps.progress else "planning"), None
         if p["done"] < p["total"]:
             return f"{p['stage']} {p['done']}/{p['total']}", p["done"] / p["total"]
         return "ordering the print", None
