@@ -4,6 +4,7 @@ import copy
 import json
 import stat
 import sys
+import time
 
 import pytest
 
@@ -87,6 +88,11 @@ def test_capabilities_read_from_the_help(cli, tmp_path):
     assert (caps.gcode, caps.threemf, caps.compare) == (False, False, False)  # --3mf-core is not --3mf
     caps = cli.capabilities(fake_cli(tmp_path, "      --gcode <FILE>\n      --3mf <FILE>\n", compare_ok=True))
     assert (caps.gcode, caps.threemf, caps.compare) == (True, True, True)
+    assert not caps.progress
+    caps = cli.capabilities(fake_cli(tmp_path, "      --progress-bar\n", compare_ok=True))
+    assert not caps.progress
+    caps = cli.capabilities(fake_cli(tmp_path, "      --progress <MODE>\n          `bar` or `json`\n", compare_ok=True))
+    assert caps.progress
 
 
 def test_find_executable(cli, tmp_path, wireplan, monkeypatch):
@@ -98,3 +104,48 @@ def test_find_executable(cli, tmp_path, wireplan, monkeypatch):
     assert cli.find_executable("") == str(tmp_path / "bin" / "wireplan")
     with pytest.raises(cli.CliError, match="not found"):
         cli.find_executable(str(tmp_path / "nothing"))
+
+
+def script_cli(tmp_path, body):
+    """A Python script standing in for the CLI."""
+    path = tmp_path / "fake-wireplan"
+    path.write_text(f"#!{sys.executable}\nimport sys, time\n{body}\n")
+    path.chmod(path.stat().st_mode | stat.S_IXUSR)
+    return str(path)
+
+
+def test_cli_job_reads_progress_lines_apart_from_the_messages(cli, tmp_path):
+    exe = script_cli(tmp_path, (
+        "sys.stderr.write('wireplan: note: read 3 faces\\n'); sys.stderr.flush()\n"
+        "for d in (1, 2, 3):\n"
+        "    sys.stderr.write('{\"done\":%d,\"stage\":\"collision graph\",\"total\":3}\\n' % d); sys.stderr.flush()\n"
+        "    time.sleep(0.05)\n"
+        "sys.stderr.write('wireplan: error: half a li'); sys.stderr.flush(); time.sleep(0.05)\n"
+        "sys.stderr.write('ne\\n'); print('{\"rows\": []}')\n"
+        "sys.exit(2)"
+    ))
+    job = cli.CliJob([exe, "plan", "x.obj"], log_dir=str(tmp_path)).start()
+    seen = []
+    while not job.poll():
+        seen.append(job.progress)
+        time.sleep(0.005)
+    assert job.returncode == 2 and not job.running
+    assert job.updates == [("collision graph", 1, 3), ("collision graph", 2, 3), ("collision graph", 3, 3)]
+    assert job.progress == {"stage": "collision graph", "done": 3, "total": 3}
+    assert job.stderr == "wireplan: note: read 3 faces\nwireplan: error: half a line"
+    assert json.loads(job.stdout) == {"rows": []}
+    with pytest.raises(cli.CliError, match=r"fake-wireplan plan failed \(exit 2\): wireplan: note: read 3 faces\nwireplan: error: half a line"):
+        cli.plan_result(job.args, job.returncode, job.stderr, {"json": str(tmp_path / "none.json")})
+    job.close()
+
+
+def test_cli_job_cancel_kills_the_process(cli, tmp_path):
+    exe = script_cli(tmp_path, "time.sleep(60)")
+    job = cli.CliJob([exe, "plan"], log_dir=str(tmp_path)).start()
+    t = time.monotonic()
+    assert not job.poll() and job.running
+    job.cancel()
+    assert job.proc.poll() is not None and job.poll() and job.cancelled
+    assert time.monotonic() - t < 30, "cancel waited for the process instead of killing it"
+    with pytest.raises(cli.CliError, match="not found"):
+        cli.CliJob([str(tmp_path / "missing"), "plan"]).start()

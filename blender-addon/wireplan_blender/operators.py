@@ -858,20 +858,23 @@ class OBJECT_OT_wireplan_progress(bpy.types.Operator):
         self.show(context)
         return {"RUNNING_MODAL"}
 
-    def show(self, context, text=None):
-        run = BACKGROUND.run
-        if text is None and run is not None:
+    def show(self, context, clear=False):
+        """The progress in the status bar (cleared with `clear`), the sidebar redrawn."""
+        run, text = BACKGROUND.run, None
+        if not clear and run is not None:
             what, fraction = run.progress()
             pct = f" ({fraction:.0%})" if fraction is not None else ""
             text = f"wireplan: planning {run.object_name}: {what}{pct}, {run.elapsed:.0f} s (Esc or right-click cancels)"
         if context.workspace is not None:
             context.workspace.status_text_set(text)
+        for area in context.screen.areas if context.screen is not None else ():
+            if area.type == "VIEW_3D":  # the sidebar shows the progress too
+                area.tag_redraw()
 
     def end(self, context):
         context.window_manager.event_timer_remove(self._timer)
         BACKGROUND.watching = False
-        if context.workspace is not None:
-            context.workspace.status_text_set(None)
+        self.show(context, clear=True)
 
     def modal(self, context, event):
         run = BACKGROUND.run
@@ -909,10 +912,27 @@ class OBJECT_OT_wireplan_progress(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class OBJECT_OT_wireplan_cancel(bpy.types.Operator):
+    """Cancel the planning running in the background (as Esc does)"""
+
+    bl_idname = "object.wireplan_cancel"
+    bl_label = "Cancel planning"
+    bl_options = {"INTERNAL"}
+
+    @classmethod
+    def poll(cls, context):
+        return BACKGROUND.run is not None
+
+    def execute(self, context):
+        BACKGROUND.cancel()
+        self.report({"INFO"}, "Planning cancelled")
+        return {"FINISHED"}
+
+
 @bpy.app.handlers.persistent
 def cancel_on_load(*_args):
     """A file being loaded ends the planning of the old one."""
     BACKGROUND.cancel()
 
 
-classes = (OBJECT_OT_plan_wireframe_print, OBJECT_OT_wireplan_progress)
+classes = (OBJECT_OT_plan_wireframe_print, OBJECT_OT_wireplan_progress, OBJECT_OT_wireplan_cancel)

@@ -108,6 +108,12 @@ class VIEW3D_PT_wireplan(bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         layout.operator(operators.OBJECT_OT_plan_wireframe_print.bl_idname, icon="MOD_WIREFRAME")
+        run = operators.BACKGROUND.run
+        if run is not None:
+            what, fraction = run.progress()
+            box = layout.box()
+            box.label(text=f"Planning {run.object_name}: {what}" + (f" ({fraction:.0%})" if fraction is not None else ""), icon="TIME")
+            box.operator(operators.OBJECT_OT_wireplan_cancel.bl_idname, icon="CANCEL")
         obj = context.active_object
         if obj is None or "wireplan_status" not in obj:
             return
