@@ -197,3 +197,83 @@ def test_a_cli_without_progress_still_plans_in_the_background(scene, tmp_path, p
     assert run.job.updates == [] and run.progress()[1] is None
     assert run.finish(bpy.context), run.reports
     assert reports()[0][1].startswith("wireplan: complete: 48/48")
+
+
+class UiContext:
+    """bpy.context with the parts a window has and background mode lacks (the window
+    manager's timers, the workspace's status bar), recorded."""
+
+    def __init__(self):
+        self.status = []
+        self.timers_removed = 0
+        ctx = self
+        self.window_manager = type("WM", (), {"event_timer_remove": lambda _self, t: ctx._removed()})()
+        self.workspace = type("WS", (), {"status_text_set": lambda _self, text: ctx.status.append(text)})()
+        self.screen = None
+
+    def _removed(self):
+        self.timers_removed += 1
+
+    def __getattr__(self, name):
+        return getattr(bpy.context, name)
+
+
+class Event:
+    def __init__(self, type, value="NOTHING"):
+        self.type, self.value = type, value
+
+
+def watcher():
+    """The modal watcher's methods on a plain object (an operator cannot be made outside
+    Blender's event loop), its reports recorded."""
+    ops = mod("operators")
+    cls = ops.OBJECT_OT_wireplan_progress
+    w = type("Watcher", (), {k: cls.__dict__[k] for k in ("modal", "show", "end", "cancel")})()
+    w._timer = object()
+    w.reported = []
+    w.report = lambda kinds, message: w.reported.append((next(iter(kinds)), message))
+    ops.BACKGROUND.watching = True
+    return w
+
+
+def test_the_watcher_shows_progress_finishes_and_cancels(scene):
+    ops = mod("operators")
+    bg = ops.BACKGROUND
+    wpmesh.cube("cube", cuts=2)
+    ctx, w = UiContext(), watcher()
+    run = ops.PlanRun(ops.plan_options(height=40.0, tubes=False))
+    assert bg.begin(run, bpy.context)
+    try:
+        result = {"PASS_THROUGH"}
+        for _ in range(60000):
+            assert w.modal(ctx, Event("MOUSEMOVE")) == {"PASS_THROUGH"}, "other events reach the UI"
+            result = w.modal(ctx, Event("TIMER"))
+            if result != {"PASS_THROUGH"}:
+                break
+            time.sleep(0.01)
+    finally:
+        bg.cancel()
+    assert result == {"FINISHED"}, w.reported
+    assert bg.run is None and not bg.watching and ctx.timers_removed == 1
+    assert all(t.startswith("wireplan: planning cube: ") and t.endswith("(Esc or right-click cancels)") for t in ctx.status[:-1]), ctx.status
+    assert ctx.status[-1] is None, "the status bar is given back"
+    assert "cube.wireplan" in bpy.data.objects
+    assert w.reported[0] == ("INFO", reports()[0][1]) and reports()[0][1].startswith("wireplan: complete: 108/108")
+
+    # Esc mid-way: the CLI killed, nothing built, "Planning cancelled".
+    big_sphere()
+    before = datablocks()
+    ctx, w = UiContext(), watcher()
+    run = ops.PlanRun(ops.plan_options(height=60.0))
+    assert bg.begin(run, bpy.context)
+    try:
+        poll_until(run, lambda: run.job.progress is not None)
+        assert w.modal(ctx, Event("TIMER")) == {"PASS_THROUGH"}
+        assert "collision graph" in ctx.status[-1], ctx.status
+        assert w.modal(ctx, Event("ESC", "PRESS")) == {"CANCELLED"}
+    finally:
+        bg.cancel()
+    assert w.reported == [("INFO", "Planning cancelled")]
+    assert bg.run is None and not bg.watching and ctx.status[-1] is None
+    assert run.state == "cancelled" and process_gone(run.job.proc) and not os.path.exists(run.temp_dir)
+    assert datablocks() == before

@@ -876,6 +876,12 @@ class OBJECT_OT_wireplan_progress(bpy.types.Operator):
         BACKGROUND.watching = False
         self.show(context, clear=True)
 
+    def cancel(self, context):
+        """Blender ends the watcher itself (a file loaded, the window closed): the planning
+        ends with it."""
+        BACKGROUND.cancel()
+        self.end(context)
+
     def modal(self, context, event):
         run = BACKGROUND.run
         if run is None:  # cancelled elsewhere (a file loaded, the add-on disabled)
@@ -931,8 +937,9 @@ class OBJECT_OT_wireplan_cancel(bpy.types.Operator):
 
 @bpy.app.handlers.persistent
 def cancel_on_load(*_args):
-    """A file being loaded ends the planning of the old one."""
+    """A file being loaded ends the planning of the old one (and its watcher)."""
     BACKGROUND.cancel()
+    BACKGROUND.watching = False
 
 
 classes = (OBJECT_OT_plan_wireframe_print, OBJECT_OT_wireplan_progress, OBJECT_OT_wireplan_cancel)
