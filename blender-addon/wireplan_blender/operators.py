@@ -404,8 +404,9 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         def report(kind, message):
             self.report({kind}, message)
 
-        if not interactive(context):
-            # No event loop (`blender -b`, bpy as a module): plan to the end here.
+        if not (interactive(context) and (self.options.is_invoke or self.options.is_repeat)):
+            # No event loop (`blender -b`, bpy as a module), or a script's call (which
+            # reads the result next): plan to the end here.
             run = PlanRun(opts, report)
             if not run.start(context):
                 return {"CANCELLED"}
@@ -443,7 +444,9 @@ def plan_options(**given):
 
 def interactive(context):
     """Whether Blender runs its event loop here (a window to draw in), so that planning can
-    run in the background; not in `blender -b` nor with bpy as a module."""
+    run in the background; not in `blender -b` nor with bpy as a module. The operator plans
+    in the background only when, besides, the user started it (the menu, the sidebar, the
+    dialog, Adjust Last Operation), not when a script called it."""
     return not bpy.app.background and getattr(context, "window", None) is not None
 
 
