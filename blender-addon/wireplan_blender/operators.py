@@ -404,20 +404,23 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         def report(kind, message):
             self.report({kind}, message)
 
-        if not (interactive(context) and (self.options.is_invoke or self.options.is_repeat)):
-            # No event loop (`blender -b`, bpy as a module), or a script's call (which
-            # reads the result next): plan to the end here.
-            run = PlanRun(opts, report)
-            if not run.start(context):
-                return {"CANCELLED"}
+        def to_the_end(run):
             run.wait()
             return {"FINISHED"} if run.finish(context) else {"CANCELLED"}
 
         run = PlanRun(opts, report)
+        if not (interactive(context) and (self.options.is_invoke or self.options.is_repeat)):
+            # No event loop (`blender -b`, bpy as a module), or a script's call (which
+            # reads the result next): plan to the end here.
+            return to_the_end(run) if run.start(context) else {"CANCELLED"}
         if not BACKGROUND.begin(run, context):
             return {"CANCELLED"}
         if not BACKGROUND.watching:
-            bpy.ops.object.wireplan_progress("INVOKE_DEFAULT")
+            try:
+                bpy.ops.object.wireplan_progress("INVOKE_DEFAULT")
+            except RuntimeError:  # no watcher in this context: plan to the end here
+                BACKGROUND.run = None
+                return to_the_end(run)
         self.report({"INFO"}, f"Planning {run.object_name} in the background (Esc or right-click cancels)")
         # FINISHED: the options stay in Adjust Last Operation, and changing one plans
         # again (in the background too, replacing this run).
