@@ -500,6 +500,8 @@ class PlanRun:
         self.temp_dir = self.object_name = self.mesh_name = None
         self.job = self.compare_job = None
         self.compare_error = None
+        self.caps = None
+        self.want_compare = False
         self.state = "new"  # new, running, done, finished, failed, cancelled
         self.started = None
 
@@ -590,7 +592,7 @@ class PlanRun:
             return "comparing with the WirePrint-style slicing", None
         p = self.job.progress if self.job is not None else None
         if p is None:
-            return ("reading the mesh" if self.caps.progress else "planning"), None
+            return ("reading the mesh" if self.caps is not None and self.caps.progress else "planning"), None
         if p["done"] < p["total"]:
             return f"{p['stage']} {p['done']}/{p['total']}", p["done"] / p["total"]
         return "ordering the print", None
