@@ -390,6 +390,7 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         return True
 
     def invoke(self, context, event):
+        self._from_ui = True  # besides options.is_invoke: the dialog's OK runs execute
         return context.window_manager.invoke_props_dialog(self, width=420)
 
     def draw(self, context):
@@ -409,7 +410,8 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
             return {"FINISHED"} if run.finish(context) else {"CANCELLED"}
 
         run = PlanRun(opts, report)
-        if not (interactive(context) and (self.options.is_invoke or self.options.is_repeat)):
+        from_ui = self.options.is_invoke or self.options.is_repeat or getattr(self, "_from_ui", False)
+        if not (interactive(context) and from_ui):
             # No event loop (`blender -b`, bpy as a module), or a script's call (which
             # reads the result next): plan to the end here.
             return to_the_end(run) if run.start(context) else {"CANCELLED"}
