@@ -196,6 +196,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     let index = DirIndex::new(dirs.dirs(), 16);
     let n = mesh.edges().len();
     let reach = shape.reach();
+    let sampled = geom::SampledNozzle::new(&shape);
 
     // Broad phase: BVH over edge boxes.
     let boxes: Vec<Aabb> = (0..n)
@@ -394,18 +395,11 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                         }
                     }
                     Method::Sampled { samples } => {
-                        let m = samples.max(2);
-                        for (k, f) in frames.iter().enumerate() {
-                            out.tests += 1;
-                            let hit = (0..m).any(|i| {
-                                let tip = a0 + (a1 - a0) * (i as f64 / (m - 1) as f64);
-                                geom::collides_nozzle_segment(&shape, f, tip, b0, b1)
-                            });
-                            if hit {
-                                bits[k / 64] |= 1 << (k % 64);
-                                any = true;
-                            }
-                        }
+                        // The polygon kernel's answer at each tip sample, culled and in lanes.
+                        let c = sampled.mark_hits(&index, &frames, (a0, a1), samples, (b0, b1), &mut bits);
+                        out.tests += c.tests;
+                        out.kernels += c.kernels;
+                        any = c.any;
                     }
                 }
                 if any {
@@ -619,6 +613,54 @@ mod tests {
         assert_eq!(g1.arc_bits, g2.arc_bits);
         assert_eq!(g1.arc_target, g2.arc_target);
         assert_eq!(g1.self_bits, exact.self_bits);
+    }
+
+    /// The sampled graph (culling, lanes, the kernel in the band) against the
+    /// straightforward sampled method: every ordered pair, every orientation, the polygon
+    /// kernel at every tip sample. Bit for bit, on a near grid, a wide bumpy grid and a
+    /// placed quad sphere, with 2 and 3 samples.
+    #[test]
+    fn sampled_graph_equals_the_straightforward_sampler() {
+        let sphere = {
+            let (m, _) = WireMesh::try_new(crate::generate::quad_sphere(3, 30.0)).unwrap();
+            let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: glam::DMat3::IDENTITY, unit_mm: 1.0, height_mm: Some(80.0) };
+            place(&m, &opts).unwrap().0
+        };
+        let p = Printer::default();
+        let d = p.orientations();
+        let shape = NozzleShape::planning(&p.nozzle);
+        let frames: Vec<DirFrame> = d.dirs().iter().map(|w| DirFrame::new(*w)).collect();
+        for (mesh, samples) in [(grid_mesh(5, 4, 6.0, 1.5), 3), (grid_mesh(9, 6, 8.0, 3.0), 3), (sphere, 3), (grid_mesh(4, 3, 7.0, 2.0), 2)] {
+            let g = collide(&mesh, &p, &d, &CollideOptions { method: Some(Method::Sampled { samples }), ..Default::default() }).unwrap();
+            let n = mesh.edges().len();
+            let mut arcs = 0;
+            for a in 0..n {
+                let (a0, a1) = mesh.segment(a);
+                for b in (0..n).filter(|b| *b != a) {
+                    let (b0, b1) = mesh.segment(b);
+                    let mut set = vec![0u64; g.words()];
+                    for (k, f) in frames.iter().enumerate() {
+                        let hit = (0..samples).any(|i| {
+                            let tip = a0 + (a1 - a0) * (i as f64 / (samples - 1) as f64);
+                            geom::collides_nozzle_segment(&shape, f, tip, b0, b1)
+                        });
+                        if hit {
+                            set[k / 64] |= 1 << (k % 64);
+                        }
+                    }
+                    match g.find_arc(a, b) {
+                        Some(arc) => {
+                            arcs += 1;
+                            assert_eq!(g.arc_set(arc), &set[..], "arc {a}->{b}");
+                        }
+                        None => assert!(set.iter().all(|w| *w == 0), "missing arc {a}->{b}"),
+                    }
+                }
+            }
+            assert_eq!(arcs, g.arcs());
+            assert!(g.arcs() > 0);
+            assert!(g.stats().kernel_calls * 100 < g.stats().orientation_tests, "{:?}", g.stats());
+        }
     }
 
     #[test]

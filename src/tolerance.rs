@@ -32,6 +32,13 @@ pub const DEGENERATE_AREA_RELATIVE: f64 = 1e-12;
 /// distances. Wider only sends more orientations to the exact tests.
 pub const CULL_WIDEN: f64 = 1e-6;
 
+/// The band (mm, and for the cone's angle test `z − cos α·|y|`, mm too) around the
+/// nozzle's surface within which the sampled mode's closed forms leave an orientation to
+/// the polygon kernel: grown by it they prove a miss, shrunk by it a hit. Wider than the
+/// kernels' slack and rounding, so the sampled graph is the kernel's bit for bit; wider
+/// only sends more orientations to the kernel.
+pub const SAMPLED_BAND_MM: f64 = 1e-6;
+
 /// A 2×2 system whose determinant is below this times the product of its diagonal is
 /// treated as singular (the far-pair quadratic then takes its minimum on the edges).
 pub const SINGULAR_RELATIVE: f64 = 1e-12;

@@ -19,6 +19,7 @@ mod far_head;
 mod near_cone;
 mod nozzle;
 mod probe;
+mod sampled;
 mod segment;
 mod simd;
 
@@ -30,6 +31,7 @@ pub use nozzle::{
 pub use far_head::{AxisGram, FarHead};
 pub use near_cone::NearCone;
 pub use probe::{ProbeLanes, CONE_ON, HEAD_ON, PROBE_HIT};
+pub use sampled::{SampledCount, SampledNozzle};
 pub use segment::distance_segment_segment;
 
 use glam::DVec3;
