@@ -1,16 +1,20 @@
 //! The paper's sampled collision graph side by side: `wireplan collide --method sampled
 //! --samples 3`, the plain C sampler of `../shared/refsampler` (3 tips, OpenMP) when that
-//! folder exists, and wireplan's exact graph, on the bundled bunny, the icosphere and a
-//! generated quad sphere of 2,028 edges, at 80 mm. Runs are interleaved (exact, sampled,
-//! C, then again) so load from other work falls on all three alike; the medians are
-//! printed as a Markdown table with the ratios against the C sampler.
+//! folder exists, and wireplan's exact graph. Three parts (`--parts`, all by default):
+//! `meshes`, the bundled bunny, the icosphere and a generated quad sphere of 2,028 edges
+//! at 80 mm; `edges`, quad spheres of 432 to 3,888 edges at 80 mm; `height`, the
+//! 2,028-edge quad sphere at 40 to 320 mm. Runs are interleaved (exact, sampled, C, then
+//! again) so load from other work falls on all three alike; the medians are printed as
+//! Markdown tables with the ratios against the C sampler, and for `edges` and `height`
+//! the cost exponents (log-log slopes) between sizes and fitted over all of them.
 //!
-//! `cargo bench --bench sampler [-- --runs N]` (3 runs by default). Both tools use 2
-//! threads (`RAYON_NUM_THREADS`, `OMP_NUM_THREADS`). The C sampler is built from a copy
-//! of `../shared/refsampler` and `../shared/contract` in a temporary folder (its script
-//! compiles `kern.c` with gcc on first use); without `../shared` its columns are skipped
-//! and the output says so. benches/README.md keeps the figures measured on the project's
-//! machine.
+//! `cargo bench --bench sampler [-- --runs N --parts meshes,edges,height]` (3 runs by
+//! default). Both tools use 2 threads (`RAYON_NUM_THREADS`, `OMP_NUM_THREADS`). The C
+//! sampler is built from a copy of `../shared/refsampler` and `../shared/contract` in a
+//! temporary folder (its script compiles `kern.c` with gcc on first use); its script fixes
+//! the height at 80 mm, so other heights call the same functions with `peel.place`'s
+//! height. Without `../shared` its columns are skipped and the output says so.
+//! benches/README.md keeps the figures measured on the project's machine.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -19,12 +23,15 @@ use serde_json::Value;
 
 const THREADS: &str = "2";
 
-fn write_obj(raw: &wireplan::RawMesh, path: &Path) {
+/// Writes `raw` welded (the C sampler reads the OBJ's faces as they are, wireplan welds
+/// them: both must see the same edges).
+fn write_obj(raw: wireplan::RawMesh, path: &Path) {
+    let (mesh, _) = wireplan::WireMesh::try_new(raw).unwrap();
     let mut s = String::new();
-    for p in &raw.positions {
+    for p in mesh.vertices() {
         s.push_str(&format!("v {} {} {}\n", p.x, p.y, p.z));
     }
-    for f in &raw.faces {
+    for f in mesh.faces() {
         s.push('f');
         for v in f {
             s.push_str(&format!(" {}", v + 1));
@@ -66,9 +73,10 @@ fn timed(mut cmd: Command) -> (Value, f64) {
     (v, cpu)
 }
 
-fn wireplan(file: &Path, up: &str, method: &str) -> Run {
+fn wireplan(file: &Path, up: &str, height: f64, method: &str) -> Run {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_wireplan"));
-    cmd.env("RAYON_NUM_THREADS", THREADS).args(["collide", "--json", "-q", "--height", "80", "--up", up, "--method", method]);
+    let height = format!("{height}");
+    cmd.env("RAYON_NUM_THREADS", THREADS).args(["collide", "--json", "-q", "--height", &height, "--up", up, "--method", method]);
     if method == "sampled" {
         cmd.args(["--samples", "3"]);
     }
@@ -77,9 +85,25 @@ fn wireplan(file: &Path, up: &str, method: &str) -> Run {
     Run { graph_s: v["millis"].as_f64().unwrap() / 1000.0, cpu_s, edges: v["nodes"].as_u64().unwrap(), arcs: v["arcs"].as_u64().unwrap() }
 }
 
-fn c_sampler(python: &str, script: &Path, file: &Path, up: &str) -> Run {
+/// The C sampler as its `time_graph.py` runs it, the model scaled to `height` mm: at 80 mm
+/// the script itself; at other heights the same calls with `peel.place`'s height argument
+/// (the script fixes 80 mm).
+fn c_sampler(python: &str, script: &Path, file: &Path, up: &str, height: f64) -> Run {
     let mut cmd = Command::new(python);
-    cmd.env("OMP_NUM_THREADS", THREADS).arg(script).arg(file).args(["3", up]);
+    cmd.env("OMP_NUM_THREADS", THREADS);
+    if height == 80.0 {
+        cmd.arg(script).arg(file).args(["3", up]);
+    } else {
+        let dir = script.parent().unwrap().display().to_string();
+        let code = format!(
+            "import json, sys, time; sys.path.insert(0, {dir:?}); import peel\n\
+             pf = peel.Profile(30.0, 15.0, 15.0, 150.0, 1.0, 'P0')\n\
+             V0, E = peel.load_obj(sys.argv[1]); V = peel.place(V0, sys.argv[2], {height:?}); D = peel.orientations(305)\n\
+             t0 = time.time(); G = peel.build_graph_c(V, E, D, pf, ntips=3); t1 = time.time()\n\
+             print(json.dumps({{'edges': len(E), 'tips': 3, 'arcs': int(len(G['bits'])), 'seconds': round(t1 - t0, 3)}}))"
+        );
+        cmd.args(["-c", &code]).arg(file).arg(up);
+    }
     let (v, cpu_s) = timed(cmd);
     Run { graph_s: v["seconds"].as_f64().unwrap(), cpu_s, edges: v["edges"].as_u64().unwrap(), arcs: v["arcs"].as_u64().unwrap() }
 }
@@ -112,7 +136,7 @@ fn c_sampler_copy(python: &str) -> Result<PathBuf, String> {
     let script = dir.join("refsampler/time_graph.py");
     // The first run builds libkern.so (gcc -O3 -march=native -fopenmp); a tiny mesh.
     let tiny = dir.join("tiny.obj");
-    write_obj(&wireplan::generate::quad_sphere(1, 10.0), &tiny);
+    write_obj(wireplan::generate::quad_sphere(1, 10.0), &tiny);
     let out = Command::new(python).arg(&script).arg(&tiny).args(["3", "z"]).output().map_err(|e| format!("{python}: {e}"))?;
     if !out.status.success() {
         return Err(format!("the C sampler did not run: {}", String::from_utf8_lossy(&out.stderr)));
@@ -125,59 +149,183 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// Least-squares slope of ln y against ln x.
+fn log_log_slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (lx, ly): (Vec<f64>, Vec<f64>) = points.iter().map(|(x, y)| (x.ln(), y.ln())).unzip();
+    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
+    let sxy: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = lx.iter().map(|x| (x - mx) * (x - mx)).sum();
+    sxy / sxx
+}
+
+/// One mesh at one height: the three tools interleaved `runs` times, medians.
+struct Row {
+    edges: u64,
+    /// (graph s, CPU s) medians of exact, sampled, C (NaN where skipped).
+    exact: (f64, f64),
+    sampled: (f64, f64),
+    c: (f64, f64),
+    arcs: (u64, u64, Option<u64>),
+}
+
+fn measure(runs: usize, python: &str, c: &Result<PathBuf, String>, file: &Path, up: &str, c_up: &str, height: f64) -> Row {
+    let (mut exact, mut sampled, mut reference) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..runs {
+        exact.push(wireplan(file, up, height, "exact"));
+        sampled.push(wireplan(file, up, height, "sampled"));
+        if let Ok(script) = c {
+            reference.push(c_sampler(python, script, file, c_up, height));
+        }
+    }
+    let med = |v: &[Run]| if v.is_empty() { (f64::NAN, f64::NAN) } else { (median(v.iter().map(|r| r.graph_s).collect()), median(v.iter().map(|r| r.cpu_s).collect())) };
+    let edges = exact[0].edges;
+    if let Some(r) = reference.first() {
+        assert_eq!(r.edges, edges, "{}: the C sampler read another edge count", file.display());
+    }
+    Row { edges, exact: med(&exact), sampled: med(&sampled), c: med(&reference), arcs: (exact[0].arcs, sampled[0].arcs, reference.first().map(|r| r.arcs)) }
+}
+
+fn cell(x: f64, digits: usize) -> String {
+    if x.is_nan() { "skipped".to_string() } else { format!("{x:.digits$}") }
+}
+
+fn ratio(num: f64, den: f64) -> String {
+    if num.is_nan() || den.is_nan() { "-".to_string() } else { format!("{:.1}x", num / den) }
+}
+
+/// The exponents between consecutive rows and the fitted slope, per tool, of graph time
+/// and of CPU time against `x`.
+fn exponents(label: &str, xs: &[f64], rows: &[Row]) {
+    println!();
+    println!("| cost exponent vs {label} | exact graph | exact CPU | sampled graph | sampled CPU | C graph | C CPU |");
+    println!("|---|---|---|---|---|---|---|");
+    let tools: [fn(&Row) -> (f64, f64); 3] = [|r| r.exact, |r| r.sampled, |r| r.c];
+    let slope = |pts: Vec<(f64, f64)>| if pts.iter().any(|p| p.1.is_nan() || p.1 <= 0.0) { "-".to_string() } else { format!("{:.2}", log_log_slope(&pts)) };
+    let mut line = |name: String, i: std::ops::Range<usize>| {
+        let mut s = format!("| {name} |");
+        for t in tools {
+            for f in [|v: (f64, f64)| v.0, |v: (f64, f64)| v.1] {
+                s.push_str(&format!(" {} |", slope(i.clone().map(|k| (xs[k], f(t(&rows[k])))).collect())));
+            }
+        }
+        println!("{s}");
+    };
+    for k in 1..rows.len() {
+        line(format!("{} to {}", xs[k - 1], xs[k]), k - 1..k + 1);
+    }
+    line(format!("fitted, {} to {}", xs[0], xs[rows.len() - 1]), 0..rows.len());
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let runs = args.iter().position(|a| a == "--runs").and_then(|i| args.get(i + 1)).and_then(|s| s.parse().ok()).unwrap_or(3usize).max(1);
+    let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
+    let runs = value("--runs").and_then(|s| s.parse().ok()).unwrap_or(3usize).max(1);
+    let parts = value("--parts").unwrap_or_else(|| "meshes,edges,height".into());
     let python = std::env::var("WIREPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
     let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/meshes");
-    let sphere = std::env::temp_dir().join(format!("wireplan-bench-quad-sphere-13-{}.obj", std::process::id()));
-    write_obj(&wireplan::generate::quad_sphere(13, 1.0), &sphere);
-    // (name, file, wireplan's --up, the C sampler's UP)
-    let cases: Vec<(&str, PathBuf, &str, &str)> = vec![
-        ("bunny_quad_im60", data.join("bunny_quad_im60.obj"), "+y", "y"),
-        ("icosphere_642v", data.join("icosphere_642v.obj"), "+y", "y"),
-        ("quad sphere n=13", sphere.clone(), "+z", "z"),
-    ];
+    let tmp = std::env::temp_dir();
+    let sphere_file = |n: usize| {
+        let f = tmp.join(format!("wireplan-bench-quad-sphere-{n}-{}.obj", std::process::id()));
+        write_obj(wireplan::generate::quad_sphere(n, 1.0), &f);
+        f
+    };
     let c = c_sampler_copy(&python);
     if let Err(why) = &c {
         println!("C sampler skipped: {why}");
     }
-    println!("{runs} interleaved runs per tool, medians; graph time as each tool reports it, CPU = user + system of the whole process; {THREADS} threads each.");
-    println!();
-    println!("| mesh | edges | sampled graph (s) | C sampler graph (s) | exact graph (s) | C / sampled | C / exact | sampled CPU (s) | C CPU (s) | exact CPU (s) | sampled arcs | C arcs | exact arcs |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for (name, file, up, c_up) in &cases {
-        let (mut exact, mut sampled, mut reference) = (Vec::new(), Vec::new(), Vec::new());
-        for _ in 0..runs {
-            exact.push(wireplan(file, up, "exact"));
-            sampled.push(wireplan(file, up, "sampled"));
-            if let Ok(script) = &c {
-                reference.push(c_sampler(&python, script, file, c_up));
-            }
+    println!("{runs} interleaved runs per tool (exact, sampled, C, then again), medians; graph time as each tool reports it, CPU = user + system of the whole process; {THREADS} threads each; --samples 3 / TIPS 3, 305 orientations.");
+    let mut files = Vec::new();
+    if parts.contains("meshes") {
+        let sphere = sphere_file(13);
+        // (name, file, wireplan's --up, the C sampler's UP)
+        let cases: Vec<(&str, PathBuf, &str, &str)> = vec![
+            ("bunny_quad_im60", data.join("bunny_quad_im60.obj"), "+y", "y"),
+            ("icosphere_642v", data.join("icosphere_642v.obj"), "+y", "y"),
+            ("quad sphere n=13", sphere.clone(), "+z", "z"),
+        ];
+        files.push(sphere);
+        println!();
+        println!("Shared meshes at 80 mm:");
+        println!();
+        println!("| mesh | edges | sampled graph (s) | C sampler graph (s) | exact graph (s) | C / sampled | C / exact | sampled CPU (s) | C CPU (s) | exact CPU (s) | C / sampled CPU | sampled arcs | C arcs | exact arcs |");
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for (name, file, up, c_up) in &cases {
+            let r = measure(runs, &python, &c, file, up, c_up, 80.0);
+            println!(
+                "| {name} | {} | {:.3} | {} | {:.3} | {} | {} | {:.2} | {} | {:.2} | {} | {} | {} | {} |",
+                r.edges,
+                r.sampled.0,
+                cell(r.c.0, 3),
+                r.exact.0,
+                ratio(r.c.0, r.sampled.0),
+                ratio(r.c.0, r.exact.0),
+                r.sampled.1,
+                cell(r.c.1, 2),
+                r.exact.1,
+                ratio(r.c.1, r.sampled.1),
+                r.arcs.1,
+                r.arcs.2.map_or("skipped".into(), |a| a.to_string()),
+                r.arcs.0,
+            );
         }
-        let med = |v: &[Run], f: fn(&Run) -> f64| if v.is_empty() { f64::NAN } else { median(v.iter().map(f).collect()) };
-        let graph = |r: &Run| r.graph_s;
-        let cpu = |r: &Run| r.cpu_s;
-        let (s, e, r) = (med(&sampled, graph), med(&exact, graph), med(&reference, graph));
-        let edges = exact[0].edges;
-        if let Some(r) = reference.first() {
-            assert_eq!(r.edges, edges, "{name}: the C sampler read another edge count");
-        }
-        let c_cell = |x: f64, digits: usize| if x.is_nan() { "skipped".to_string() } else { format!("{x:.digits$}") };
-        println!(
-            "| {name} | {edges} | {s:.3} | {} | {e:.3} | {} | {} | {:.2} | {} | {:.2} | {} | {} | {} |",
-            c_cell(r, 3),
-            if r.is_nan() { "-".into() } else { format!("{:.1}x", r / s) },
-            if r.is_nan() { "-".into() } else { format!("{:.1}x", r / e) },
-            med(&sampled, cpu),
-            c_cell(med(&reference, cpu), 2),
-            med(&exact, cpu),
-            sampled[0].arcs,
-            reference.first().map_or("skipped".into(), |r| r.arcs.to_string()),
-            exact[0].arcs,
-        );
     }
-    let _ = std::fs::remove_file(&sphere);
+    let table = |rows: &[(String, Row)]| {
+        println!("| model | edges | exact graph (s) | sampled graph (s) | C graph (s) | exact CPU (s) | sampled CPU (s) | C CPU (s) | C / sampled | exact arcs | sampled arcs | C arcs |");
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for (name, r) in rows {
+            println!(
+                "| {name} | {} | {:.3} | {:.3} | {} | {:.2} | {:.2} | {} | {} | {} | {} | {} |",
+                r.edges,
+                r.exact.0,
+                r.sampled.0,
+                cell(r.c.0, 3),
+                r.exact.1,
+                r.sampled.1,
+                cell(r.c.1, 2),
+                ratio(r.c.0, r.sampled.0),
+                r.arcs.0,
+                r.arcs.1,
+                r.arcs.2.map_or("skipped".into(), |a| a.to_string()),
+            );
+        }
+    };
+    if parts.contains("edges") {
+        // Quad spheres of 12 n² edges at 80 mm: every pair within the head's reach.
+        let sizes = [6usize, 9, 13, 18];
+        let mut rows = Vec::new();
+        for n in sizes {
+            let f = sphere_file(n);
+            rows.push((format!("quad sphere n={n}, 80 mm"), measure(runs, &python, &c, &f, "+z", "z", 80.0)));
+            files.push(f);
+        }
+        println!();
+        println!("Cost against edges (generated quad spheres at 80 mm):");
+        println!();
+        table(&rows);
+        let xs: Vec<f64> = rows.iter().map(|(_, r)| r.edges as f64).collect();
+        let rows: Vec<Row> = rows.into_iter().map(|(_, r)| r).collect();
+        exponents("edges", &xs, &rows);
+    }
+    if parts.contains("height") {
+        // One quad sphere (n = 13, 2,028 edges) scaled to growing heights.
+        let heights = [40.0, 80.0, 160.0, 320.0];
+        let f = sphere_file(13);
+        let mut rows = Vec::new();
+        for h in heights {
+            rows.push((format!("quad sphere n=13, {h} mm"), measure(runs, &python, &c, &f, "+z", "z", h)));
+        }
+        files.push(f);
+        println!();
+        println!("Cost against model height (quad sphere n=13, 2,028 edges):");
+        println!();
+        table(&rows);
+        let rows: Vec<Row> = rows.into_iter().map(|(_, r)| r).collect();
+        exponents("height", &heights, &rows);
+    }
+    for f in files {
+        let _ = std::fs::remove_file(f);
+    }
     if let Ok(script) = &c {
         if let Some(dir) = script.parent().and_then(Path::parent) {
             let _ = std::fs::remove_dir_all(dir);
