@@ -222,7 +222,8 @@ pub enum Command {
 pub struct StiffnessArgs {
     /// `off`: no analysis (the plan as before); `report`: every step's self-weight
     /// deflection and touch compliance in the schedule's `stiffness`; `order`: the same
-    /// figures, and strip starts and closures chosen by touch compliance (stiff first).
+    /// figures, and each strip's orientations chosen from the same open sets with every
+    /// touch's compliance along −orientation priced in (the order is unchanged).
     #[arg(long, value_name = "MODE", default_value = "off", value_parser = ["off", "report", "order"])]
     pub stiffness: String,
     /// Warn about steps whose touch compliance exceeds X mm/N (a `touch-compliance`
