@@ -1,4 +1,5 @@
-//! Assembles the comparison table of `wireplan compare`: wireplan's plan, the breadth-first,
+//! Assembles the comparison table of `wireplan compare`: wireplan's plan (and the same with
+//! the paper's strips), the breadth-first,
 //! ascending-height and fixed-order baselines, WirePrint-style slicing for a vertical
 //! nozzle, and optionally real WirePrint G-code read by `io::gcode_read`, each judged by
 //! `check` where it is a schedule and measured by `depict` against the same surface. Also
@@ -76,7 +77,8 @@ pub struct CheckSummary {
 /// One line of the table.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Row {
-    /// `wireplan`, `bfs`, `height`, `fixed`, `wireprint-style` or `cura-wireprint`.
+    /// `wireplan`, `paper`, `paper-strips`, `bfs`, `height`, `fixed`, `wireprint-style` or
+    /// `cura-wireprint`.
     pub method: String,
     /// What the method is, for a person.
     pub description: String,
@@ -191,6 +193,12 @@ pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, op
             })?;
         rows.push(row("wireplan", "the paper's method, then recovery: alternative constraints and edge splitting", rec.schedule));
         rows.push(row("paper", "peeling, pruning, contour order, min-rotation orientations (no recovery)", planned));
+    }
+    // The same planner with the paper's strips (section 5.3), to compare with the long
+    // strips of the row above; without recovery, as the paper's method.
+    if opts.plan.strips != crate::plan::StripRule::Paper {
+        let paper_strips = plan(mesh, printer, &dirs, &graph, &PlanOptions { strips: crate::plan::StripRule::Paper, ..opts.plan.clone() });
+        rows.push(row("paper-strips", "wireplan's plan with the paper's strips: inside each of E0, E1, E2 (no recovery)", paper_strips));
     }
     rows.push(row("bfs", "breadth-first order from the platform, best free orientation per edge (Fig. 4 top)", baseline::bfs::bfs(mesh, printer, &dirs, &graph)));
     rows.push(row("height", "ascending-height order, best free orientation per edge (Fig. 4 bottom)", baseline::height::height(mesh, printer, &dirs, &graph)));

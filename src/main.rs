@@ -32,8 +32,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Plan { input, method, output, no_min_cut, field, timings, recovery, stiffness, outputs } => {
-            let popts = wireplan::plan::PlanOptions { min_cut: !no_min_cut, field, timings, ..Default::default() };
+        Command::Plan { input, method, output, no_min_cut, field, timings, strips, recovery, stiffness, outputs } => {
+            let strips = strips.parse::<wireplan::plan::StripRule>().map_err(anyhow::Error::msg)?;
+            let popts = wireplan::plan::PlanOptions { min_cut: !no_min_cut, field, timings, strips, ..Default::default() };
             plan_cmd(&input, &method, output, popts, &recovery, &stiffness, &outputs)
         }
         Command::Collide { input, method, json } => collide_cmd(&input, &method, json),

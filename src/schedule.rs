@@ -251,6 +251,18 @@ pub struct Stats {
     /// Steps whose strand is longer than the profile's `max_strand_mm` (planner).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub strands_over_max_strand: Option<Vec<usize>>,
+    /// Orientation changes inside a strip (planner, long strip rule; each one lifts the
+    /// nozzle and turns the platform).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strip_pose_breaks: Option<usize>,
+    /// Strips that ended because every printable next edge needed another orientation
+    /// (planner, long strip rule).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strip_pose_ends: Option<usize>,
+    /// The strip rule planned with (planner): `long`, or `paper (the long rule was
+    /// stuck)`; absent for the paper's rule.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strip_rule: Option<String>,
     /// Strips.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub strips: Option<usize>,

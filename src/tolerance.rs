@@ -132,3 +132,25 @@ pub const STIFFNESS_CHECK_RELATIVE: f64 = 1e-6;
 
 /// `check`: absolute agreement of stiffness figures (mm, or mm/N).
 pub const STIFFNESS_CHECK_ABSOLUTE: f64 = 1e-9;
+
+/// Long strip rule (issue 15): the most free strands in a row a strip may hang one from
+/// another (a strand whose far end joins nothing yet, printed from the free tip of
+/// another). One is the paper's usual case: a strand out of a held vertex.
+pub const STRIP_MAX_CHAIN: usize = 2;
+
+/// Long strip rule: a free strand hung from another's free tip must rise within this many
+/// degrees of vertical, so the tip below is loaded along its strand, not bent.
+pub const STRIP_CHAIN_MAX_TILT_DEG: f64 = 45.0;
+
+/// Long strip rule: the weight (radians of rotation) of an orientation change inside a
+/// strip when orientations are chosen, above any rotation it could save (π), so a strip
+/// keeps one platform pose wherever its open sets share one.
+pub const STRIP_POSE_WEIGHT: f64 = 2.0 * std::f64::consts::PI;
+
+/// Long strip rule: a platform turn counted as this much travel (mm) per degree when the
+/// next strip's start is chosen near the last strip's end.
+pub const STRIP_TURN_MM_PER_DEG: f64 = 1.0;
+
+/// Long strip rule: the largest total rotation allowed, as a multiple of the paper's
+/// strips' on the same mesh; the long strips that would turn more are not used.
+pub const STRIP_ROTATION_BUDGET: f64 = 1.2;

@@ -13,7 +13,7 @@
 use std::process::Command;
 
 /// FNV-1a, 64 bits: small, dependency-free and stable across platforms.
-fn fnv1a64(bytes: &[u8]) -> u64 {
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for &b in bytes {
         h ^= u64::from(b);
@@ -31,7 +31,7 @@ fn run(args: &[&str]) -> Vec<u8> {
 }
 
 /// Plans with `args` (after `plan -q -o FILE`) in `dir` and returns the JSON written.
-fn plan_in(dir: &std::path::Path, args: &[&str]) -> Vec<u8> {
+pub fn plan_in(dir: &std::path::Path, args: &[&str]) -> Vec<u8> {
     let path = std::env::temp_dir().join(format!("wp-pin-{}-{}.plan.json", std::process::id(), args.join("_").replace(['/', ' ', '.'], "_")));
     let p = path.to_string_lossy().into_owned();
     let out = Command::new(env!("CARGO_BIN_EXE_wireplan")).current_dir(dir).args(["plan", "-q", "-o", &p]).args(args).output().unwrap();

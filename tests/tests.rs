@@ -36,6 +36,9 @@
 //! - `stiffness`: the frame analysis of every step against beam theory and OpenSeesPy
 //!   (needs Python with openseespy; see `WIREPLAN_OPENSEES_PYTHON`), bad materials,
 //!   mechanisms, `check`'s recomputation, `--stiffness off`.
+//! - `strips`: the long strips of issue 15 against the paper's: edges per G-code extrusion
+//!   start on shared meshes, check, simulate and check_plan.py, the rotation, and
+//!   `--strips paper` giving the plans of before.
 //! - `slicers`: the annotated and the core 3MF of a shared mesh's plan read by PrusaSlicer
 //!   (`prusa-slicer --info` under `xvfb-run`; see `WIREPLAN_SKIP_PRUSASLICER`).
 //! - `pictures`: the README's pictures of the bundled example (docs/pictures/) made again
@@ -59,6 +62,7 @@ mod robust;
 mod schema;
 mod simulate;
 mod stiffness;
+mod strips;
 mod slicers;
 mod pictures;
 mod tidy;

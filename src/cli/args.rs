@@ -66,6 +66,11 @@ pub enum Command {
         /// Add per-stage timings to the schedule's stats (the JSON then differs run to run).
         #[arg(long)]
         timings: bool,
+        /// How strips are built: `long` (strips run on across the edge sets and contour
+        /// steps, one platform pose per strip) or `paper` (greedy strips inside each of
+        /// E0, E1, E2, as in section 5.3).
+        #[arg(long, value_name = "RULE", default_value = "long", value_parser = ["long", "paper"])]
+        strips: String,
         #[command(flatten)]
         recovery: RecoveryArgs,
         #[command(flatten)]

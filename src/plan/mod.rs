@@ -14,12 +14,14 @@ use std::time::Instant;
 
 
 use crate::collide::CollisionGraph;
-use crate::mesh::{EdgeId, WireMesh};
+use crate::mesh::{EdgeId, VertexId, WireMesh};
 use crate::printer::{Orientations, Printer};
 use crate::schedule::{PlatformAngles, Reason, Schedule, Stats, Status, Step, Timings, Unprinted};
 
 use order::Traversal;
-use strips::RawStep;
+use strips::{LongStrips, RawStep};
+pub use strips::StripRule;
+use crate::tolerance::{STRIP_POSE_WEIGHT, STRIP_ROTATION_BUDGET};
 
 /// The scalar field that guides the contours (section 5.2) and the order within sets.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -156,11 +158,13 @@ pub struct PlanOptions {
     pub min_cut: bool,
     /// Write per-stage timings into `stats` (they make the JSON differ run to run).
     pub timings: bool,
+    /// How strips are built: the long rule (default) or the paper's.
+    pub strips: StripRule,
 }
 
 impl Default for PlanOptions {
     fn default() -> PlanOptions {
-        PlanOptions { field: Field::Height, constraints: Constraints::Paper, min_cut: true, timings: false }
+        PlanOptions { field: Field::Height, constraints: Constraints::Paper, min_cut: true, timings: false, strips: StripRule::default() }
     }
 }
 
@@ -175,6 +179,10 @@ pub(crate) struct Inputs<'a> {
     vertex_field: Vec<f64>,
     /// The guiding field at each edge: the mean of its ends'.
     edge_field: Vec<f64>,
+    /// The orientation set D (ids index it).
+    dirs: &'a [glam::DVec3],
+    /// The mean edge length, mm.
+    mean_edge: f64,
 }
 
 /// The collision constraints the traversal honours, from peeling and pruning. Never
@@ -193,6 +201,12 @@ pub(crate) struct Progress {
     printed: Vec<bool>,
     /// Vertices that hold: on the platform or an end of a printed edge.
     supported: Vec<bool>,
+    /// Free strands in a row that a vertex hangs on: 0 on the platform or at an end of
+    /// a strand printed between two held ends (long strip rule).
+    chain: Vec<u8>,
+    /// Where the last strip ended and the orientation it keeps (long strip rule).
+    last_end: Option<VertexId>,
+    last_dir: u16,
 }
 
 /// Figures of the traversal for `stats`; no decision reads them.
@@ -207,6 +221,9 @@ pub(crate) struct Counters {
     /// Rounds of a mesh with faces where the minimum cut printed nothing and Algorithm 2
     /// went on alone.
     fallbacks: usize,
+    /// Long strips that ended because every printable next edge needed another
+    /// orientation (a platform turn).
+    pose_ends: usize,
 }
 
 /// The traversal shared by the ordering and strip modules: reads `input` and `rules`
@@ -214,6 +231,8 @@ pub(crate) struct Counters {
 pub(crate) struct Traverser<'a> {
     input: &'a Inputs<'a>,
     rules: &'a Precedence,
+    /// How strips are built: the paper's rule (`None`) or one way of long strips.
+    long: Option<LongStrips>,
     progress: Progress,
     /// The printed steps in order, orientations not yet chosen.
     steps: Vec<RawStep>,
@@ -222,10 +241,41 @@ pub(crate) struct Traverser<'a> {
 
 impl<'a> Traverser<'a> {
     /// Nothing printed yet: only the platform vertices hold.
-    fn new(input: &'a Inputs<'a>, rules: &'a Precedence) -> Traverser<'a> {
-        let progress = Progress { printed: vec![false; input.mesh.edges().len()], supported: input.platform.clone() };
-        Traverser { input, rules, progress, steps: Vec::new(), counts: Counters::default() }
+    fn new(input: &'a Inputs<'a>, rules: &'a Precedence, long: Option<LongStrips>) -> Traverser<'a> {
+        let progress = Progress {
+            printed: vec![false; input.mesh.edges().len()],
+            supported: input.platform.clone(),
+            chain: vec![0; input.mesh.vertices().len()],
+            last_end: None,
+            last_dir: 0,
+        };
+        Traverser { input, rules, long, progress, steps: Vec::new(), counts: Counters::default() }
     }
+}
+
+/// One traversal with its orientations, for choosing among strip rules.
+struct Run {
+    outcome: Traversal,
+    progress: Progress,
+    steps: Vec<RawStep>,
+    counts: Counters,
+    /// The orientation id of each step.
+    chosen: Vec<usize>,
+    order_ms: f64,
+    orient_ms: f64,
+}
+
+impl Run {
+    /// The extrusion starts the G-code will have: one per strip and one per orientation
+    /// change inside a strip (each lifts and turns).
+    fn starts(&self) -> usize {
+        self.counts.strips + (1..self.steps.len()).filter(|&i| self.steps[i].strip == self.steps[i - 1].strip && self.chosen[i] != self.chosen[i - 1]).count()
+    }
+}
+
+/// The sum of angles between consecutive orientations, degrees (`stats.total_rotation_deg`).
+fn rotation_deg(chosen: &[usize], dirs: &[glam::DVec3]) -> f64 {
+    chosen.windows(2).map(|w| dirs[w[0]].dot(dirs[w[1]]).clamp(-1.0, 1.0).acos().to_degrees()).sum()
 }
 
 /// Plans `mesh` (placed in the printing frame) with its collision graph `graph`, built for
@@ -311,17 +361,57 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     let vertex_field: Vec<f64> = opts.field.values(mesh, &platform);
     let edge_field: Vec<f64> = mesh.edges().iter().map(|&[a, b]| 0.5 * (vertex_field[a] + vertex_field[b])).collect();
 
-    let t_order = Instant::now();
-    let input = Inputs { mesh, graph, platform: platform.clone(), vertex_field, edge_field };
+    let mean_edge = (0..n).map(|e| {
+        let (p, q) = mesh.segment(e);
+        p.distance(q)
+    }).sum::<f64>() / n.max(1) as f64;
+    let input = Inputs { mesh, graph, platform: platform.clone(), vertex_field, edge_field, dirs: dirs.dirs(), mean_edge };
     let rules = Precedence { active: traversal_active, succ, pred };
-    let mut traverser = Traverser::new(&input, &rules);
-    let outcome = if rules.active.iter().any(|a| *a) { traverser.traverse(opts.min_cut) } else { Traversal::Done };
-    let Traverser { progress, steps: raw_steps, counts, .. } = traverser;
-    let order_ms = t_order.elapsed().as_secs_f64() * 1e3;
+    // One traversal and its orientations: the paper's strips (`None`) or one way of long ones.
+    let run = |long: Option<LongStrips>| {
+        let t = Instant::now();
+        let mut traverser = Traverser::new(&input, &rules, long);
+        let outcome = if rules.active.iter().any(|a| *a) { traverser.traverse(opts.min_cut) } else { Traversal::Done };
+        let Traverser { progress, steps, counts, .. } = traverser;
+        let order_ms = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        let chosen = match long {
+            None => strips::choose_orientations(&steps, dirs.dirs()),
+            Some(_) => strips::choose_orientations_whole(&steps, dirs.dirs(), STRIP_POSE_WEIGHT),
+        };
+        let orient_ms = t.elapsed().as_secs_f64() * 1e3;
+        Run { outcome, progress, steps, counts, chosen, order_ms, orient_ms }
+    };
+    let mut chosen_run = run(None);
+    let mut strip_rule = None;
+    if opts.strips == StripRule::Long {
+        // Every way of long strips; the one with the fewest extrusion starts (strips and
+        // pose breaks inside them) whose rotation is within the budget of the paper's
+        // strips, and that is complete where the paper's is (or prints as much).
+        use rayon::prelude::*;
+        let paper = chosen_run;
+        let budget = STRIP_ROTATION_BUDGET * rotation_deg(&paper.chosen, dirs.dirs());
+        let runs: Vec<Run> = LongStrips::FAMILY.par_iter().map(|&w| run(Some(w))).collect();
+        let fits = |r: &Run| {
+            let done = matches!(r.outcome, Traversal::Done) || (!matches!(paper.outcome, Traversal::Done) && r.steps.len() >= paper.steps.len());
+            done && rotation_deg(&r.chosen, dirs.dirs()) <= budget + 1e-9
+        };
+        let best = (0..runs.len()).filter(|&i| fits(&runs[i])).min_by_key(|&i| (runs[i].starts(), i));
+        let (order, orient) = runs.iter().fold((paper.order_ms, paper.orient_ms), |(a, b), r| (a + r.order_ms, b + r.orient_ms));
+        match best {
+            Some(i) => {
+                strip_rule = Some(LongStrips::FAMILY[i].name());
+                chosen_run = runs.into_iter().nth(i).expect("index of a run");
+            }
+            None => {
+                strip_rule = Some("paper (no long strips complete within the rotation budget)".to_string());
+                chosen_run = paper;
+            }
+        }
+        (chosen_run.order_ms, chosen_run.orient_ms) = (order, orient);
+    }
+    let Run { outcome, progress, steps: raw_steps, counts, chosen, order_ms, orient_ms } = chosen_run;
 
-    let t_orient = Instant::now();
-    let chosen = strips::choose_orientations(&raw_steps, dirs.dirs());
-    let orient_ms = t_orient.elapsed().as_secs_f64() * 1e3;
 
     // Status and unprinted edges with reasons.
     let status = if !peeled.remaining.is_empty() {
@@ -390,6 +480,9 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         steps.push(Step { edge: s.edge, from: s.from, to: s.to, orientation: w.to_array(), strip: s.strip, platform: pa });
     }
 
+    // Orientation changes inside a strip: each lifts the nozzle and turns the platform.
+    let pose_breaks = (1..raw_steps.len()).filter(|&i| raw_steps[i].strip == raw_steps[i - 1].strip && chosen[i] != chosen[i - 1]).count();
+
     let mut sched = Schedule::new(
         status,
         printer.clone(),
@@ -418,6 +511,10 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         min_cut_steps: Some(counts.refined_steps),
         algorithm2_fallbacks: Some(counts.fallbacks),
         total_rotation_deg: Some(round3(total_rotation)),
+        // Written for the long rule only, so the paper's plans stay as they were.
+        strip_rule,
+        strip_pose_breaks: (opts.strips != StripRule::Paper).then_some(pose_breaks),
+        strip_pose_ends: (opts.strips != StripRule::Paper).then_some(counts.pose_ends),
         printed: Some(sched.steps.len()),
         max_cantilever_mm: Some(round3(max_span)),
         strands_over_max_strand: Some(long),

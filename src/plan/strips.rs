@@ -2,10 +2,120 @@
 //! honouring G' and support, computes each edge's open orientations from the actual
 //! order (the paper's G'_4), then picks per strip the orientations of minimum total
 //! rotation by a shortest path over (edge, orientation) layers. Chooses no edge sets.
+//!
+//! Two strip rules ([`StripRule`]): the paper's keeps every strip inside the set it was
+//! given; the long rule (issue 15) lets a strip run on into any edge that may be printed
+//! now (G' ready, an end held, an open orientation shared with the strip so far, within
+//! the hanging limits below), starts the next strip near where the last one ended, and
+//! keeps one orientation, so one platform pose, through each strip.
 
 use super::peel::bit;
 use super::Traverser;
 use crate::mesh::{EdgeId, VertexId};
+use crate::tolerance::{STRIP_CHAIN_MAX_TILT_DEG, STRIP_MAX_CHAIN, STRIP_TURN_MM_PER_DEG};
+
+/// The preference for low tilt in the orientation choice, per radian of tilt and step.
+const TILT_WEIGHT: f64 = 1e-3;
+
+/// How strips are built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StripRule {
+    /// Strips run on across the edge sets and contour steps where G', support, the open
+    /// orientations and the hanging limits allow, one orientation per strip, the next
+    /// strip started near the last end (issue 15).
+    #[default]
+    Long,
+    /// The paper's: greedy strips inside each set E_0*, E_1*, E_2* separately.
+    Paper,
+}
+
+impl StripRule {
+    /// A short name for reports and the `--strips` values.
+    pub fn name(&self) -> &'static str {
+        match self {
+            StripRule::Long => "long",
+            StripRule::Paper => "paper",
+        }
+    }
+
+}
+
+/// One way of building long strips. The long rule plans with each of
+/// [`LongStrips::FAMILY`] and keeps the plan with the fewest extrusion starts whose
+/// rotation stays within [`STRIP_ROTATION_BUDGET`](crate::tolerance::STRIP_ROTATION_BUDGET)
+/// of the paper's strips: running far ahead makes strips longer but can leave edges whose
+/// open orientations narrow, and the best balance differs from mesh to mesh.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LongStrips {
+    /// Start the next strip nearest the last strip's end (a platform turn counted as
+    /// [`STRIP_TURN_MM_PER_DEG`] of travel per degree); otherwise at the lowest field, as
+    /// the paper does.
+    pub nearest_start: bool,
+    /// Prefer a next edge that keeps the strip's orientation over one of the set.
+    pub keep_first: bool,
+    /// How far, in mean edge lengths, a strip may run on into edges whose field is above
+    /// the set's highest: `None` without bound; strips never leave the set at
+    /// `f64::NEG_INFINITY`.
+    pub reach: Option<f64>,
+}
+
+impl LongStrips {
+    /// The ways tried, in order of preference at equal starts.
+    pub(crate) const FAMILY: [LongStrips; 5] = [
+        LongStrips { nearest_start: false, keep_first: false, reach: Some(1.0) },
+        LongStrips { nearest_start: true, keep_first: false, reach: None },
+        LongStrips { nearest_start: true, keep_first: true, reach: None },
+        LongStrips { nearest_start: false, keep_first: false, reach: Some(0.0) },
+        LongStrips { nearest_start: false, keep_first: false, reach: Some(f64::NEG_INFINITY) },
+    ];
+
+    /// A short name for `stats.strip_rule`.
+    pub(crate) fn name(&self) -> String {
+        let start = if self.nearest_start { "nearest start" } else { "lowest start" };
+        let keep = if self.keep_first { ", pose first" } else { "" };
+        let reach = match self.reach {
+            None => ", any reach".to_string(),
+            Some(r) if r == f64::NEG_INFINITY => ", inside the set".to_string(),
+            Some(r) => format!(", reach {r} edge"),
+        };
+        format!("long ({start}{keep}{reach})")
+    }
+}
+
+/// Reads `long` or `paper` (the `--strips` values).
+impl std::str::FromStr for StripRule {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<StripRule, String> {
+        match s {
+            "long" => Ok(StripRule::Long),
+            "paper" => Ok(StripRule::Paper),
+            _ => Err(format!("`{s}` is not a strip rule: long or paper")),
+        }
+    }
+}
+
+/// A long-rule extension under consideration: its key (in the set, more to print, far end
+/// held, keeps the strip's orientation; the last first with `keep_first`), field, edge,
+/// its open orientations, those shared with the strip so far.
+type LongCandidate = ((bool, bool, bool, bool), f64, EdgeId, Vec<u16>, Vec<u16>);
+
+/// Orientations in both sorted lists.
+fn shared(a: &[u16], b: &[u16]) -> Vec<u16> {
+    let (mut i, mut j, mut out) = (0, 0, Vec::new());
+    while i < a.len() && j < b.len() {
+        match a[i].cmp(&b[j]) {
+            std::cmp::Ordering::Less => i += 1,
+            std::cmp::Ordering::Greater => j += 1,
+            std::cmp::Ordering::Equal => {
+                out.push(a[i]);
+                i += 1;
+                j += 1;
+            }
+        }
+    }
+    out
+}
 
 /// A strip extension under consideration: (more to print, far end held), field, edge,
 /// its open orientations.
@@ -47,9 +157,182 @@ impl Traverser<'_> {
         self.rules.pred[e].iter().all(|&x| self.progress.printed[x as usize] || !self.rules.active[x as usize])
     }
 
-    /// Prints as much of `set` as can be printed now, in greedy strips. Returns how many
-    /// edges were printed.
+    /// Prints as much of `set` as can be printed now, in greedy strips by the traversal's
+    /// strip rule. Returns how many edges were printed (the long rule counts the edges its
+    /// strips took from outside `set` too).
     pub(crate) fn print_strips(&mut self, set: &[EdgeId]) -> usize {
+        match self.long {
+            None => self.print_paper_strips(set),
+            Some(way) => self.print_long_strips(set, way),
+        }
+    }
+
+    /// Records the printing of `e` from `from` in strip `strip`: printed, both ends held,
+    /// the hanging chain at the far end, the step.
+    fn print_step(&mut self, e: EdgeId, from: VertexId, strip: usize, open: Vec<u16>) -> VertexId {
+        let to = self.input.mesh.other_end(e, from);
+        if self.progress.supported[to] {
+            // A bridge: both ends now hold each other.
+            self.progress.chain[from] = 0;
+            self.progress.chain[to] = 0;
+        } else {
+            self.progress.chain[to] = self.progress.chain[from].saturating_add(1);
+        }
+        self.progress.printed[e] = true;
+        self.progress.supported[from] = true;
+        self.progress.supported[to] = true;
+        self.progress.last_end = Some(to);
+        self.steps.push(RawStep { edge: e, from, to, strip, open });
+        to
+    }
+
+    /// Whether the long rule lets a strand from `at` to `far` hang there: a strand to a
+    /// held end always; one to a free end only when `at` hangs on fewer than
+    /// [`STRIP_MAX_CHAIN`] free strands, and, when `at` hangs at all, only rising within
+    /// [`STRIP_CHAIN_MAX_TILT_DEG`] of vertical.
+    fn may_hang(&self, at: VertexId, far: VertexId) -> bool {
+        if self.progress.supported[far] {
+            return true;
+        }
+        let chain = self.progress.chain[at] as usize;
+        if chain + 1 > STRIP_MAX_CHAIN {
+            return false;
+        }
+        if chain == 0 {
+            return true;
+        }
+        let d = self.input.mesh.vertices()[far] - self.input.mesh.vertices()[at];
+        d.z >= d.length() * STRIP_CHAIN_MAX_TILT_DEG.to_radians().cos()
+    }
+
+    /// The angle between orientations `a` and `b`, radians.
+    fn angle(&self, a: u16, b: u16) -> f64 {
+        let d = self.input.dirs;
+        d[a as usize].dot(d[b as usize]).clamp(-1.0, 1.0).acos()
+    }
+
+    /// The orientation of `open` (not empty) that the last strip's turns least to, then the
+    /// least tilted: the one [`choose_orientations`] gives a strip that keeps one.
+    fn nearest_dir(&self, open: &[u16]) -> u16 {
+        let cost = |k: u16| self.angle(self.progress.last_dir, k) + TILT_WEIGHT * self.angle(0, k);
+        open.iter().copied().fold(open[0], |b, k| if cost(k) < cost(b) { k } else { b })
+    }
+
+    /// The long rule: strips started in `set` (the next start the one nearest the last
+    /// strip's end, a platform turn counted as [`STRIP_TURN_MM_PER_DEG`] of travel per degree) and run
+    /// on into any edge printable now that shares an open orientation with the strip so
+    /// far, edges of `set` first.
+    fn print_long_strips(&mut self, set: &[EdgeId], way: LongStrips) -> usize {
+        let mut todo: Vec<EdgeId> = set.iter().copied().filter(|&e| !self.progress.printed[e]).collect();
+        todo.sort_by(|&a, &b| self.input.edge_field[a].total_cmp(&self.input.edge_field[b]).then(a.cmp(&b)));
+        let mut in_set = vec![false; self.input.mesh.edges().len()];
+        for &e in &todo {
+            in_set[e] = true;
+        }
+        let mut printed = 0;
+        // How far beyond the set's highest field a strip may run on into other edges.
+        let set_top = todo.iter().map(|&e| self.input.edge_field[e]).fold(f64::NEG_INFINITY, f64::max);
+        let reach = way.reach.map_or(f64::INFINITY, |r| set_top + r * self.input.mean_edge);
+        loop {
+            let last = self.progress.last_end.map(|v| self.input.mesh.vertices()[v]);
+            let mut start: Option<(f64, EdgeId, VertexId, Vec<u16>)> = None;
+            for &e in &todo {
+                if !in_set[e] || self.progress.printed[e] || !self.ready(e) {
+                    continue;
+                }
+                let [a, b] = self.input.mesh.edges()[e];
+                let mut ends: Vec<VertexId> = [a, b].into_iter().filter(|&v| self.progress.supported[v]).collect();
+                ends.sort_by(|&x, &y| self.input.vertex_field[x].total_cmp(&self.input.vertex_field[y]).then(x.cmp(&y)));
+                for v in ends {
+                    let open = self.open_now(e, v);
+                    if open.is_empty() {
+                        continue;
+                    }
+                    // With no strip before, the paper's choice: the lowest field (`todo`'s order).
+                    let cost = match last {
+                        None => 0.0,
+                        Some(_) if !way.nearest_start => 0.0,
+                        Some(p) => {
+                            let turn = self.angle(self.progress.last_dir, self.nearest_dir(&open)).to_degrees();
+                            p.distance(self.input.mesh.vertices()[v]) + STRIP_TURN_MM_PER_DEG * turn
+                        }
+                    };
+                    if start.as_ref().is_none_or(|(c, ..)| cost < *c) {
+                        start = Some((cost, e, v, open));
+                    }
+                    break;
+                }
+                if last.is_none() && start.is_some() {
+                    break;
+                }
+            }
+            let Some((_, mut e, mut from, mut open)) = start else { break };
+            let strip = self.counts.strips;
+            self.counts.strips += 1;
+            let mut common = open.clone();
+            let mut dir = self.nearest_dir(&common);
+            loop {
+                let to = self.print_step(e, from, strip, open);
+                in_set[e] = false;
+                printed += 1;
+                let mut best: Option<LongCandidate> = None;
+                let mut lost_pose = false;
+                for &f in self.input.mesh.vertex_edges(to) {
+                    if !self.rules.active[f] || self.progress.printed[f] || !self.ready(f) {
+                        continue;
+                    }
+                    if !in_set[f] && self.input.edge_field[f] > reach {
+                        continue;
+                    }
+                    let far = self.input.mesh.other_end(f, to);
+                    if !self.may_hang(to, far) {
+                        continue;
+                    }
+                    let o = self.open_now(f, to);
+                    if o.is_empty() {
+                        continue;
+                    }
+                    let keep = shared(&o, &common);
+                    if keep.is_empty() {
+                        lost_pose = true;
+                        continue;
+                    }
+                    let keeps = keep.binary_search(&dir).is_ok();
+                    let more = self.input.mesh.vertex_edges(far).iter().any(|&h| h != f && self.rules.active[h] && !self.progress.printed[h]);
+                    let held = self.progress.supported[far];
+                    let key = if way.keep_first { (keeps, in_set[f], more, held) } else { (in_set[f], more, held, keeps) };
+                    let fld = self.input.edge_field[f];
+                    let better = match &best {
+                        None => true,
+                        Some((k, bf, id, ..)) => key > *k || (key == *k && (fld < *bf || (fld == *bf && f < *id))),
+                    };
+                    if better {
+                        best = Some((key, fld, f, o, keep));
+                    }
+                }
+                match best {
+                    Some((_, _, f, o, keep)) => {
+                        e = f;
+                        from = to;
+                        open = o;
+                        common = keep;
+                        dir = self.nearest_dir(&common);
+                    }
+                    None => {
+                        if lost_pose {
+                            self.counts.pose_ends += 1;
+                        }
+                        break;
+                    }
+                }
+            }
+            self.progress.last_dir = dir;
+        }
+        printed
+    }
+
+    /// The paper's rule: greedy strips inside `set`.
+    fn print_paper_strips(&mut self, set: &[EdgeId]) -> usize {
         let mut todo: Vec<EdgeId> = set.iter().copied().filter(|&e| !self.progress.printed[e]).collect();
         todo.sort_by(|&a, &b| self.input.edge_field[a].total_cmp(&self.input.edge_field[b]).then(a.cmp(&b)));
         let mut in_set = vec![false; self.input.mesh.edges().len()];
@@ -127,6 +410,53 @@ impl Traverser<'_> {
     }
 }
 
+/// Chooses an orientation per step for the long strip rule: the path through all the open
+/// sets, strip after strip, of minimum total rotation (plus the preference for low tilt,
+/// and `pose_weight` radians per change of orientation inside a strip), one shortest path
+/// over every step's (step, orientation) layer rather than a greedy one per strip.
+pub(crate) fn choose_orientations_whole(steps: &[RawStep], dirs: &[glam::DVec3], pose_weight: f64) -> Vec<usize> {
+    if steps.is_empty() {
+        return Vec::new();
+    }
+    let nd = dirs.len();
+    let table: Vec<f64> = (0..nd * nd).map(|i| dirs[i / nd].dot(dirs[i % nd]).clamp(-1.0, 1.0).acos()).collect();
+    let angle = |a: usize, b: usize| table[a * nd + b];
+    let tilt = |a: usize| angle(0, a);
+    let mut cost: Vec<f64> = steps[0].open.iter().map(|&k| angle(0, k as usize) + TILT_WEIGHT * tilt(k as usize)).collect();
+    // back[s][c]: the index into steps[s - 1].open the best path to (s, c) comes from.
+    let mut back: Vec<Vec<u32>> = vec![Vec::new()];
+    for s in 1..steps.len() {
+        let (cur, last) = (&steps[s].open, &steps[s - 1].open);
+        let inside = steps[s].strip == steps[s - 1].strip;
+        let mut ncost = vec![f64::INFINITY; cur.len()];
+        let mut nb = vec![0u32; cur.len()];
+        for (ci, &c) in cur.iter().enumerate() {
+            for (li, &l) in last.iter().enumerate() {
+                let mut v = cost[li] + angle(l as usize, c as usize);
+                if inside && l != c {
+                    v += pose_weight;
+                }
+                if v < ncost[ci] {
+                    ncost[ci] = v;
+                    nb[ci] = li as u32;
+                }
+            }
+            ncost[ci] += TILT_WEIGHT * tilt(c as usize);
+        }
+        cost = ncost;
+        back.push(nb);
+    }
+    let mut chosen = vec![0usize; steps.len()];
+    let mut at = (0..cost.len()).fold(0, |b, x| if cost[x] < cost[b] { x } else { b });
+    for s in (0..steps.len()).rev() {
+        chosen[s] = steps[s].open[at] as usize;
+        if s > 0 {
+            at = back[s][at] as usize;
+        }
+    }
+    chosen
+}
+
 /// Chooses an orientation per step: per strip, the path through the open sets of minimum
 /// total rotation (plus a small preference for low tilt), starting from the previous
 /// strip's last orientation.
@@ -137,7 +467,7 @@ pub(crate) fn choose_orientations(steps: &[RawStep], dirs: &[glam::DVec3]) -> Ve
     let angle = |a: usize, b: usize| table[a * nd + b];
     let tilts: Vec<f64> = dirs.iter().map(|d| d.z.clamp(-1.0, 1.0).acos()).collect();
     let tilt = |a: usize| tilts[a];
-    let tilt_weight = 1e-3;
+    let tilt_weight = TILT_WEIGHT;
     let mut chosen = vec![0usize; steps.len()];
     let mut prev: usize = 0; // +z
     let mut i = 0;
