@@ -654,6 +654,23 @@ def test_orientation_base_and_field_reach_the_cli(scene, stub, tmp_path):
     assert not {"--orient", "--field", "--cut-base", "--flatten-base"} & set(args)
 
 
+def test_strips_rule_reaches_the_cli(scene, stub, tmp_path):
+    wpmesh.cube("cube")
+    out = tmp_path / "out"
+    assert plan(height=40.0, strips="paper", write_json=True, output_dir=str(out)) == {"FINISHED"}, reports()
+    (args,) = calls(stub, "plan")
+    assert args[args.index("--strips") + 1] == "paper"
+    # The real CLI planned with the paper's strips: its plan names no other rule.
+    assert "strip_rule" not in read_plan(out, "cube")["stats"]
+
+    # The default (long strips) passes nothing, and the CLI records its rule.
+    stub.write_text("")
+    assert plan(height=40.0, write_json=True, output_dir=str(out)) == {"FINISHED"}, reports()
+    (args,) = calls(stub, "plan")
+    assert "--strips" not in args
+    assert read_plan(out, "cube")["stats"]["strip_rule"].startswith(("long", "paper (")), read_plan(out, "cube")["stats"]
+
+
 def test_poll_message_for_objects_that_are_not_meshes(scene):
     cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     bpy.context.scene.collection.objects.link(cam)

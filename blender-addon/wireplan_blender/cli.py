@@ -22,6 +22,7 @@ UP_AXES = ("+x", "-x", "+y", "-y", "+z", "-z")
 #: `plan --orient` and `plan --field` values the add-on offers.
 ORIENTS = ("keep", "auto")
 FIELDS = ("height", "geodesic")
+STRIPS = ("long", "paper")
 
 
 class CliError(Exception):
@@ -118,11 +119,12 @@ def input_args(mesh_path, height_mm=None, up="+z", printer=None, cut_base_mm=Non
 
 
 def run_plan(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gcode=None, threemf=None, timeout=None,
-             orient="keep", field="height", cut_base_mm=None, flatten_base_mm=None, cwd=None):
+             orient="keep", field="height", cut_base_mm=None, flatten_base_mm=None, cwd=None, strips="long"):
     """Runs `wireplan plan` and reads the schedule it wrote.
 
     `orient` is `--orient` (`auto`: try the stable resting orientations), `field` is
-    `--field` (the field that guides the contours); both are passed only when not the
+    `--field` (the field that guides the contours), `strips` is `--strips` (`long`, or
+    `paper`: the paper's strips inside each edge set); each is passed only when not the
     CLI's default. `cwd` is the folder the CLI runs in (a relative `mesh_path` is read from
     there, and the outputs name the input by that relative name).
 
@@ -134,11 +136,15 @@ def run_plan(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gc
         raise CliError(f"unknown orientation mode {orient!r}")
     if field not in FIELDS:
         raise CliError(f"unknown guiding field {field!r}")
+    if strips not in STRIPS:
+        raise CliError(f"unknown strip rule {strips!r}")
     args = [exe, "plan", *input_args(mesh_path, height_mm, up, printer, cut_base_mm, flatten_base_mm), "-o", out_json]
     if orient != "keep":
         args += ["--orient", orient]
     if field != "height":
         args += ["--field", field]
+    if strips != "long":
+        args += ["--strips", strips]
     written = {"json": out_json}
     if gcode:
         args += ["--gcode", gcode]

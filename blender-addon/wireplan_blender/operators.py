@@ -345,6 +345,15 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         default="height",
         description="The field that guides the contours of the print order (--field)",
     )
+    strips: EnumProperty(
+        name="Strips",
+        items=[
+            ("long", "Long", "Strips run on across edge sets and contour steps, one platform pose per strip: fewer extrusion starts"),
+            ("paper", "Paper", "The paper's strips, inside each edge set (for comparison)"),
+        ],
+        default="long",
+        description="How the print order is cut into strips (--strips)",
+    )
     remesh: BoolProperty(name="Remesh to quads first", description="Run QuadriFlow on a copy before planning (the object is not changed)", default=False)
     remesh_faces: IntProperty(name="Target faces", description="QuadriFlow's target face count", default=500, min=8, soft_max=20000)
     write_gcode: BoolProperty(name="G-code", description="Write the 5-axis G-code (needs a wireplan with --gcode)", default=False)
@@ -472,6 +481,7 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
                     threemf=os.path.join(tmp, f"{base}.3mf") if self.write_3mf and caps.threemf else None,
                     orient="auto" if self.auto_orient else "keep",
                     field=self.field,
+                    strips=self.strips,
                     cut_base_mm=self.cut_base or None,
                     flatten_base_mm=self.flatten_base or None,
                     cwd=tmp,

@@ -43,6 +43,7 @@ def draw_plan_options(layout, op):
     col.prop(op, "cut_base")
     col.prop(op, "flatten_base")
     col.prop(op, "field")
+    col.prop(op, "strips")
     col.separator()
     col.prop(op, "remesh")
     sub = col.column()
