@@ -8,7 +8,9 @@
 //! G-code drives, the profile gained `z_max_mm`, `rotary_feed_deg_min` and
 //! `hotend_temperature_c`, the default profile is named `default-5dof`, and `compare`
 //! times the safe moves between strands (the restructuring itself was checked against the
-//! hashes of before).
+//! hashes of before). Re-recorded again for issue 15: the long strips became the default
+//! (`--strips paper` still gives the hashes of before, `tests/strips.rs`) and `compare`
+//! gained the `paper-strips` row.
 
 use std::process::Command;
 
@@ -67,16 +69,16 @@ fn check(pins: &[(&str, u64)], hash_of: impl Fn(&str) -> Vec<u8>) {
 fn plan_json_of_shared_meshes_and_frames_is_pinned() {
     check(
         &[
-            ("tests/data/meshes/blub_control_mesh.obj", 0xeaaaa30b0dd7be81),
-            ("tests/data/meshes/bunny_quad_im60.obj", 0xda4e95a36dbdd9c5),
-            ("tests/data/meshes/bunny_tri_200f.obj", 0x6acdcf781d47a71b),
-            ("tests/data/meshes/bunny_tri_iso.obj", 0x42d216f0e50c3c8c),
-            ("tests/data/meshes/fandisk_quad_im100.obj", 0x422ae102aca1b9ad),
-            ("tests/data/meshes/icosphere_642v.obj", 0x65ff3e567d863e15),
-            ("tests/data/meshes/penguin_control_mesh.obj", 0x04194dec57153759),
-            ("tests/data/meshes/spot_control_mesh.obj", 0x5fc2a1260d1b4fb1),
-            ("tests/data/frames/simple_frame.json", 0xf045aafdc4073555),
-            ("tests/data/frames/four-frame.json", 0xd2fcae9ca9e5a3e0),
+            ("tests/data/meshes/blub_control_mesh.obj", 0x01a246bec66b0b83),
+            ("tests/data/meshes/bunny_quad_im60.obj", 0x587d32a1339df359),
+            ("tests/data/meshes/bunny_tri_200f.obj", 0xb0b1874aa9e3ed6b),
+            ("tests/data/meshes/bunny_tri_iso.obj", 0x061cbbd8d998737b),
+            ("tests/data/meshes/fandisk_quad_im100.obj", 0x929a2fb5fadd3693),
+            ("tests/data/meshes/icosphere_642v.obj", 0x1ca73475f5e5bc06),
+            ("tests/data/meshes/penguin_control_mesh.obj", 0xea42af81dcc1317b),
+            ("tests/data/meshes/spot_control_mesh.obj", 0x18541623650df121),
+            ("tests/data/frames/simple_frame.json", 0x07a85ed09d07fa22),
+            ("tests/data/frames/four-frame.json", 0x62dbfe6b738d431b),
         ],
         plan_json,
     );
@@ -110,11 +112,11 @@ fn plan_json_with_prep_recovery_and_the_bundled_mesh_is_pinned() {
     assert!(ok.success());
     check(
         &[
-            ("bundled", 0x493a45a14ca27274),
-            ("woven", 0x0c5ee7d2b99e2439),
-            ("tests/data/meshes/bunny_tri_iso.obj --height 80 --quads", 0x1d0cf99680bbbe47),
-            ("tests/data/meshes/fandisk_quad_im100.obj --up +z --height 80 --cut-base 0.5 --flatten-base 2", 0xce03c1a10539eb5f),
-            ("tests/data/frames/simple_frame.json --faces-from-edges", 0xc5708a81f2e48ec2),
+            ("bundled", 0x35e4d105deff6e28),
+            ("woven", 0x0003033fae66a172),
+            ("tests/data/meshes/bunny_tri_iso.obj --height 80 --quads", 0xc8b59cff989ff76b),
+            ("tests/data/meshes/fandisk_quad_im100.obj --up +z --height 80 --cut-base 0.5 --flatten-base 2", 0x7064691fae5c79f0),
+            ("tests/data/frames/simple_frame.json --faces-from-edges", 0x4d6ae75d63726676),
         ],
         |case| match case {
             "bundled" => plan_in(root, &[]),
@@ -127,5 +129,5 @@ fn plan_json_with_prep_recovery_and_the_bundled_mesh_is_pinned() {
 
 #[test]
 fn compare_json_is_pinned() {
-    check(&[("tests/data/meshes/bunny_tri_200f.obj", 0xab0c9442cf29e93c)], |f| run(&["compare", f, "--height", "80", "--json", "--samples", "500"]));
+    check(&[("tests/data/meshes/bunny_tri_200f.obj", 0x98103d959fbb9392)], |f| run(&["compare", f, "--height", "80", "--json", "--samples", "500"]));
 }
