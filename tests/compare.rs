@@ -211,7 +211,7 @@ fn compare_command_prints_table_json_and_csv() {
     let out = wireplan_cli().arg("compare").arg(&bunny).args(["--height", "80", "--samples", "1000"]).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8(out.stdout).unwrap();
-    for m in ["wireplan", "bfs", "height", "fixed", "wireprint-style"] {
+    for m in ["wireplan", "paper-strips", "bfs", "height", "fixed", "wireprint-style"] {
         assert!(text.lines().any(|l| l.starts_with(m)), "{m} missing:\n{text}");
     }
     assert!(text.contains("valid"));
@@ -233,10 +233,11 @@ fn compare_command_prints_table_json_and_csv() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let rows = v["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 6);
+    assert_eq!(rows.len(), 7);
     assert_eq!(rows[0]["method"], "wireplan");
-    assert_eq!(rows[5]["method"], "cura-wireprint");
-    assert_eq!(rows[5]["printed"], 2);
+    assert_eq!(rows[1]["method"], "paper-strips");
+    assert_eq!(rows[6]["method"], "cura-wireprint");
+    assert_eq!(rows[6]["printed"], 2);
     assert_eq!(v["wireprint_gcode"]["preamble"], 0);
     assert_eq!(v["wireprint_layer_mm"], 9.0);
     assert_eq!(v["wireprint_gcode"]["runs"], 1);
