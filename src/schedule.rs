@@ -259,8 +259,9 @@ pub struct Stats {
     /// (planner, long strip rule).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub strip_pose_ends: Option<usize>,
-    /// The strip rule planned with (planner): `long`, or `paper (the long rule was
-    /// stuck)`; absent for the paper's rule.
+    /// The strip rule planned with (planner, long rule): `long (…)` naming the way of long
+    /// strips kept, or `paper (…)` when none was complete within the rotation budget;
+    /// absent with `--strips paper`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub strip_rule: Option<String>,
     /// Strips.

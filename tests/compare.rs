@@ -251,7 +251,7 @@ fn compare_command_prints_table_json_and_csv() {
     let out = wireplan_cli().arg("compare").arg(&bunny).args(["--height", "80", "--samples", "500", "--csv"]).output().unwrap();
     assert!(out.status.success());
     let csv = String::from_utf8(out.stdout).unwrap();
-    assert_eq!(csv.lines().count(), 6);
+    assert_eq!(csv.lines().count(), 7); // header, wireplan, paper-strips, bfs, height, fixed, wireprint-style
     assert!(csv.starts_with("method,edges,printed,unprinted,check_valid"));
 
     // Unreadable G-code: exit 2, the file and the line named, lowercase, no trailing period.

@@ -89,7 +89,10 @@ fn long_strips_on(test: &str, meshes: &[&str], min: f64) {
         let paper_starts = gcode_starts(&paper_text);
         let (long, json, gcode, text) = plan(&d, mesh, "long");
         assert_eq!(long.status, wireplan::Status::Complete, "{mesh}");
-        assert_eq!(long.stats.strip_rule.as_deref(), Some("long"), "{mesh}");
+        // One way of the long rule, named (not the fallback to the paper's strips).
+        let rule = long.stats.strip_rule.as_deref().unwrap_or("");
+        assert!(rule.starts_with("long ("), "{mesh}: strip rule {rule:?}");
+        assert_eq!(long.stats.strip_pose_breaks, Some(0), "{mesh}: a strip broke its pose");
         assert_passes(mesh, &json, &gcode, &long);
         let starts = gcode_starts(&text);
         let per = long.steps.len() as f64 / starts as f64;
