@@ -24,6 +24,8 @@ UP_AXES = ("+x", "-x", "+y", "-y", "+z", "-z")
 #: `plan --orient` and `plan --field` values the add-on offers.
 ORIENTS = ("keep", "auto")
 FIELDS = ("height", "geodesic")
+#: `plan --strips` values.
+STRIPS = ("long", "paper")
 
 
 class CliError(Exception):
@@ -123,11 +125,12 @@ def input_args(mesh_path, height_mm=None, up="+z", printer=None, cut_base_mm=Non
 
 
 def plan_args(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gcode=None, threemf=None,
-              orient="keep", field="height", cut_base_mm=None, flatten_base_mm=None, progress=False):
+              orient="keep", field="height", cut_base_mm=None, flatten_base_mm=None, progress=False, strips="long"):
     """The command line of `wireplan plan` and the outputs it will write: (args, written).
 
     `orient` is `--orient` (`auto`: try the stable resting orientations), `field` is
-    `--field` (the field that guides the contours); both are passed only when not the
+    `--field` (the field that guides the contours), `strips` is `--strips` (`long`, or
+    `paper`: the paper's strips inside each edge set); each is passed only when not the
     CLI's default. `gcode` and `threemf` are output paths passed as `--gcode` / `--3mf`;
     the caller checks `capabilities` first, as for `progress` (`--progress json`).
     """
@@ -135,11 +138,15 @@ def plan_args(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, g
         raise CliError(f"unknown orientation mode {orient!r}")
     if field not in FIELDS:
         raise CliError(f"unknown guiding field {field!r}")
+    if strips not in STRIPS:
+        raise CliError(f"unknown strip rule {strips!r}")
     args = [exe, "plan", *input_args(mesh_path, height_mm, up, printer, cut_base_mm, flatten_base_mm), "-o", out_json]
     if orient != "keep":
         args += ["--orient", orient]
     if field != "height":
         args += ["--field", field]
+    if strips != "long":
+        args += ["--strips", strips]
     written = {"json": out_json}
     if gcode:
         args += ["--gcode", gcode]

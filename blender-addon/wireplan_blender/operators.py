@@ -350,6 +350,15 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
         default="height",
         description="The field that guides the contours of the print order (--field)",
     )
+    strips: EnumProperty(
+        name="Strips",
+        items=[
+            ("long", "Long", "Strips run on across edge sets and contour steps, one platform pose per strip: fewer extrusion starts"),
+            ("paper", "Paper", "The paper's strips, inside each edge set (for comparison)"),
+        ],
+        default="long",
+        description="How the print order is cut into strips (--strips)",
+    )
     remesh: BoolProperty(name="Remesh to quads first", description="Run QuadriFlow on a copy before planning (the object is not changed)", default=False)
     remesh_faces: IntProperty(name="Target faces", description="QuadriFlow's target face count", default=500, min=8, soft_max=20000)
     write_gcode: BoolProperty(name="G-code", description="Write the 5-axis G-code (needs a wireplan with --gcode)", default=False)
@@ -431,7 +440,7 @@ class OBJECT_OT_plan_wireframe_print(bpy.types.Operator):
 
 #: The options of Object ▸ Plan wireframe print that PlanRun reads.
 OPTION_NAMES = (
-    "printer", "height", "up_axis", "auto_orient", "cut_base", "flatten_base", "field", "remesh", "remesh_faces",
+    "printer", "height", "up_axis", "auto_orient", "cut_base", "flatten_base", "field", "strips", "remesh", "remesh_faces",
     "write_gcode", "write_3mf", "write_json", "output_dir", "tubes", "hide_source", "compare_wireprint",
 )
 
@@ -661,6 +670,7 @@ class PlanRun:
             threemf=os.path.join(tmp, f"{base}.3mf") if o.write_3mf and caps.threemf else None,
             orient="auto" if o.auto_orient else "keep",
             field=o.field,
+            strips=o.strips,
             cut_base_mm=o.cut_base or None,
             flatten_base_mm=o.flatten_base or None,
             progress=caps.progress,
