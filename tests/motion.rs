@@ -160,7 +160,17 @@ fn simulate_finds_no_colliding_move_on_any_shared_plan() {
         report.push_str(&format!("{name}: {} moves, {} starts, {} colliding, lift {:.0} mm, {:.1} min\n", r.moves, r.extrusion_starts, r.colliding_moves, r.lift_mm, r.print_time_s / 60.0));
         assert_eq!(r.extrusions, s.steps.len(), "{name}");
         assert_eq!(r.colliding_moves, 0, "{name}: {:?}\n{report}", r.collisions.iter().take(3).collect::<Vec<_>>());
-        assert_eq!(r.untested_moves, 1, "{name}: only the first move, from the unknown home position, goes untested");
+        // After G28 the position is unknown: a platform turn to the first pose, if any, and the
+        // travel to the first node go untested, and nothing after them.
+        let before_known = text
+            .lines()
+            .map(|l| l.split(';').next().unwrap().trim())
+            .filter(|l| l.starts_with("G0") || l.starts_with("G1"))
+            .position(|l| ['X', 'Y', 'Z'].iter().all(|&a| l.split_whitespace().any(|w| w.starts_with(a))))
+            .unwrap_or_else(|| panic!("{name}: no move gives the whole position"))
+            + 1;
+        assert!(before_known <= 2, "{name}: {before_known} moves before the position is known");
+        assert_eq!(r.untested_moves, before_known, "{name}: only the moves from the unknown home position go untested");
     }
     eprintln!("{report}");
 }

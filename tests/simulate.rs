@@ -387,16 +387,26 @@ fn corrupted_bundled_gcode_is_caught_at_its_lines() {
     let inside = machine(DVec3::new(0.0, -60.0, 3.0), b, c);
     let (t, lines) = insert(&text, after, &[format!("G0 {}", fmt(inside)), format!("G0 {}", fmt(node))]);
     let found = colliding(&report(&write("through.gcode", &t), json));
-    for &l in &lines {
-        assert!(found.iter().any(|(fl, kind, _)| *fl == l && kind == "travel"), "line {l} not found as a colliding travel: {found:?}");
+    // The way back ends at the node: an approach when the next strand starts there.
+    for (&l, kinds) in lines.iter().zip([&["travel"][..], &["travel", "approach"][..]]) {
+        assert!(found.iter().any(|(fl, kind, _)| *fl == l && kinds.contains(&kind.as_str())), "line {l} not found as a colliding {kinds:?}: {found:?}");
     }
     assert_eq!(found.len(), base.len() + 2, "only the two inserted moves are new");
 
-    // A platform turn 2 mm above the node: C a quarter turn and back.
-    let lifted = node + DVec3::Z * 2.0;
-    let (t, lines) = insert(&text, after, &[format!("G0 Z{:.3}", lifted.z), format!("G0 C{:.3}", c + 90.0), format!("G0 C{c:.3}"), format!("G0 Z{:.3}", node.z)]);
-    let found = colliding(&report(&write("turn.gcode", &t), json));
-    assert!(found.iter().any(|(fl, kind, _)| *fl == lines[1] && kind == "turn"), "the turn at line {} is not found: {found:?}", lines[1]);
+    // A platform turn 2 mm above a node: C a quarter turn and back. Whether it sweeps a strand
+    // into the nozzle depends on the strands around the node, so the first of a few nodes
+    // where it does is taken; at that node the turn, and only the moves it adds, collide.
+    let turned = [250, 200, 300, 150, 350].iter().find_map(|&k| {
+        let after = after_extrusion(&text, k);
+        let (node, _, c) = state_after(&text, after);
+        let lifted = node + DVec3::Z * 2.0;
+        let (t, lines) = insert(&text, after, &[format!("G0 Z{:.3}", lifted.z), format!("G0 C{:.3}", c + 90.0), format!("G0 C{c:.3}"), format!("G0 Z{:.3}", node.z)]);
+        let found = colliding(&report(&write("turn.gcode", &t), json));
+        found.iter().any(|(fl, kind, _)| *fl == lines[1] && kind == "turn").then_some((found, lines))
+    });
+    let (found, lines) = turned.expect("a quarter turn 2 mm above one of five nodes collides");
+    assert!(base.is_empty(), "the bundled G-code replays clean: {base:?}");
+    assert!(found.iter().all(|(fl, _, _)| lines.contains(fl)), "only inserted moves collide: {found:?}");
 
     // A travel out to beside the part and below the platform plane, and back up.
     let below = machine(DVec3::new(75.0, 0.0, -3.0), b, c);
