@@ -386,16 +386,17 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         let orient_ms = t.elapsed().as_secs_f64() * 1e3;
         Run { outcome, progress, steps, counts, chosen, order_ms, orient_ms }
     };
-    let mut chosen_run = run(None);
+    let mut chosen_run: Run;
     let mut strip_rule = None;
     if opts.strips == StripRule::Long {
         // Every way of long strips; the one with the fewest extrusion starts (strips and
         // pose breaks inside them) whose rotation is within the budget of the paper's
-        // strips, and that is complete where the paper's is (or prints as much).
+        // strips, and that is complete where the paper's is (or prints as much). The
+        // paper's run goes in the same parallel batch as the long ones.
         use rayon::prelude::*;
-        let paper = chosen_run;
+        let mut runs: Vec<Run> = std::iter::once(None).chain(LongStrips::FAMILY.iter().map(|&w| Some(w))).collect::<Vec<_>>().into_par_iter().map(run).collect();
+        let paper = runs.remove(0);
         let budget = STRIP_ROTATION_BUDGET * rotation_deg(&paper.chosen, dirs.dirs());
-        let runs: Vec<Run> = LongStrips::FAMILY.par_iter().map(|&w| run(Some(w))).collect();
         let fits = |r: &Run| {
             let done = matches!(r.outcome, Traversal::Done) || (!matches!(paper.outcome, Traversal::Done) && r.steps.len() >= paper.steps.len());
             done && rotation_deg(&r.chosen, dirs.dirs()) <= budget + 1e-9
@@ -413,6 +414,8 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
             }
         }
         (chosen_run.order_ms, chosen_run.orient_ms) = (order, orient);
+    } else {
+        chosen_run = run(None);
     }
     let Run { outcome, progress, steps: raw_steps, counts, mut chosen, order_ms, mut orient_ms } = chosen_run;
 
