@@ -186,7 +186,7 @@ pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, op
     let planned = plan(mesh, printer, &dirs, &graph, &opts.plan);
     let mut rows = Vec::new();
     if planned.status == crate::schedule::Status::Complete {
-        rows.push(row("wireplan", "peeling, pruning, contour order, min-rotation orientations (the paper)", planned));
+        rows.push(row("wireplan", "peeling, pruning, contour order (the paper), long strips across E0, E1, E2 (the default), min-rotation orientations", planned));
     } else {
         // The paper's method did not finish: wireplan recovers (alternative constraints,
         // edge splitting) on the mesh as placed, and the paper's row stays for reference.
