@@ -3,7 +3,9 @@
 //! (generated meshes and the shared meshes at 80 mm). Per mesh and rule: the extrusion
 //! starts counted in the G-code (an extruding move after a non-extruding one), edges per
 //! start, total rotation and the estimated print time; every plan judged by
-//! `wireplan::check` and its G-code replayed by `wireplan::simulate` (no move may collide).
+//! `wireplan::check`, by tests/contract/check_plan.py (the Python second opinion; Python 3
+//! with numpy: `WIREPLAN_PYTHON`, else `python3`) and its G-code replayed by
+//! `wireplan::simulate` (no move may collide).
 //!
 //! `cargo bench --bench strips` prints a Markdown table and, per kind of mesh, the lowest
 //! edges per start and the largest rotation ratio; README.md keeps the figures measured on
@@ -18,28 +20,41 @@ use wireplan::plan::{PlanOptions, StripRule};
 use wireplan::recover::RecoverOptions;
 use wireplan::{Schedule, Status};
 
-/// Extruding moves (`G1 … E>0`) that follow a non-extruding move, or come first.
-fn gcode_starts(gcode: &str) -> usize {
-    let mut starts = 0;
-    let mut extruding = false;
-    for line in gcode.lines() {
-        let code = line.split(';').next().unwrap_or("").trim();
-        let mut words = code.split_whitespace();
-        let Some(g) = words.next() else { continue };
-        if g != "G0" && g != "G1" {
-            continue;
-        }
-        let e = words.find_map(|w| w.strip_prefix('E').and_then(|v| v.parse::<f64>().ok())).unwrap_or(0.0);
-        if e > 0.0 {
-            if !extruding {
-                starts += 1;
-            }
-            extruding = true;
-        } else {
-            extruding = false;
-        }
+/// tests/contract/check_plan.py's verdict on `s` (its last stdout line holds the figures,
+/// `valid` among them), or `None` when no Python with numpy runs it.
+fn check_plan(name: &str, s: &Schedule) -> Option<bool> {
+    let py = std::env::var("WIREPLAN_PYTHON").unwrap_or_else(|_| "python3".to_string());
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/contract/check_plan.py");
+    let path = std::env::temp_dir().join(format!("wireplan-strips-bench-{}.json", std::process::id()));
+    std::fs::write(&path, serde_json::to_string(s).unwrap()).unwrap();
+    let mut cmd = std::process::Command::new(&py);
+    cmd.arg(script).arg(&path).arg("--platform-tol").arg(s.printer.platform_tolerance_mm.to_string());
+    if s.status != Status::Complete {
+        cmd.arg("--allow-incomplete");
     }
-    starts
+    let out = cmd.output().ok()?;
+    let _ = std::fs::remove_file(&path);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let figures: serde_json::Value = stdout.lines().last().and_then(|l| serde_json::from_str(l).ok())?;
+    let valid = figures["valid"].as_bool().unwrap_or_else(|| panic!("{name}: check_plan.py printed no verdict:\n{stdout}"));
+    Some(valid && out.status.code() == Some(0))
+}
+
+/// The kind of mesh, for issue 15's bars (quad meshes ≥ 2.5 edges per start, triangle
+/// meshes ≥ 6): `quad` or `triangle` when at least 90 % of the faces are, `mixed` for
+/// other polygon meshes (the random polygon meshes: a quad grid with a share of its quads
+/// split in two), `lattice` without faces.
+fn kind(faces: &[Vec<usize>]) -> &'static str {
+    let share = |n: usize| faces.iter().filter(|f| f.len() == n).count() as f64 / faces.len() as f64;
+    if faces.is_empty() {
+        "lattice"
+    } else if share(4) >= 0.9 {
+        "quad"
+    } else if share(3) >= 0.9 {
+        "triangle"
+    } else {
+        "mixed"
+    }
 }
 
 /// One rule's figures on one mesh.
@@ -49,6 +64,8 @@ struct Figures {
     starts: usize,
     rotation: f64,
     minutes: f64,
+    /// `stats.strip_rule`: which way of strips the plan kept.
+    rule: String,
 }
 
 fn measure(name: &str, s: &Schedule) -> Figures {
@@ -58,34 +75,35 @@ fn measure(name: &str, s: &Schedule) -> Figures {
     let rep = wireplan::check::check_schedule(s);
     assert!(s.status != Status::Complete || rep.valid, "{name}: a complete plan fails check: {:?}", rep.violations.iter().take(3).collect::<Vec<_>>());
     let minutes = wireplan::motion::plan_motion(s).map(|m| wireplan::motion::totals(s, &m).total_s() / 60.0).unwrap_or(f64::NAN);
-    Figures { status: s.status, printed: s.steps.len(), starts: gcode_starts(&gcode), rotation: s.stats.total_rotation_deg.unwrap_or(0.0), minutes }
+    match check_plan(name, s) {
+        Some(valid) => assert!(valid, "{name}: check_plan.py rejects the plan"),
+        None => println!("<!-- {name}: check_plan.py not run (no Python 3 with numpy) -->"),
+    }
+    Figures { status: s.status, printed: s.steps.len(), starts: sim.extrusion_starts, rotation: s.stats.total_rotation_deg.unwrap_or(0.0), minutes, rule: s.stats.strip_rule.clone().unwrap_or_default() }
 }
 
 fn main() {
-    println!("| mesh | kind | edges | paper: starts | edges/start | rotation° | time min | long: starts | edges/start | rotation° | time min | rotation ratio |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| mesh | kind | edges | paper: starts | edges/start | rotation° | time min | long: starts | edges/start | rotation° | time min | rotation ratio | long: way kept |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     // (kind, lowest edges per start of the long rule, largest rotation ratio)
     let mut worst: Vec<(&str, f64, f64)> = Vec::new();
     for (name, raw, up, height) in cases() {
         let l = pipeline::load(Input::Raw { mesh: raw, name: name.clone() }, &LoadOptions { up: Some(up), height_mm: height, ..Default::default() }).unwrap();
-        let faces = l.mesh.faces();
-        let quads = faces.iter().filter(|f| f.len() == 4).count();
-        let kind = if faces.is_empty() {
-            "lattice"
-        } else if 2 * quads >= faces.len() {
-            "quad"
-        } else {
-            "triangle"
-        };
+        let kind = kind(l.mesh.faces());
         let copts = CollideOptions::default();
         let plan = |strips: StripRule| pipeline::plan(&l, &PlanOptions { strips, ..PlanOptions::default() }, &RecoverOptions::default(), &copts).unwrap().schedule;
         let paper = measure(&name, &plan(StripRule::Paper));
         let long = measure(&name, &plan(StripRule::Long));
         assert!(paper.status != Status::Complete || long.status == Status::Complete, "{name}: complete with the paper's strips, {} with the long ones", long.status);
         let per = |f: &Figures| f.printed as f64 / f.starts.max(1) as f64;
-        let ratio = if paper.rotation > 0.0 { long.rotation / paper.rotation } else { 1.0 };
+        // 0° against 0° counts as equal; any turn against none as unbounded.
+        let ratio = match (paper.rotation > 0.0, long.rotation > 0.0) {
+            (true, _) => long.rotation / paper.rotation,
+            (false, false) => 1.0,
+            (false, true) => f64::INFINITY,
+        };
         println!(
-            "| {name} | {kind} | {} | {} | {:.2} | {:.0} | {:.1} | {} | {:.2} | {:.0} | {:.1} | {ratio:.2} |",
+            "| {name} | {kind} | {} | {} | {:.2} | {:.0} | {:.1} | {} | {:.2} | {:.0} | {:.1} | {ratio:.2} | {} |",
             l.mesh.edges().len(),
             paper.starts,
             per(&paper),
@@ -94,7 +112,8 @@ fn main() {
             long.starts,
             per(&long),
             long.rotation,
-            long.minutes
+            long.minutes,
+            long.rule.strip_prefix("long (").and_then(|r| r.strip_suffix(')')).unwrap_or(&long.rule)
         );
         match worst.iter_mut().find(|w| w.0 == kind) {
             Some(w) => {
@@ -106,6 +125,11 @@ fn main() {
     }
     println!();
     for (kind, per, ratio) in worst {
-        println!("{kind} meshes: long strips at least {per:.2} edges per start; rotation at most {ratio:.2}× the paper's strips");
+        let bar = match kind {
+            "quad" => " (issue 15's bar: 2.5)",
+            "triangle" => " (issue 15's bar: 6)",
+            _ => "",
+        };
+        println!("{kind} meshes: long strips at least {per:.2} edges per start{bar}; rotation at most {ratio:.2}× the paper's strips");
     }
 }

@@ -10,7 +10,9 @@
 //! times the safe moves between strands (the restructuring itself was checked against the
 //! hashes of before). Re-recorded again for issue 15: the long strips became the default
 //! (`--strips paper` still gives the hashes of before, `tests/strips.rs`) and `compare`
-//! gained the `paper-strips` row.
+//! gained the `paper-strips` row. And for issue 15 once more: the guarded ways of long
+//! strips joined the ones the planner tries (bunny_quad_im60, icosphere and others now
+//! keep a guarded way).
 
 use std::process::Command;
 
@@ -70,14 +72,14 @@ fn plan_json_of_shared_meshes_and_frames_is_pinned() {
     check(
         &[
             ("tests/data/meshes/blub_control_mesh.obj", 0x01a246bec66b0b83),
-            ("tests/data/meshes/bunny_quad_im60.obj", 0x587d32a1339df359),
+            ("tests/data/meshes/bunny_quad_im60.obj", 0xf58c8450bb3cc442),
             ("tests/data/meshes/bunny_tri_200f.obj", 0xb0b1874aa9e3ed6b),
             ("tests/data/meshes/bunny_tri_iso.obj", 0x061cbbd8d998737b),
             ("tests/data/meshes/fandisk_quad_im100.obj", 0x929a2fb5fadd3693),
-            ("tests/data/meshes/icosphere_642v.obj", 0x1ca73475f5e5bc06),
+            ("tests/data/meshes/icosphere_642v.obj", 0x360d40b7eb54a0b3),
             ("tests/data/meshes/penguin_control_mesh.obj", 0xea42af81dcc1317b),
             ("tests/data/meshes/spot_control_mesh.obj", 0x18541623650df121),
-            ("tests/data/frames/simple_frame.json", 0x07a85ed09d07fa22),
+            ("tests/data/frames/simple_frame.json", 0xd97f562162c50a27),
             ("tests/data/frames/four-frame.json", 0x62dbfe6b738d431b),
         ],
         plan_json,
@@ -112,11 +114,11 @@ fn plan_json_with_prep_recovery_and_the_bundled_mesh_is_pinned() {
     assert!(ok.success());
     check(
         &[
-            ("bundled", 0x35e4d105deff6e28),
+            ("bundled", 0x88c32c0e3b8a9521),
             ("woven", 0x0003033fae66a172),
             ("tests/data/meshes/bunny_tri_iso.obj --height 80 --quads", 0xc8b59cff989ff76b),
-            ("tests/data/meshes/fandisk_quad_im100.obj --up +z --height 80 --cut-base 0.5 --flatten-base 2", 0x7064691fae5c79f0),
-            ("tests/data/frames/simple_frame.json --faces-from-edges", 0x4d6ae75d63726676),
+            ("tests/data/meshes/fandisk_quad_im100.obj --up +z --height 80 --cut-base 0.5 --flatten-base 2", 0xc0a305bf2167c23d),
+            ("tests/data/frames/simple_frame.json --faces-from-edges", 0xe052d32fa9a024b6),
         ],
         |case| match case {
             "bundled" => plan_in(root, &[]),

@@ -147,3 +147,40 @@ fn an_unknown_strip_rule_is_refused() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("longest"));
 }
+
+/// Generated meshes whose paper strips never turn the platform (a flat torus, a tube):
+/// the budget of 1.2× the paper's rotation is 0°, so the long strips must keep every
+/// strand vertical too. The guarded ways of the long rule do, with at least 2.5 edges per
+/// start, and the plans pass all three checkers.
+#[test]
+fn long_strips_without_turning_where_the_paper_never_turns() {
+    use wireplan::collide::CollideOptions;
+    use wireplan::pipeline::{self, Input, LoadOptions};
+    use wireplan::plan::{PlanOptions, StripRule};
+    use wireplan::recover::RecoverOptions;
+    let d = dir("unturned");
+    let cases = [
+        ("torus flat 16x8", wireplan::generate::torus(20.0, 8.0, 16, 8, false), Some(30.0)),
+        ("tube 12x6", wireplan::generate::tube(15.0, 40.0, 12, 6), None),
+    ];
+    for (name, raw, height) in cases {
+        let l = pipeline::load(Input::Raw { mesh: raw, name: name.to_string() }, &LoadOptions { up: Some(wireplan::UpAxis::PosZ), height_mm: height, ..Default::default() }).unwrap();
+        let plan = |strips| pipeline::plan(&l, &PlanOptions { strips, ..PlanOptions::default() }, &RecoverOptions::default(), &CollideOptions::default()).unwrap().schedule;
+        let (paper, long) = (plan(StripRule::Paper), plan(StripRule::Long));
+        assert_eq!(paper.stats.total_rotation_deg, Some(0.0), "{name}: the case needs a paper plan that never turns");
+        assert_eq!(long.status, wireplan::Status::Complete, "{name}");
+        assert_eq!(long.stats.total_rotation_deg, Some(0.0), "{name}: the long strips turn the platform");
+        assert!(long.stats.strip_rule.as_deref().is_some_and(|r| r.contains("guarded")), "{name}: {:?}", long.stats.strip_rule);
+        let text = wireplan::output::gcode_text(&long).unwrap();
+        let starts = gcode_starts(&text);
+        let per = long.steps.len() as f64 / starts as f64;
+        assert!(per >= 2.5, "{name}: {} edges in {starts} starts ({per:.2} per start)", long.steps.len());
+        assert!(starts < gcode_starts(&wireplan::output::gcode_text(&paper).unwrap()), "{name}");
+        let stem = name.replace(' ', "_");
+        let (json, gcode) = (d.join(format!("{stem}.plan.json")), d.join(format!("{stem}.gcode")));
+        std::fs::write(&json, serde_json::to_string(&long).unwrap()).unwrap();
+        std::fs::write(&gcode, &text).unwrap();
+        assert_passes(name, &json, &gcode, &long);
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -17,6 +17,9 @@ use crate::tolerance::{STRIP_CHAIN_MAX_TILT_DEG, STRIP_MAX_CHAIN, STRIP_TURN_MM_
 /// The preference for low tilt in the orientation choice, per radian of tilt and step.
 const TILT_WEIGHT: f64 = 1e-3;
 
+/// How many edges a guarded start gives way to, one behind another.
+const GUARD_DEPTH: usize = 4;
+
 /// How strips are built.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum StripRule {
@@ -57,28 +60,37 @@ pub(crate) struct LongStrips {
     /// the set's highest: `None` without bound; strips never leave the set at
     /// `f64::NEG_INFINITY`.
     pub reach: Option<f64>,
+    /// Guard the edges left behind: a strip runs on only into an edge whose printing
+    /// closes the strip's orientation for no unprinted edge, and a start that would close
+    /// its orientation for one gives way to that edge when it can be printed now. Running
+    /// ahead then takes from no edge a pose it could have kept, which matters most where
+    /// the paper's strips never turn the platform (flat tori, tubes).
+    pub guard: bool,
 }
 
 impl LongStrips {
     /// The ways tried, in order of preference at equal starts.
-    pub(crate) const FAMILY: [LongStrips; 5] = [
-        LongStrips { nearest_start: false, keep_first: false, reach: Some(1.0) },
-        LongStrips { nearest_start: true, keep_first: false, reach: None },
-        LongStrips { nearest_start: true, keep_first: true, reach: None },
-        LongStrips { nearest_start: false, keep_first: false, reach: Some(0.0) },
-        LongStrips { nearest_start: false, keep_first: false, reach: Some(f64::NEG_INFINITY) },
+    pub(crate) const FAMILY: [LongStrips; 7] = [
+        LongStrips { nearest_start: false, keep_first: false, reach: Some(1.0), guard: false },
+        LongStrips { nearest_start: true, keep_first: false, reach: None, guard: false },
+        LongStrips { nearest_start: true, keep_first: true, reach: None, guard: false },
+        LongStrips { nearest_start: false, keep_first: false, reach: Some(1.0), guard: true },
+        LongStrips { nearest_start: true, keep_first: false, reach: None, guard: true },
+        LongStrips { nearest_start: false, keep_first: false, reach: Some(0.0), guard: false },
+        LongStrips { nearest_start: false, keep_first: false, reach: Some(f64::NEG_INFINITY), guard: false },
     ];
 
     /// A short name for `stats.strip_rule`.
     pub(crate) fn name(&self) -> String {
         let start = if self.nearest_start { "nearest start" } else { "lowest start" };
         let keep = if self.keep_first { ", pose first" } else { "" };
+        let guard = if self.guard { ", guarded" } else { "" };
         let reach = match self.reach {
             None => ", any reach".to_string(),
             Some(r) if r == f64::NEG_INFINITY => ", inside the set".to_string(),
             Some(r) => format!(", reach {r} edge"),
         };
-        format!("long ({start}{keep}{reach})")
+        format!("long ({start}{keep}{reach}{guard})")
     }
 }
 
@@ -205,6 +217,13 @@ impl Traverser<'_> {
         d.z >= d.length() * STRIP_CHAIN_MAX_TILT_DEG.to_radians().cos()
     }
 
+    /// Whether printing `f` now would close orientation `k` for an unprinted edge of the
+    /// traversal (`k` in some R_c(g, f) with g unprinted).
+    fn closes_for_others(&self, f: EdgeId, k: u16) -> bool {
+        let g = self.input.graph;
+        g.in_arcs(f).any(|(arc, e)| self.rules.active[e] && !self.progress.printed[e] && bit(g.arc_set(arc), k as usize))
+    }
+
     /// The angle between orientations `a` and `b`, radians.
     fn angle(&self, a: u16, b: u16) -> f64 {
         let d = self.input.dirs;
@@ -235,7 +254,8 @@ impl Traverser<'_> {
         let reach = way.reach.map_or(f64::INFINITY, |r| set_top + r * self.input.mean_edge);
         loop {
             let last = self.progress.last_end.map(|v| self.input.mesh.vertices()[v]);
-            let mut start: Option<(f64, EdgeId, VertexId, Vec<u16>)> = None;
+            // (closes a pose of others under the guard, travel cost), edge, end, open set.
+            let mut start: Option<((bool, f64), EdgeId, VertexId, Vec<u16>)> = None;
             for &e in &todo {
                 if !in_set[e] || self.progress.printed[e] || !self.ready(e) {
                     continue;
@@ -257,13 +277,40 @@ impl Traverser<'_> {
                             p.distance(self.input.mesh.vertices()[v]) + STRIP_TURN_MM_PER_DEG * turn
                         }
                     };
-                    if start.as_ref().is_none_or(|(c, ..)| cost < *c) {
-                        start = Some((cost, e, v, open));
+                    let key = (way.guard && self.closes_for_others(e, self.nearest_dir(&open)), cost);
+                    if start.as_ref().is_none_or(|(c, ..)| key < *c) {
+                        start = Some((key, e, v, open));
                     }
                     break;
                 }
-                if last.is_none() && start.is_some() {
+                if last.is_none() && start.as_ref().is_some_and(|((closes, _), ..)| !closes) {
                     break;
+                }
+            }
+            // Under the guard, a start that would close its pose for an unprinted edge
+            // gives way to that edge when it can be printed now (it has no other chance
+            // to keep the pose), and so on down a few such edges.
+            if way.guard {
+                for _ in 0..GUARD_DEPTH {
+                    let Some(((true, c), e, _, open)) = &start else { break };
+                    let k = self.nearest_dir(open) as usize;
+                    let g = self.input.graph;
+                    let victim = g.in_arcs(*e).filter(|&(arc, x)| self.rules.active[x] && !self.progress.printed[x] && bit(g.arc_set(arc), k) && self.ready(x)).find_map(|(_, x)| {
+                        let [a, b] = self.input.mesh.edges()[x];
+                        let mut ends: Vec<VertexId> = [a, b].into_iter().filter(|&w| self.progress.supported[w]).collect();
+                        ends.sort_by(|&p, &q| self.input.vertex_field[p].total_cmp(&self.input.vertex_field[q]).then(p.cmp(&q)));
+                        ends.into_iter().find_map(|w| {
+                            let o = self.open_now(x, w);
+                            (!o.is_empty() && o.binary_search(&(k as u16)).is_ok()).then_some((x, w, o))
+                        })
+                    });
+                    match victim {
+                        Some((x, w, o)) => {
+                            let closes = self.closes_for_others(x, self.nearest_dir(&o));
+                            start = Some(((closes, *c), x, w, o));
+                        }
+                        None => break,
+                    }
                 }
             }
             let Some((_, mut e, mut from, mut open)) = start else { break };
@@ -298,6 +345,9 @@ impl Traverser<'_> {
                         continue;
                     }
                     let keeps = keep.binary_search(&dir).is_ok();
+                    if way.guard && self.closes_for_others(f, if keeps { dir } else { self.nearest_dir(&keep) }) {
+                        continue;
+                    }
                     let more = self.input.mesh.vertex_edges(far).iter().any(|&h| h != f && self.rules.active[h] && !self.progress.printed[h]);
                     let held = self.progress.supported[far];
                     let key = if way.keep_first { (keeps, in_set[f], more, held) } else { (in_set[f], more, held, keeps) };
