@@ -72,9 +72,15 @@ fn run(cli: Cli) -> Result<ExitCode> {
             write_3mf_files(&s, &threemf)?;
             Ok(ExitCode::SUCCESS)
         }
-        Command::Render { plan, output, levels, azimuth, elevation, size, html } => {
+        Command::Render { plan, output, levels, compliance, azimuth, elevation, size, html } => {
+            use wireplan::output::render::Colouring;
             let s = io::read_schedule(&plan).context("not a readable schedule")?;
-            render_cmd(&s, output.as_deref(), levels, azimuth, elevation, &size, html.as_deref())?;
+            let colouring = match (levels, compliance) {
+                (true, _) => Colouring::Levels,
+                (_, true) => Colouring::Compliance,
+                _ => Colouring::Order,
+            };
+            render_cmd(&s, &plan, output.as_deref(), colouring, azimuth, elevation, &size, html.as_deref())?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Example { name, output } => {
@@ -189,7 +195,7 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, pop
         outputs.gcode.get_or_insert(c.gcode);
         outputs.threemf.three_mf.get_or_insert(c.three_mf);
         outputs.html.get_or_insert(c.html);
-        render_cmd(&sched, Some(&c.order_svg), false, 30.0, 20.0, "800x600", None)?;
+        render_cmd(&sched, &out, Some(&c.order_svg), wireplan::output::render::Colouring::Order, 30.0, 20.0, "800x600", None)?;
     }
     if let Some(path) = &outputs.gcode {
         write_gcode_file(&sched, path)?;
@@ -245,24 +251,30 @@ fn write_3mf_files(s: &Schedule, args: &ThreeMfArgs) -> Result<()> {
     Ok(())
 }
 
-fn render_cmd(s: &Schedule, output: Option<&Path>, levels: bool, azimuth: f64, elevation: f64, size: &str, html: Option<&Path>) -> Result<()> {
-    use wireplan::output::render::{Colouring, View};
+#[allow(clippy::too_many_arguments)]
+fn render_cmd(s: &Schedule, plan: &Path, output: Option<&Path>, colouring: wireplan::output::render::Colouring, azimuth: f64, elevation: f64, size: &str, html: Option<&Path>) -> Result<()> {
+    use wireplan::output::render::{self, Colouring, View};
     let (w, h) = size
         .split_once(['x', 'X'])
         .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
         .with_context(|| format!("--size {size}: expected WIDTHxHEIGHT, for example 800x600"))?;
-    let view = View { azimuth_deg: azimuth, elevation_deg: elevation, width: w, height: h, colouring: if levels { Colouring::Levels } else { Colouring::Order } };
+    if colouring == Colouring::Compliance {
+        // Also without a picture to write: the flag asks for figures the plan must have.
+        render::node_compliance(s).with_context(|| format!("{}: cannot colour by compliance", plan.display()))?;
+    }
+    let view = View { azimuth_deg: azimuth, elevation_deg: elevation, width: w, height: h, colouring };
     if let Some(path) = output {
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         let bytes = match ext.as_deref() {
-            Some("svg") => wireplan::output::render::render_svg(s, &view)?.into_bytes(),
-            Some("png") => wireplan::output::render::render_png(s, &view)?,
+            Some("svg") => render::render_svg(s, &view).map(String::into_bytes),
+            Some("png") => render::render_png(s, &view),
             _ => anyhow::bail!("{}: unknown picture type (use .svg or .png)", path.display()),
         };
+        let bytes = bytes.with_context(|| format!("{}: cannot draw", plan.display()))?;
         io::write_atomic(path, &bytes)?;
     }
     if let Some(path) = html {
-        let page = wireplan::output::render::render_html(s).context("cannot build the HTML preview")?;
+        let page = render::render_html(s).with_context(|| format!("{}: cannot build the HTML preview", plan.display()))?;
         io::write_atomic(path, page.as_bytes())?;
     }
     Ok(())

@@ -146,6 +146,13 @@ pub enum Command {
         /// Colour by peeling level instead of print order.
         #[arg(long)]
         levels: bool,
+        /// Colour the nodes by touch compliance instead: a dot on every node a step presses
+        /// (its largest start/end compliance of the plan's `stiffness`, which `plan
+        /// --stiffness report|order` writes), blue at 0 mm/N to red at the plan's p95 touch
+        /// compliance and above, linear; strands thin in print-order grey. Refused for a
+        /// plan without `stiffness`.
+        #[arg(long, conflicts_with = "levels")]
+        compliance: bool,
         /// Camera azimuth about +z from +x, degrees.
         #[arg(long, value_name = "DEG", default_value_t = 30.0, allow_hyphen_values = true)]
         azimuth: f64,

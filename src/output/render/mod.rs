@@ -4,6 +4,7 @@
 //! self-contained HTML preview that plays the print order. Builds text and bytes; writes
 //! no files.
 
+pub mod compliance;
 pub mod html;
 mod png;
 mod scene;
@@ -11,7 +12,8 @@ mod svg;
 
 pub use html::render_html;
 pub use png::render_png;
-pub use scene::{scene, Colouring, Scene, Segment, View};
+pub use compliance::{compliance_rgb, node_compliance, NodeCompliance, COMPLIANCE_RAMP};
+pub use scene::{scene, Colouring, Dot, Label, Scene, Segment, View};
 pub use svg::render_svg;
 
 /// Why a picture cannot be made.
@@ -28,6 +30,12 @@ pub enum RenderError {
     /// The schedule's indices or numbers are invalid.
     #[error("{0}")]
     Schedule(#[from] crate::schedule::ScheduleError),
+    /// Colouring by compliance, and the schedule has no `stiffness` figures.
+    #[error("the plan has no stiffness figures to colour the nodes by: plan it with `--stiffness report` (or `order`)")]
+    NoStiffness,
+    /// The schedule's `stiffness` figures do not fit its steps.
+    #[error("{0}")]
+    Stiffness(String),
     /// The PNG encoder or the JSON serialiser failed.
     #[error("cannot encode: {0}")]
     Encode(String),

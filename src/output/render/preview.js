@@ -1,5 +1,6 @@
 // wireplan preview: a 2D-canvas orthographic renderer of the embedded schedule.
-// Drag to orbit, wheel to zoom, slider / play / arrow keys to step through the print order.
+// Drag to orbit, wheel to zoom, slider / play / arrow keys to step through the print order;
+// with the schedule's stiffness figures, a checkbox colours the touched nodes by compliance.
 (function () {
   'use strict';
   var data = JSON.parse(document.getElementById('schedule').textContent);
@@ -12,6 +13,11 @@
   var stateEl = document.getElementById('state');
   var movesBefore = JSON.parse(document.getElementById('moves').textContent);
   var nozzle = (data.printer && data.printer.nozzle) || { cone_half_angle_deg: 30, cone_length_mm: 15 };
+  // The compliance ramp and scale (from the page's Rust side), and the figures per step.
+  var rampEl = document.getElementById('compliance-data');
+  var ramp = rampEl ? JSON.parse(rampEl.textContent) : null;
+  var perStep = ramp && data.stiffness ? data.stiffness.per_step : null;
+  var toggle = document.getElementById('compliance');
 
   var stepOf = new Array(E.length).fill(-1);
   S.forEach(function (s, i) { if (stepOf[s.edge] < 0) stepOf[s.edge] = i; });
@@ -30,11 +36,49 @@
   var zoom = 1;
   var step = 0;
   var timer = null;
+  var byCompliance = perStep !== null && params.has('compliance');
+
+  // The colour of c mm/N, with the arithmetic of the pictures' ramp (compliance.rs).
+  function complianceColour(c) {
+    var t = ramp.clamp_mm_per_n > 0 ? Math.min(c / ramp.clamp_mm_per_n, 1) : 0;
+    var stops = ramp.ramp, n = stops.length - 1;
+    var x = Math.max(0, Math.min(1, t)) * n;
+    var i = Math.min(Math.floor(x), n - 1), f = x - i;
+    var hex = '#';
+    for (var k = 0; k < 3; k++) {
+      var v = Math.round(stops[i][k] + (stops[i + 1][k] - stops[i][k]) * f);
+      hex += (v < 16 ? '0' : '') + v.toString(16);
+    }
+    return hex;
+  }
+
+  // Per vertex: the largest start/end compliance of the printed steps touching it, or null.
+  function nodeValues() {
+    var val = new Array(V.length).fill(null);
+    for (var k = 0; k < step; k++) {
+      var s = S[k], p = perStep[k];
+      [[s.from, p.start_compliance_mm_per_n], [s.to, p.end_compliance_mm_per_n]].forEach(function (vc) {
+        if (vc[1] === null || vc[1] === undefined) return;
+        val[vc[0]] = val[vc[0]] === null ? vc[1] : Math.max(val[vc[0]], vc[1]);
+      });
+    }
+    return val;
+  }
+
+  function dots() {
+    var out = [];
+    if (!byCompliance) return out;
+    nodeValues().forEach(function (c, v) { if (c !== null) out.push([v, complianceColour(c)]); });
+    return out;
+  }
+
+  function mmPerN(c) { return c === null || c === undefined ? '\u2013' : c.toPrecision(3) + ' mm/N'; }
 
   function printedCount() { return step; }
 
   function writeState() {
     var cur = step > 0 ? S[step - 1] : null;
+    var fig = cur && perStep ? perStep[step - 1] : null;
     stateEl.textContent = JSON.stringify({
       step: step,
       printed: printedCount(),
@@ -47,10 +91,19 @@
       elevation: elevation,
       zoom: zoom,
       motion: movesBefore !== null,
-      current: cur ? { index: step - 1, edge: cur.edge, from: cur.from, to: cur.to, strip: cur.strip, orientation: cur.orientation, moves: movesBefore ? movesBefore[step - 1].length : null } : null
+      stiffness: perStep !== null,
+      colourBy: byCompliance ? 'compliance' : 'order',
+      dots: dots(),
+      current: cur ? {
+        index: step - 1, edge: cur.edge, from: cur.from, to: cur.to, strip: cur.strip, orientation: cur.orientation,
+        moves: movesBefore ? movesBefore[step - 1].length : null,
+        start_compliance_mm_per_n: fig ? fig.start_compliance_mm_per_n : null,
+        end_compliance_mm_per_n: fig ? fig.end_compliance_mm_per_n : null
+      } : null
     });
     label.textContent = cur
       ? 'step ' + step + ' / ' + S.length + ': edge ' + cur.edge + ' (' + cur.from + ' \u2192 ' + cur.to + '), strip ' + cur.strip
+        + (fig ? '; touch: start ' + mmPerN(fig.start_compliance_mm_per_n) + ', end ' + mmPerN(fig.end_compliance_mm_per_n) : '')
       : 'step 0 / ' + S.length + ' (' + data.status + ')';
   }
 
@@ -116,6 +169,7 @@
       ctx.stroke();
     });
     ctx.setLineDash([]);
+    if (byCompliance) drawDots(P, w, h);
 
     if (step > 0 && movesBefore) drawMoves(movesBefore[step - 1], project);
     if (step > 0) drawNozzle(S[step - 1], project);
@@ -123,6 +177,35 @@
     ctx.fillStyle = '#555';
     ctx.font = '12px system-ui, sans-serif';
     ctx.fillText((data.source || 'schedule') + ' \u2014 ' + data.status + ', ' + S.length + ' of ' + E.length + ' edges', 10, 18);
+  }
+
+  // The touched nodes far to near (ties by vertex), each in its compliance's colour, and
+  // the ramp's legend at the bottom left.
+  function drawDots(P, w, h) {
+    var list = dots();
+    list.sort(function (x, y) { return P[x[0]][2] - P[y[0]][2] || x[0] - y[0]; });
+    ctx.lineWidth = 0.75;
+    ctx.strokeStyle = '#333333';
+    list.forEach(function (d) {
+      ctx.fillStyle = d[1];
+      ctx.beginPath();
+      ctx.arc(P[d[0]][0], P[d[0]][1], 4, 0, 2 * Math.PI);
+      ctx.fill();
+      ctx.stroke();
+    });
+    var x0 = 12, y0 = h - 30, len = Math.min(200, w / 3);
+    for (var j = 0; j < 24; j++) {
+      ctx.fillStyle = complianceColour(j / 23 * ramp.clamp_mm_per_n);
+      ctx.fillRect(x0 + len * j / 24, y0, len / 24 + 0.5, 8);
+    }
+    ctx.fillStyle = '#333333';
+    ctx.font = '11px system-ui, sans-serif';
+    ctx.textAlign = 'left';
+    ctx.fillText('0 mm/N', x0, y0 - 4);
+    ctx.textAlign = 'right';
+    ctx.fillText(ramp.top_label.replace('>=', '\u2265'), x0 + len, y0 - 4);
+    ctx.textAlign = 'left';
+    ctx.fillText('node touch compliance: blue stiff, red floppy (linear)', x0 + len + 10, y0 + 8);
   }
 
   // The moves that led to the current strand (lift, turn, travel, approach), dashed.
@@ -208,7 +291,19 @@
     writeState();
   }
 
+  function setCompliance(on) {
+    byCompliance = perStep !== null && !!on;
+    if (toggle) toggle.checked = byCompliance;
+    writeState();
+    draw();
+    return byCompliance;
+  }
+
   slider.max = String(S.length);
+  if (toggle) {
+    toggle.checked = byCompliance;
+    toggle.addEventListener('change', function () { setCompliance(toggle.checked); });
+  }
   slider.addEventListener('input', function () { stop(); setStep(slider.value); });
   playButton.addEventListener('click', play);
   window.addEventListener('keydown', function (ev) {
@@ -246,6 +341,7 @@
     get step() { return step; },
     setStep: setStep,
     printedCount: printedCount,
+    setCompliance: setCompliance,
     play: play,
     stop: stop,
     data: data

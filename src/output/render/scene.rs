@@ -1,9 +1,12 @@
 //! The scene shared by the SVG and PNG renderers: every edge projected orthographically
 //! for a camera at an azimuth and elevation, coloured by print order or peeling level,
-//! sorted far to near (painter's order). Computes geometry and colours only.
+//! sorted far to near (painter's order); with `Colouring::Compliance` the edges thin in
+//! print-order grey and a dot on every touched node in its touch compliance's colour, and
+//! the legend's labels. Computes geometry, colours and text only.
 
 use glam::DVec3;
 
+use super::compliance::{compliance_rgb, node_compliance};
 use super::RenderError;
 use crate::schedule::Schedule;
 
@@ -15,6 +18,9 @@ pub enum Colouring {
     Order,
     /// The peeling level of each edge as a colour map.
     Levels,
+    /// Edges thin in print-order grey; each touched node a dot coloured by its touch
+    /// compliance (`super::compliance`). Needs the schedule's `stiffness`.
+    Compliance,
 }
 
 /// Camera and picture size.
@@ -51,7 +57,36 @@ pub struct Segment {
     pub width: f64,
 }
 
-/// Everything to draw, in drawing order.
+/// A filled disc with a dark outline: a node and its touch compliance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dot {
+    /// Centre, pixels.
+    pub centre: [f64; 2],
+    /// Radius, pixels.
+    pub radius: f64,
+    /// Fill colour.
+    pub rgb: [u8; 3],
+    /// The vertex drawn.
+    pub vertex: usize,
+    /// Its touch compliance, mm/N.
+    pub compliance_mm_per_n: f64,
+}
+
+/// A line of legend text, ASCII, left-aligned, `at` its top-left corner.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Label {
+    /// Top-left corner, pixels.
+    pub at: [f64; 2],
+    /// The text.
+    pub text: String,
+}
+
+/// Height of a label's line, pixels (the PNG's 8×8 font, the SVG's font size).
+pub const LABEL_PX: f64 = 8.0;
+/// Colour of outlines and labels.
+pub const INK: [u8; 3] = [51, 51, 51];
+
+/// Everything to draw, in drawing order: segments, dots, labels.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
     /// Picture width, pixels.
@@ -62,6 +97,10 @@ pub struct Scene {
     pub title: String,
     /// The edges, far to near, then the legend.
     pub segments: Vec<Segment>,
+    /// The nodes, far to near (ties by vertex index): only with `Colouring::Compliance`.
+    pub dots: Vec<Dot>,
+    /// The legend's text: only with `Colouring::Compliance`.
+    pub labels: Vec<Label>,
 }
 
 /// Colour of unprinted edges.
@@ -99,10 +138,23 @@ pub fn order_grey(i: usize, n: usize) -> [u8; 3] {
     [g, g, g]
 }
 
+/// Grey for the `i`-th of `n` printed steps under the compliance dots: lighter than
+/// [`order_grey`], from 225 (first) to 120 (last), so that the dots stand out.
+pub fn faint_grey(i: usize, n: usize) -> [u8; 3] {
+    let t = if n > 1 { i as f64 / (n - 1) as f64 } else { 1.0 };
+    let g = (225.0 - 105.0 * t).round() as u8;
+    [g, g, g]
+}
+
+/// Radius of a compliance dot, pixels.
+const DOT_RADIUS: f64 = 3.5;
+
 /// Projects and colours a schedule.
 ///
 /// # Errors
-/// A picture size outside 16–8192 pixels, non-finite angles, an invalid schedule.
+/// A picture size outside 16–8192 pixels, non-finite angles, an invalid schedule;
+/// with `Colouring::Compliance`, a schedule without `stiffness` or with figures that do not
+/// fit its steps ([`node_compliance`]).
 pub fn scene(s: &Schedule, view: &View) -> Result<Scene, RenderError> {
     let (w, h) = (view.width, view.height);
     if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
@@ -112,6 +164,10 @@ pub fn scene(s: &Schedule, view: &View) -> Result<Scene, RenderError> {
         return Err(RenderError::Camera);
     }
     s.validate()?;
+    let nodes = match view.colouring {
+        Colouring::Compliance => Some(node_compliance(s)?),
+        _ => None,
+    };
     let (az, el) = (view.azimuth_deg.to_radians(), view.elevation_deg.to_radians());
     let towards_camera = DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
     let right = DVec3::new(-az.sin(), az.cos(), 0.0);
@@ -157,6 +213,7 @@ pub fn scene(s: &Schedule, view: &View) -> Result<Scene, RenderError> {
         let (rgb, width) = match (view.colouring, step_of[k]) {
             (_, None) => (RED, THIN * 1.6),
             (Colouring::Order, Some(i)) => (order_grey(i, n), if boundary(i) { THICK } else { THIN }),
+            (Colouring::Compliance, Some(i)) => (faint_grey(i, n), THIN),
             (Colouring::Levels, Some(_)) => match levels.get(k).copied().flatten() {
                 Some(l) => (viridis(if max_level > 0 { l as f64 / max_level as f64 } else { 0.0 }), THIN * 1.6),
                 None => ([150, 150, 150], THIN),
@@ -168,6 +225,16 @@ pub fn scene(s: &Schedule, view: &View) -> Result<Scene, RenderError> {
     // Far first; ties by edge index so the order is deterministic.
     edges.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
     let mut segments: Vec<Segment> = edges.into_iter().map(|(_, _, seg)| seg).collect();
+    let mut dots: Vec<(f64, Dot)> = Vec::new();
+    if let Some(nc) = &nodes {
+        for (v, c) in nc.per_vertex.iter().enumerate() {
+            if let Some(c) = *c {
+                dots.push((proj[v].2, Dot { centre: px(v), radius: DOT_RADIUS, rgb: nc.rgb(c), vertex: v, compliance_mm_per_n: c }));
+            }
+        }
+    }
+    dots.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.vertex.cmp(&y.1.vertex)));
+    let dots: Vec<Dot> = dots.into_iter().map(|(_, d)| d).collect();
     // Legend: a ramp along the bottom left, early/low on the left.
     let stops = 24;
     let (x0, y0, len) = (MARGIN, h as f64 - MARGIN / 2.0 - 6.0, (w as f64 / 3.0).min(240.0));
@@ -176,17 +243,27 @@ pub fn scene(s: &Schedule, view: &View) -> Result<Scene, RenderError> {
         let rgb = match view.colouring {
             Colouring::Order => order_grey(j, stops),
             Colouring::Levels => viridis(t),
+            Colouring::Compliance => compliance_rgb(t),
         };
         let xa = x0 + len * j as f64 / stops as f64;
         segments.push(Segment { a: [xa, y0], b: [xa + len / stops as f64, y0], rgb, width: 8.0 });
     }
-    let what = match view.colouring {
-        Colouring::Order => "print order (light first, black last; strip boundaries thick)",
-        Colouring::Levels => "peeling levels (viridis, level 0 dark)",
+    let mut labels = Vec::new();
+    let what = match (view.colouring, &nodes) {
+        (Colouring::Compliance, Some(nc)) => {
+            let top = nc.top_label();
+            let above = y0 - 4.0 - 4.0 - LABEL_PX;
+            labels.push(Label { at: [x0, above], text: "0 mm/N".into() });
+            labels.push(Label { at: [(x0 + len - LABEL_PX * top.len() as f64).max(x0 + LABEL_PX * 7.0), above], text: top.clone() });
+            labels.push(Label { at: [x0 + len + 10.0, y0 - LABEL_PX / 2.0], text: "node touch compliance: blue stiff, red floppy (linear)".into() });
+            format!("touch compliance of {} nodes (largest start/end compliance of the steps touching each; linear, blue 0 mm/N to red {top})", dots.len())
+        }
+        (Colouring::Levels, _) => "peeling levels (viridis, level 0 dark)".into(),
+        _ => "print order (light first, black last; strip boundaries thick)".into(),
     };
     let name = s.source.as_deref().unwrap_or("schedule");
     let title = format!("wireplan {}: {what}; {} of {} edges printed, {}, unprinted in red", name, n, s.edges.len(), s.status);
-    Ok(Scene { width: w, height: h, title, segments })
+    Ok(Scene { width: w, height: h, title, segments, dots, labels })
 }
 
 #[cfg(test)]

@@ -1,7 +1,10 @@
-//! The scene as SVG text: fixed two-decimal coordinates, byte-stable. No fonts needed.
+//! The scene as SVG text: fixed two-decimal coordinates, byte-stable. Needs no font but
+//! for the compliance legend's labels (`<text>`, monospace); each compliance dot carries its
+//! vertex and value as a `<title>` (a tooltip in browsers).
 
 use std::fmt::Write as _;
 
+use super::scene::{INK, LABEL_PX};
 use super::{scene, RenderError, View};
 use crate::schedule::Schedule;
 
@@ -43,6 +46,33 @@ pub fn render_svg(s: &Schedule, view: &View) -> Result<String, RenderError> {
             f2(seg.width)
         );
     }
-    let _ = writeln!(out, "</g>\n</svg>");
+    let _ = writeln!(out, "</g>");
+    if !sc.dots.is_empty() {
+        let [r, g, b] = INK;
+        let _ = writeln!(out, r##"<g stroke="#{r:02x}{g:02x}{b:02x}" stroke-width="0.75">"##);
+        for d in &sc.dots {
+            let [r, g, b] = d.rgb;
+            let _ = writeln!(
+                out,
+                r##"<circle cx="{}" cy="{}" r="{}" fill="#{r:02x}{g:02x}{b:02x}"><title>vertex {}: {} mm/N</title></circle>"##,
+                f2(d.centre[0]),
+                f2(d.centre[1]),
+                f2(d.radius),
+                d.vertex,
+                d.compliance_mm_per_n
+            );
+        }
+        let _ = writeln!(out, "</g>");
+    }
+    if !sc.labels.is_empty() {
+        let [r, g, b] = INK;
+        // The font size that makes a monospace cap about LABEL_PX high and as wide.
+        let _ = writeln!(out, r##"<g font-family="monospace" font-size="{}" fill="#{r:02x}{g:02x}{b:02x}">"##, f2(LABEL_PX * 1.3));
+        for l in &sc.labels {
+            let _ = writeln!(out, r#"<text x="{}" y="{}">{}</text>"#, f2(l.at[0]), f2(l.at[1] + LABEL_PX), esc(&l.text));
+        }
+        let _ = writeln!(out, "</g>");
+    }
+    let _ = writeln!(out, "</svg>");
     Ok(out)
 }
