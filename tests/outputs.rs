@@ -661,6 +661,171 @@ fn render_command_writes_svg_png_and_html() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown picture type"));
 }
 
+/// The cube with a blind hole (the paper's Figure 11) planned by `wireplan plan
+/// --stiffness report`, and the same plan with `--stiffness off`: (with, without).
+fn cube_hole_plans() -> &'static (PathBuf, PathBuf) {
+    static P: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
+    P.get_or_init(|| {
+        let obj = tmp("cube-hole.obj");
+        let out = wireplan().args(["example", "cube-hole", "-o"]).arg(&obj).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let plan = |mode: &str, name: &str| {
+            let json = tmp(name);
+            let out = wireplan().arg("plan").arg(&obj).args(["-q", "--stiffness", mode, "-o"]).arg(&json).output().unwrap();
+            assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+            json
+        };
+        (plan("report", "cube-hole.stiff.json"), plan("off", "cube-hole.nostiff.json"))
+    })
+}
+
+/// What the docs promise, computed here from `stiffness.per_step`: every touched vertex's
+/// largest start (at `from`) or end (at `to`) compliance, and the ramp's red end: the p95
+/// (nearest rank over every non-null compliance), or the largest value when it is 0.
+fn expected_compliance(s: &Schedule) -> (BTreeMap<usize, f64>, f64) {
+    let per_step = &s.stiffness.as_ref().expect("a plan with stiffness").per_step;
+    assert_eq!(per_step.len(), s.steps.len());
+    let mut node: BTreeMap<usize, f64> = BTreeMap::new();
+    let mut all = Vec::new();
+    for (st, p) in s.steps.iter().zip(per_step) {
+        for (v, c) in [(st.from, p.start_compliance_mm_per_n), (st.to, p.end_compliance_mm_per_n)] {
+            if let Some(c) = c {
+                all.push(c);
+                let e = node.entry(v).or_insert(c);
+                *e = e.max(c);
+            }
+        }
+    }
+    all.sort_by(f64::total_cmp);
+    let p95 = all[(all.len() * 95).div_ceil(100).max(1) - 1];
+    let clamp = if p95 > 0.0 { p95 } else { node.values().copied().fold(0.0, f64::max) };
+    (node, clamp)
+}
+
+fn hex(rgb: [u8; 3]) -> String {
+    format!("#{:02x}{:02x}{:02x}", rgb[0], rgb[1], rgb[2])
+}
+
+/// The ramp's colour for `c` mm/N under the red end `clamp`.
+fn ramp_colour(c: f64, clamp: f64) -> String {
+    hex(wireplan::output::render::compliance_rgb(if clamp > 0.0 { (c / clamp).min(1.0) } else { 0.0 }))
+}
+
+#[test]
+fn svg_colours_each_touched_node_by_its_compliance() {
+    let (plan, _) = cube_hole_plans();
+    let s = io::read_schedule(plan).unwrap();
+    let (node, clamp) = expected_compliance(&s);
+    assert!(node.len() > 20 && clamp > 0.0, "{} touched nodes, red end {clamp}", node.len());
+    let svg_path = tmp("compliance.svg");
+    let out = wireplan().arg("render").arg(plan).arg("--compliance").arg("-o").arg(&svg_path).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let svg = std::fs::read_to_string(&svg_path).unwrap();
+    let view = View { colouring: Colouring::Compliance, ..View::default() };
+    assert_eq!(svg, render_svg(&s, &view).unwrap(), "the command draws the library's picture");
+    // One dot per touched node, in the ramp's colour of the value computed above.
+    let mut seen: BTreeMap<usize, (String, f64)> = BTreeMap::new();
+    for l in svg.lines().filter(|l| l.starts_with("<circle ")) {
+        let fill = l.split("fill=\"").nth(1).unwrap().split('"').next().unwrap().to_string();
+        let title = l.split("<title>vertex ").nth(1).unwrap().split(" mm/N</title>").next().unwrap();
+        let (v, c) = title.split_once(": ").unwrap();
+        assert!(seen.insert(v.parse().unwrap(), (fill, c.parse().unwrap())).is_none(), "two dots on vertex {v}");
+    }
+    assert_eq!(seen.keys().collect::<Vec<_>>(), node.keys().collect::<Vec<_>>(), "one dot per touched node");
+    for (v, (fill, c)) in &seen {
+        assert_eq!(*c, node[v], "vertex {v}");
+        assert_eq!(*fill, ramp_colour(node[v], clamp), "vertex {v}: {} mm/N", node[v]);
+    }
+    // The floppiest node is the red end; the platform's are the stiff blue end.
+    let red = hex(*wireplan::output::render::COMPLIANCE_RAMP.last().unwrap());
+    let blue = hex(wireplan::output::render::COMPLIANCE_RAMP[0]);
+    let floppiest = node.iter().max_by(|a, b| a.1.total_cmp(b.1)).unwrap().0;
+    assert_eq!(seen[floppiest].0, red);
+    let platform: Vec<usize> = node.keys().copied().filter(|&v| s.vertices[v][2] <= s.printer.platform_tolerance_mm).collect();
+    assert!(!platform.is_empty());
+    for v in platform {
+        assert_eq!(node[&v], 0.0, "platform vertex {v}");
+        assert_eq!(seen[&v].0, blue, "platform vertex {v}");
+    }
+    assert!(seen.values().any(|(f, _)| *f != red && *f != blue), "the ramp has colours between its ends");
+    // The legend names the unit and both ends; the strands are drawn, thin and grey.
+    assert!(svg.contains(">0 mm/N</text>"), "{svg}");
+    let top = format!("&gt;={} mm/N (p95)</text>", wireplan::output::render::compliance::format_compliance(clamp));
+    assert!(svg.contains(&top), "no {top}");
+    let lines = colours(&svg);
+    assert_eq!(lines.len(), s.edges.len() + 24);
+    assert!(lines[..s.edges.len()].iter().all(|(c, w)| w == "1.25" && c[1..3] == c[3..5] && c[3..5] == c[5..7]), "strands thin grey");
+    // Another colouring draws no dots.
+    assert!(!render_svg(&s, &View::default()).unwrap().contains("<circle"));
+}
+
+#[test]
+fn png_draws_the_compliance_dots_and_legend() {
+    let (plan, _) = cube_hole_plans();
+    let s = io::read_schedule(plan).unwrap();
+    let png_path = tmp("compliance.png");
+    let out = wireplan().arg("render").arg(plan).args(["--compliance", "--size", "640x480", "-o"]).arg(&png_path).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let view = View { colouring: Colouring::Compliance, width: 640, height: 480, ..View::default() };
+    let bytes = std::fs::read(&png_path).unwrap();
+    assert!(bytes == render_png(&s, &view).unwrap(), "the command draws the library's picture");
+    let (w, h, px) = decode_png(&bytes);
+    assert_eq!((w, h), (640, 480));
+    // The nearest dot is drawn last: its centre pixel has its colour.
+    let sc = wireplan::output::render::scene(&s, &view).unwrap();
+    let last = sc.dots.last().unwrap();
+    let at = |p: [f64; 2]| px[p[1] as usize * w as usize + p[0] as usize];
+    let c = at(last.centre);
+    assert_eq!([c[0], c[1], c[2]], last.rgb, "vertex {}", last.vertex);
+    // Every floppiest dot's colour is in the picture; the legend's labels are ink.
+    let red = *wireplan::output::render::COMPLIANCE_RAMP.last().unwrap();
+    assert!(px.iter().filter(|p| [p[0], p[1], p[2]] == red).count() > 20);
+    let ink = px[(h as usize - 60) * w as usize..].iter().filter(|p| [p[0], p[1], p[2]] == [51, 51, 51]).count();
+    assert!(ink > 150, "legend text pixels {ink}");
+}
+
+#[test]
+fn compliance_without_stiffness_is_refused_naming_the_file() {
+    let (with, without) = cube_hole_plans();
+    let svg = tmp("nostiff.svg");
+    let _ = std::fs::remove_file(&svg);
+    for extra in [vec!["-o".to_string(), svg.display().to_string()], vec!["--html".to_string(), tmp("nostiff.html").display().to_string()]] {
+        let out = wireplan().arg("render").arg(without).arg("--compliance").args(&extra).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(&without.display().to_string()) && err.contains("--stiffness report") && !err.contains("panicked"), "{err}");
+    }
+    assert!(!svg.exists() && !tmp("nostiff.html").exists(), "nothing written");
+    // The same plan renders in print order, and --levels and --compliance exclude each other.
+    assert!(wireplan().arg("render").arg(without).arg("-o").arg(&svg).output().unwrap().status.success());
+    let out = wireplan().arg("render").arg(with).args(["--compliance", "--levels", "-o"]).arg(tmp("both.svg")).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    // The library says so too, and refuses figures that do not fit the steps.
+    let s = io::read_schedule(without).unwrap();
+    let view = View { colouring: Colouring::Compliance, ..View::default() };
+    assert_eq!(render_svg(&s, &view).unwrap_err(), wireplan::output::render::RenderError::NoStiffness);
+    let mut s = io::read_schedule(with).unwrap();
+    s.stiffness.as_mut().unwrap().per_step.pop();
+    let e = render_png(&s, &view).unwrap_err().to_string();
+    assert!(e.contains(&format!("per_step has {} entries for {} steps", s.steps.len() - 1, s.steps.len())), "{e}");
+    assert!(render_html(&s).is_err());
+    let mut s = io::read_schedule(with).unwrap();
+    s.stiffness.as_mut().unwrap().per_step[3].end_compliance_mm_per_n = Some(-1.0);
+    assert!(render_svg(&s, &view).unwrap_err().to_string().contains("per_step[3].end_compliance_mm_per_n is -1"));
+}
+
+#[test]
+fn html_has_the_compliance_toggle_only_with_stiffness() {
+    let (with, without) = cube_hole_plans();
+    let page = render_html(&io::read_schedule(with).unwrap()).unwrap();
+    assert!(page.contains(r#"<input id="compliance" type="checkbox">"#));
+    assert!(page.contains(r#"<script id="compliance-data" type="application/json">"#));
+    assert!(page.contains("\"per_step\""));
+    let page = render_html(&io::read_schedule(without).unwrap()).unwrap();
+    assert!(!page.contains(r#"<input id="compliance""#) && !page.contains(r#"<script id="compliance-data""#) && !page.contains("\"per_step\""));
+    assert_eq!(page.matches("</script>").count(), 3);
+}
+
 // ---------------------------------------------------------------------------------------
 // HTML preview
 
@@ -779,6 +944,53 @@ fn html_preview_steps_through_the_order_in_chromium() {
     let mean = px.iter().map(|p| p[0] as f64).sum::<f64>() / px.len() as f64;
     let var = px.iter().map(|p| (p[0] as f64 - mean).powi(2)).sum::<f64>() / px.len() as f64;
     assert!(var > 100.0, "the screenshot is blank (variance {var})");
+}
+
+#[test]
+fn html_toggle_colours_the_nodes_by_compliance_in_chromium() {
+    let Some(browser) = chromium() else { return };
+    let (with, without) = cube_hole_plans();
+    let s = io::read_schedule(with).unwrap();
+    let page = tmp("compliance.html");
+    let out = wireplan().arg("render").arg(with).arg("--html").arg(&page).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let profile = tmp("chromium-profile-compliance");
+    let url = |q: &str| format!("file://{}{q}", page.display());
+    let (_, clamp) = expected_compliance(&s);
+    let at = s.steps.len() * 3 / 4;
+    // Off: the order's colours, no dots; the label's figures are the step's.
+    let st = page_state(&browser, &profile, &url(&format!("?step={at}")));
+    assert_eq!(st["stiffness"], true);
+    assert_eq!(st["colourBy"], "order");
+    assert_eq!(st["dots"], serde_json::json!([]));
+    let fig = s.stiffness.as_ref().unwrap().per_step[at - 1];
+    assert_eq!(st["current"]["start_compliance_mm_per_n"], serde_json::json!(fig.start_compliance_mm_per_n));
+    assert_eq!(st["current"]["end_compliance_mm_per_n"], serde_json::json!(fig.end_compliance_mm_per_n));
+    // Clicked on: a dot on every node touched so far, in the ramp's colour of its value so far.
+    let st = page_state(&browser, &profile, &url(&format!("?step={at}&compliance")));
+    assert_eq!(st["colourBy"], "compliance");
+    let mut head = s.clone();
+    head.steps.truncate(at);
+    head.stiffness.as_mut().unwrap().per_step.truncate(at);
+    let (node, _) = expected_compliance(&head);
+    let want: Vec<serde_json::Value> = node.iter().map(|(v, c)| serde_json::json!([v, ramp_colour(*c, clamp)])).collect();
+    assert_eq!(st["dots"], serde_json::Value::Array(want));
+    // The screenshots: the red end appears only with the toggle on.
+    let red = *wireplan::output::render::COMPLIANCE_RAMP.last().unwrap();
+    let reds = |q: &str| {
+        let shot = tmp("compliance-shot.png");
+        let _ = std::fs::remove_file(&shot);
+        run_chromium(&browser, &profile, &[format!("--screenshot={}", shot.display()), "--window-size=800,600".into(), "--hide-scrollbars".into(), url(q)]);
+        let (_, _, px) = decode_png(&std::fs::read(&shot).unwrap());
+        px.iter().filter(|p| (0..3).all(|c| p[c].abs_diff(red[c]) <= 6)).count()
+    };
+    let (off, on) = (reds(""), reds("?compliance"));
+    assert!(off == 0 && on > 100, "red-end pixels: off {off}, on {on}");
+    // Without stiffness nothing changes: no toggle, `?compliance` ignored.
+    let plain = tmp("plain.html");
+    std::fs::write(&plain, render_html(&io::read_schedule(without).unwrap()).unwrap()).unwrap();
+    let st = page_state(&browser, &profile, &format!("file://{}?compliance", plain.display()));
+    assert_eq!((st["stiffness"].clone(), st["colourBy"].clone(), st["dots"].clone()), (serde_json::json!(false), serde_json::json!("order"), serde_json::json!([])));
 }
 
 #[test]

@@ -36,7 +36,7 @@
   var zoom = 1;
   var step = 0;
   var timer = null;
-  var byCompliance = perStep !== null && params.has('compliance');
+  var byCompliance = false;
 
   // The colour of c mm/N, with the arithmetic of the pictures' ramp (compliance.rs).
   function complianceColour(c) {
@@ -301,7 +301,7 @@
 
   slider.max = String(S.length);
   if (toggle) {
-    toggle.checked = byCompliance;
+    toggle.checked = false;
     toggle.addEventListener('change', function () { setCompliance(toggle.checked); });
   }
   slider.addEventListener('input', function () { stop(); setStep(slider.value); });
@@ -349,5 +349,7 @@
 
   var initial = parseInt(params.get('step'), 10);
   setStep(isFinite(initial) ? initial : S.length);
+  // `?compliance` clicks the checkbox, as a user would.
+  if (params.has('compliance') && toggle) toggle.click();
   if (params.has('play')) play();
 })();
