@@ -1,8 +1,9 @@
 //! The outputs for machines and tools, on the planned quad bunny and generated meshes:
 //! G-code parsed back and inverted through the kinematics; the annotated 3MF read back into
 //! the same schedule and opened by lib3mf in strict mode (tests/tools/lib3mf_check.py, see
-//! `WIREPLAN_LIB3MF_PYTHON`); the SVG/PNG pictures; the HTML preview in headless Chromium
-//! (see `WIREPLAN_CHROMIUM`).
+//! `WIREPLAN_LIB3MF_PYTHON`); the SVG/PNG pictures, and the nodes coloured by the touch
+//! compliance of a plan with `stiffness` (each dot against the values of `per_step`); the
+//! HTML preview and its compliance checkbox in headless Chromium (see `WIREPLAN_CHROMIUM`).
 
 use std::collections::BTreeMap;
 use std::io::{Read, Write};
@@ -1027,6 +1028,13 @@ fn no_writer_or_reader_panics_on_odd_input() {
     let mut s = bunny().clone();
     s.printer.gcode.wire_diameter_mm = -1.0;
     cases.push(s);
+    // Stiffness figures that are not numbers, and too few of them.
+    let mut s = sticks().clone();
+    let odd = wireplan::schedule::StepStiffness { max_deflection_mm: f64::NAN, start_compliance_mm_per_n: Some(f64::NAN), end_compliance_mm_per_n: Some(f64::INFINITY) };
+    s.stiffness = Some(wireplan::stiffness::summarise(wireplan::stiffness::material_from_profile(&s.printer), vec![odd; s.steps.len()]));
+    cases.push(s.clone());
+    s.stiffness.as_mut().unwrap().per_step.clear();
+    cases.push(s);
     for (i, s) in cases.iter().enumerate() {
         let results = [
             wireplan::output::gcode_text(s).map(|_| ()).map_err(|e| e.to_string()),
@@ -1034,6 +1042,7 @@ fn no_writer_or_reader_panics_on_odd_input() {
             wireplan::output::core_3mf_bytes(s).map(|_| ()).map_err(|e| e.to_string()),
             render_svg(s, &View::default()).map(|_| ()).map_err(|e| e.to_string()),
             render_png(s, &View { width: 64, height: 64, ..View::default() }).map(|_| ()).map_err(|e| e.to_string()),
+            render_svg(s, &View { colouring: Colouring::Compliance, ..View::default() }).map(|_| ()).map_err(|e| e.to_string()),
             render_html(s).map(|_| ()).map_err(|e| e.to_string()),
         ];
         for e in results.iter().filter_map(|r| r.as_ref().err()) {

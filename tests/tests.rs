@@ -8,8 +8,8 @@
 //!   with tests/contract/check_plan.py (needs Python 3 with numpy; see `WIREPLAN_PYTHON`).
 //! - `outputs`: G-code parsed back through the inverse kinematics, the annotated 3MF round
 //!   trip and lib3mf's strict reading of it (needs Python with lib3mf; see
-//!   `WIREPLAN_LIB3MF_PYTHON`), SVG/PNG pictures, and the HTML preview in headless Chromium
-//!   (see `WIREPLAN_CHROMIUM`).
+//!   `WIREPLAN_LIB3MF_PYTHON`), SVG/PNG pictures (the nodes coloured by touch compliance
+//!   among them), and the HTML preview in headless Chromium (see `WIREPLAN_CHROMIUM`).
 //! - `motion`: the moves between strands: their cost against the unsafe moves of before,
 //!   the machine's Z limit, no extrusion or turn while travelling.
 //! - `plan`: the planner on the paper's figures and every shared mesh, with the contract check.

@@ -135,8 +135,9 @@ pub enum Command {
         #[command(flatten)]
         threemf: ThreeMfArgs,
     },
-    /// Draw a plan: the print order (the paper's Figure 10) or the peeling levels
-    /// (Figure 6) as SVG or PNG, and/or the HTML preview that plays the order.
+    /// Draw a plan: the print order (the paper's Figure 10), the peeling levels (Figure 6)
+    /// or the nodes' touch compliance as SVG or PNG, and/or the HTML preview that plays the
+    /// order.
     Render {
         /// The schedule: JSON or an annotated 3MF.
         plan: PathBuf,
@@ -162,7 +163,8 @@ pub enum Command {
         /// Picture size in pixels, WIDTHxHEIGHT.
         #[arg(long, value_name = "WxH", default_value = "800x600")]
         size: String,
-        /// Also write the HTML preview here.
+        /// Also write the HTML preview here (with a checkbox that colours the nodes by touch
+        /// compliance when the plan has `stiffness`).
         #[arg(long, value_name = "FILE")]
         html: Option<PathBuf>,
     },
