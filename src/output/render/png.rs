@@ -31,8 +31,7 @@ pub fn render_png(s: &Schedule, view: &View) -> Result<Vec<u8>, RenderError> {
     }
     for d in &sc.dots {
         let Some(path) = PathBuilder::from_circle(d.centre[0] as f32, d.centre[1] as f32, d.radius as f32) else { continue };
-        let mut paint = Paint::default();
-        paint.anti_alias = true;
+        let mut paint = Paint { anti_alias: true, ..Paint::default() };
         let [r, g, b] = d.rgb;
         paint.set_color_rgba8(r, g, b, 255);
         pixmap.fill_path(&path, &paint, FillRule::Winding, Transform::identity(), None);
