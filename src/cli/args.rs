@@ -135,8 +135,9 @@ pub enum Command {
         #[command(flatten)]
         threemf: ThreeMfArgs,
     },
-    /// Draw a plan: the print order (the paper's Figure 10) or the peeling levels
-    /// (Figure 6) as SVG or PNG, and/or the HTML preview that plays the order.
+    /// Draw a plan: the print order (the paper's Figure 10), the peeling levels (Figure 6)
+    /// or the nodes' touch compliance as SVG or PNG, and/or the HTML preview that plays the
+    /// order.
     Render {
         /// The schedule: JSON or an annotated 3MF.
         plan: PathBuf,
@@ -146,6 +147,13 @@ pub enum Command {
         /// Colour by peeling level instead of print order.
         #[arg(long)]
         levels: bool,
+        /// Colour the nodes by touch compliance instead: a dot on every node a step presses
+        /// (its largest start/end compliance of the plan's `stiffness`, which `plan
+        /// --stiffness report|order` writes), blue at 0 mm/N to red at the plan's p95 touch
+        /// compliance and above, linear; strands thin in print-order grey. Refused for a
+        /// plan without `stiffness`.
+        #[arg(long, conflicts_with = "levels")]
+        compliance: bool,
         /// Camera azimuth about +z from +x, degrees.
         #[arg(long, value_name = "DEG", default_value_t = 30.0, allow_hyphen_values = true)]
         azimuth: f64,
@@ -155,7 +163,8 @@ pub enum Command {
         /// Picture size in pixels, WIDTHxHEIGHT.
         #[arg(long, value_name = "WxH", default_value = "800x600")]
         size: String,
-        /// Also write the HTML preview here.
+        /// Also write the HTML preview here (with a checkbox that colours the nodes by touch
+        /// compliance when the plan has `stiffness`).
         #[arg(long, value_name = "FILE")]
         html: Option<PathBuf>,
     },
