@@ -21,34 +21,38 @@ use wireplan::recover::RecoverOptions;
 use wireplan::{Schedule, Status};
 
 /// tests/contract/check_plan.py's verdict on `s` (its last stdout line holds the figures,
-/// `valid` among them), or `None` when no Python with numpy runs it.
+/// `valid` among them), run by the first of `WIREPLAN_PYTHON`, `python3` and
+/// `/usr/bin/python3` that gives one (the script needs numpy); `None` when none does.
 fn check_plan(name: &str, s: &Schedule) -> Option<bool> {
-    let py = std::env::var("WIREPLAN_PYTHON").unwrap_or_else(|_| "python3".to_string());
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/contract/check_plan.py");
     let path = std::env::temp_dir().join(format!("wireplan-strips-bench-{}.json", std::process::id()));
     std::fs::write(&path, serde_json::to_string(s).unwrap()).unwrap();
-    let mut cmd = std::process::Command::new(&py);
-    cmd.arg(script).arg(&path).arg("--platform-tol").arg(s.printer.platform_tolerance_mm.to_string());
-    if s.status != Status::Complete {
-        cmd.arg("--allow-incomplete");
-    }
-    let out = cmd.output().ok()?;
+    let pythons = std::env::var("WIREPLAN_PYTHON").into_iter().chain(["python3".to_string(), "/usr/bin/python3".to_string()]);
+    let verdict = pythons.into_iter().find_map(|py| {
+        let mut cmd = std::process::Command::new(&py);
+        cmd.arg(script).arg(&path).arg("--platform-tol").arg(s.printer.platform_tolerance_mm.to_string());
+        if s.status != Status::Complete {
+            cmd.arg("--allow-incomplete");
+        }
+        let out = cmd.output().ok()?;
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let figures: serde_json::Value = stdout.lines().last().and_then(|l| serde_json::from_str(l).ok())?;
+        let valid = figures["valid"].as_bool().unwrap_or_else(|| panic!("{name}: check_plan.py ({py}) printed no verdict:\n{stdout}"));
+        Some(valid && out.status.code() == Some(0))
+    });
     let _ = std::fs::remove_file(&path);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let figures: serde_json::Value = stdout.lines().last().and_then(|l| serde_json::from_str(l).ok())?;
-    let valid = figures["valid"].as_bool().unwrap_or_else(|| panic!("{name}: check_plan.py printed no verdict:\n{stdout}"));
-    Some(valid && out.status.code() == Some(0))
+    verdict
 }
 
 /// The kind of mesh, for issue 15's bars (quad meshes ≥ 2.5 edges per start, triangle
-/// meshes ≥ 6): `quad` or `triangle` when at least 90 % of the faces are, `mixed` for
-/// other polygon meshes (the random polygon meshes: a quad grid with a share of its quads
-/// split in two), `lattice` without faces.
+/// meshes ≥ 6): `quad` when at least half the faces are quads, `triangle` when at least
+/// 90 % are triangles, `mixed` for other polygon meshes (random polygon mesh #5: a quad
+/// grid with 26 of its 64 quads split in two, 38 quads and 52 triangles), `lattice` without faces.
 fn kind(faces: &[Vec<usize>]) -> &'static str {
     let share = |n: usize| faces.iter().filter(|f| f.len() == n).count() as f64 / faces.len() as f64;
     if faces.is_empty() {
         "lattice"
-    } else if share(4) >= 0.9 {
+    } else if share(4) >= 0.5 {
         "quad"
     } else if share(3) >= 0.9 {
         "triangle"

@@ -11,8 +11,8 @@
 //! hashes of before). Re-recorded again for issue 15: the long strips became the default
 //! (`--strips paper` still gives the hashes of before, `tests/strips.rs`) and `compare`
 //! gained the `paper-strips` row. And for issue 15 once more: the guarded ways of long
-//! strips joined the ones the planner tries (bunny_quad_im60, icosphere and others now
-//! keep a guarded way).
+//! strips joined the ones the planner tries (bunny_quad_im60 and others now keep a
+//! guarded way; the icosphere keeps the plan of before).
 
 use std::process::Command;
 
@@ -76,7 +76,7 @@ fn plan_json_of_shared_meshes_and_frames_is_pinned() {
             ("tests/data/meshes/bunny_tri_200f.obj", 0xb0b1874aa9e3ed6b),
             ("tests/data/meshes/bunny_tri_iso.obj", 0x061cbbd8d998737b),
             ("tests/data/meshes/fandisk_quad_im100.obj", 0x929a2fb5fadd3693),
-            ("tests/data/meshes/icosphere_642v.obj", 0x360d40b7eb54a0b3),
+            ("tests/data/meshes/icosphere_642v.obj", 0x1ca73475f5e5bc06),
             ("tests/data/meshes/penguin_control_mesh.obj", 0xea42af81dcc1317b),
             ("tests/data/meshes/spot_control_mesh.obj", 0x18541623650df121),
             ("tests/data/frames/simple_frame.json", 0xd97f562162c50a27),

@@ -270,10 +270,13 @@ struct Run {
 }
 
 impl Run {
-    /// The extrusion starts the G-code will have: one per strip and one per orientation
-    /// change inside a strip (each lifts and turns).
+    /// The extrusion starts the G-code will have: the first step, and every step that
+    /// does not go on from where the last one ended in the same orientation (the G-code
+    /// moves nowhere between two such steps, even across strips; any other pair gets a
+    /// lift or a turn).
     fn starts(&self) -> usize {
-        self.counts.strips + (1..self.steps.len()).filter(|&i| self.steps[i].strip == self.steps[i - 1].strip && self.chosen[i] != self.chosen[i - 1]).count()
+        let s = &self.steps;
+        usize::from(!s.is_empty()) + (1..s.len()).filter(|&i| s[i].from != s[i - 1].to || self.chosen[i] != self.chosen[i - 1]).count()
     }
 }
 
@@ -389,8 +392,8 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     let mut chosen_run: Run;
     let mut strip_rule = None;
     if opts.strips == StripRule::Long {
-        // Every way of long strips; the one with the fewest extrusion starts (strips and
-        // pose breaks inside them) whose rotation is within the budget of the paper's
+        // Every way of long strips; the one with the fewest extrusion starts (counted as
+        // the G-code will have them, `Run::starts`) whose rotation is within the budget of the paper's
         // strips, and that is complete where the paper's is (or prints as much). The
         // paper's run goes in the same parallel batch as the long ones.
         use rayon::prelude::*;
@@ -401,12 +404,18 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
             let done = matches!(r.outcome, Traversal::Done) || (!matches!(paper.outcome, Traversal::Done) && r.steps.len() >= paper.steps.len());
             done && rotation_deg(&r.chosen, dirs.dirs()) <= budget + 1e-9
         };
-        let best = (0..runs.len()).filter(|&i| fits(&runs[i])).min_by_key(|&i| (runs[i].starts(), i));
+        // The paper's strips themselves stay in the running: no way of long strips is kept
+        // that starts more often than they do.
+        let best = (0..runs.len()).filter(|&i| fits(&runs[i])).min_by_key(|&i| (runs[i].starts(), i)).filter(|&i| runs[i].starts() <= paper.starts());
         let (order, orient) = runs.iter().fold((paper.order_ms, paper.orient_ms), |(a, b), r| (a + r.order_ms, b + r.orient_ms));
         match best {
             Some(i) => {
                 strip_rule = Some(LongStrips::FAMILY[i].name());
                 chosen_run = runs.into_iter().nth(i).expect("index of a run");
+            }
+            None if runs.iter().any(fits) => {
+                strip_rule = Some("paper (no long strips start less often)".to_string());
+                chosen_run = paper;
             }
             None => {
                 strip_rule = Some("paper (no long strips complete within the rotation budget)".to_string());

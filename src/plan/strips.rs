@@ -15,7 +15,7 @@ use crate::mesh::{EdgeId, VertexId};
 use crate::tolerance::{STRIP_CHAIN_MAX_TILT_DEG, STRIP_MAX_CHAIN, STRIP_TURN_MM_PER_DEG};
 
 /// The preference for low tilt in the orientation choice, per radian of tilt and step.
-const TILT_WEIGHT: f64 = 1e-3;
+pub(crate) const TILT_WEIGHT: f64 = 1e-3;
 
 /// How many edges a guarded start gives way to, one behind another.
 const GUARD_DEPTH: usize = 4;
@@ -460,38 +460,32 @@ impl Traverser<'_> {
     }
 }
 
-/// Chooses an orientation per step for the long strip rule: the path through all the open
-/// sets, strip after strip, of minimum total rotation (plus the preference for low tilt,
-/// and `pose_weight` radians per change of orientation inside a strip), one shortest path
-/// over every step's (step, orientation) layer rather than a greedy one per strip.
-pub(crate) fn choose_orientations_whole(steps: &[RawStep], dirs: &[glam::DVec3], pose_weight: f64) -> Vec<usize> {
+/// The cheapest path through the steps' open sets, one orientation per step (a Viterbi
+/// search over (step, orientation) layers): `first(k)` prices orientation `k` at
+/// `steps[0]`, `arc(s, l, c, at)` the path that reaches `l` at step `s − 1` for `at` and
+/// goes on to `c` at step `s`, and `node(s, c)` is added to `c` at step `s > 0` after the
+/// cheapest arc into it. Ties go to the earlier candidate. Returns the orientation id per
+/// step. The orientation choices below differ only in these three prices.
+pub(crate) fn cheapest_path(steps: &[RawStep], first: impl Fn(usize) -> f64, arc: impl Fn(usize, usize, usize, f64) -> f64, node: impl Fn(usize, usize) -> f64) -> Vec<usize> {
     if steps.is_empty() {
         return Vec::new();
     }
-    let nd = dirs.len();
-    let table: Vec<f64> = (0..nd * nd).map(|i| dirs[i / nd].dot(dirs[i % nd]).clamp(-1.0, 1.0).acos()).collect();
-    let angle = |a: usize, b: usize| table[a * nd + b];
-    let tilt = |a: usize| angle(0, a);
-    let mut cost: Vec<f64> = steps[0].open.iter().map(|&k| angle(0, k as usize) + TILT_WEIGHT * tilt(k as usize)).collect();
-    // back[s][c]: the index into steps[s - 1].open the best path to (s, c) comes from.
+    let mut cost: Vec<f64> = steps[0].open.iter().map(|&k| first(k as usize)).collect();
+    // back[s][c]: the index into steps[s - 1].open the cheapest path to (s, c) comes from.
     let mut back: Vec<Vec<u32>> = vec![Vec::new()];
     for s in 1..steps.len() {
         let (cur, last) = (&steps[s].open, &steps[s - 1].open);
-        let inside = steps[s].strip == steps[s - 1].strip;
         let mut ncost = vec![f64::INFINITY; cur.len()];
         let mut nb = vec![0u32; cur.len()];
         for (ci, &c) in cur.iter().enumerate() {
             for (li, &l) in last.iter().enumerate() {
-                let mut v = cost[li] + angle(l as usize, c as usize);
-                if inside && l != c {
-                    v += pose_weight;
-                }
+                let v = arc(s, l as usize, c as usize, cost[li]);
                 if v < ncost[ci] {
                     ncost[ci] = v;
                     nb[ci] = li as u32;
                 }
             }
-            ncost[ci] += TILT_WEIGHT * tilt(c as usize);
+            ncost[ci] += node(s, c as usize);
         }
         cost = ncost;
         back.push(nb);
@@ -507,55 +501,65 @@ pub(crate) fn choose_orientations_whole(steps: &[RawStep], dirs: &[glam::DVec3],
     chosen
 }
 
-/// Chooses an orientation per step: per strip, the path through the open sets of minimum
-/// total rotation (plus a small preference for low tilt), starting from the previous
-/// strip's last orientation.
-pub(crate) fn choose_orientations(steps: &[RawStep], dirs: &[glam::DVec3]) -> Vec<usize> {
+/// Angles between orientations, once: the layered searches look them up many times.
+pub(crate) fn angle_table(dirs: &[glam::DVec3]) -> Vec<f64> {
     let nd = dirs.len();
-    // Angles between orientations, once: the layered search looks them up many times.
-    let table: Vec<f64> = (0..nd * nd).map(|i| dirs[i / nd].dot(dirs[i % nd]).clamp(-1.0, 1.0).acos()).collect();
+    (0..nd * nd).map(|i| dirs[i / nd].dot(dirs[i % nd]).clamp(-1.0, 1.0).acos()).collect()
+}
+
+/// Chooses an orientation per step for the long strip rule: the path through all the open
+/// sets, strip after strip, of minimum total rotation (plus the preference for low tilt,
+/// and `pose_weight` radians per change of orientation inside a strip), one shortest path
+/// over every step's (step, orientation) layer rather than a greedy one per strip.
+pub(crate) fn choose_orientations_whole(steps: &[RawStep], dirs: &[glam::DVec3], pose_weight: f64) -> Vec<usize> {
+    let nd = dirs.len();
+    let table = angle_table(dirs);
     let angle = |a: usize, b: usize| table[a * nd + b];
-    let tilts: Vec<f64> = dirs.iter().map(|d| d.z.clamp(-1.0, 1.0).acos()).collect();
-    let tilt = |a: usize| tilts[a];
-    let tilt_weight = TILT_WEIGHT;
-    let mut chosen = vec![0usize; steps.len()];
-    let mut prev: usize = 0; // +z
+    let tilt = |a: usize| angle(0, a);
+    cheapest_path(
+        steps,
+        |k| angle(0, k) + TILT_WEIGHT * tilt(k),
+        |s, l, c, at| {
+            let mut v = at + angle(l, c);
+            if steps[s].strip == steps[s - 1].strip && l != c {
+                v += pose_weight;
+            }
+            v
+        },
+        |_, c| TILT_WEIGHT * tilt(c),
+    )
+}
+
+/// The runs of `steps` in one strip each, as index ranges.
+pub(crate) fn strip_runs(steps: &[RawStep]) -> Vec<std::ops::Range<usize>> {
+    let mut runs = Vec::new();
     let mut i = 0;
     while i < steps.len() {
         let mut j = i;
         while j < steps.len() && steps[j].strip == steps[i].strip {
             j += 1;
         }
-        // Layers i..j.
-        let mut cost: Vec<f64> = steps[i].open.iter().map(|&k| angle(prev, k as usize) + tilt_weight * tilt(k as usize)).collect();
-        let mut back: Vec<Vec<usize>> = vec![Vec::new()];
-        for s in i + 1..j {
-            let cur = &steps[s].open;
-            let last = &steps[s - 1].open;
-            let mut ncost = vec![f64::INFINITY; cur.len()];
-            let mut nb = vec![0usize; cur.len()];
-            for (ci, &c) in cur.iter().enumerate() {
-                for (li, &l) in last.iter().enumerate() {
-                    let v = cost[li] + angle(l as usize, c as usize);
-                    if v < ncost[ci] {
-                        ncost[ci] = v;
-                        nb[ci] = li;
-                    }
-                }
-                ncost[ci] += tilt_weight * tilt(c as usize);
-            }
-            cost = ncost;
-            back.push(nb);
-        }
-        let mut at = (0..cost.len()).fold(0, |b, x| if cost[x] < cost[b] { x } else { b });
-        for s in (i..j).rev() {
-            chosen[s] = steps[s].open[at] as usize;
-            if s > i {
-                at = back[s - i][at];
-            }
-        }
-        prev = chosen[j - 1];
+        runs.push(i..j);
         i = j;
+    }
+    runs
+}
+
+/// Chooses an orientation per step: per strip, the path through the open sets of minimum
+/// total rotation (plus a small preference for low tilt), starting from the previous
+/// strip's last orientation.
+pub(crate) fn choose_orientations(steps: &[RawStep], dirs: &[glam::DVec3]) -> Vec<usize> {
+    let nd = dirs.len();
+    let table = angle_table(dirs);
+    let angle = |a: usize, b: usize| table[a * nd + b];
+    let tilts: Vec<f64> = dirs.iter().map(|d| d.z.clamp(-1.0, 1.0).acos()).collect();
+    let tilt = |a: usize| tilts[a];
+    let mut chosen = Vec::with_capacity(steps.len());
+    let mut prev: usize = 0; // +z
+    for run in strip_runs(steps) {
+        let part = cheapest_path(&steps[run], |k| angle(prev, k) + TILT_WEIGHT * tilt(k), |_, l, c, at| at + angle(l, c), |_, c| TILT_WEIGHT * tilt(c));
+        prev = *part.last().expect("a strip has a step");
+        chosen.extend(part);
     }
     chosen
 }

@@ -270,62 +270,30 @@ const TOUCH_OVER_COST: f64 = 1e3;
 /// away from the previous end does. A touch over `--max-touch-compliance` is taken only
 /// where every open orientation exceeds it.
 pub(crate) fn choose_orientations(steps: &[super::strips::RawStep], dirs: &[DVec3], touch: &TouchCosts) -> Vec<usize> {
+    use super::strips::{angle_table, cheapest_path, strip_runs, TILT_WEIGHT};
     let nd = dirs.len();
-    let table: Vec<f64> = (0..nd * nd).map(|i| dirs[i / nd].dot(dirs[i % nd]).clamp(-1.0, 1.0).acos()).collect();
+    let table = angle_table(dirs);
     let angle = |a: usize, b: usize| table[a * nd + b];
     let tilt = |a: usize| dirs[a].z.clamp(-1.0, 1.0).acos();
-    let tilt_weight = 1e-3;
-    let mut chosen = vec![0usize; steps.len()];
+    let mut chosen = Vec::with_capacity(steps.len());
     let mut prev: usize = 0; // +z
     let mut prev_to: Option<VertexId> = None;
-    let mut i = 0;
-    while i < steps.len() {
-        let mut j = i;
-        while j < steps.len() && steps[j].strip == steps[i].strip {
-            j += 1;
-        }
+    for run in strip_runs(steps) {
+        let i = run.start;
         let anew = prev_to != Some(steps[i].from);
-        let layer_cost = |s: usize, c: usize| tilt_weight * tilt(c) + touch.cost(&touch.end[s], dirs[c]);
-        let mut cost: Vec<f64> = steps[i]
-            .open
-            .iter()
-            .map(|&k| {
-                let k = k as usize;
+        let layer_cost = |s: usize, c: usize| TILT_WEIGHT * tilt(c) + touch.cost(&touch.end[s], dirs[c]);
+        let part = cheapest_path(
+            &steps[run.clone()],
+            |k| {
                 let restart = if anew || k != prev { touch.cost(&touch.start[i], dirs[k]) } else { 0.0 };
                 angle(prev, k) + restart + layer_cost(i, k)
-            })
-            .collect();
-        let mut back: Vec<Vec<usize>> = vec![Vec::new()];
-        for s in i + 1..j {
-            let (cur, last) = (&steps[s].open, &steps[s - 1].open);
-            let mut ncost = vec![f64::INFINITY; cur.len()];
-            let mut nb = vec![0usize; cur.len()];
-            for (ci, &c) in cur.iter().enumerate() {
-                let c = c as usize;
-                let restart = touch.cost(&touch.start[s], dirs[c]);
-                for (li, &l) in last.iter().enumerate() {
-                    let l = l as usize;
-                    let v = cost[li] + if l == c { 0.0 } else { angle(l, c) + restart };
-                    if v < ncost[ci] {
-                        ncost[ci] = v;
-                        nb[ci] = li;
-                    }
-                }
-                ncost[ci] += layer_cost(s, c);
-            }
-            cost = ncost;
-            back.push(nb);
-        }
-        let mut at = (0..cost.len()).fold(0, |b, x| if cost[x] < cost[b] { x } else { b });
-        for s in (i..j).rev() {
-            chosen[s] = steps[s].open[at] as usize;
-            if s > i {
-                at = back[s - i][at];
-            }
-        }
-        prev = chosen[j - 1];
-        prev_to = Some(steps[j - 1].to);
-        i = j;
+            },
+            |s, l, c, at| at + if l == c { 0.0 } else { angle(l, c) + touch.cost(&touch.start[i + s], dirs[c]) },
+            |s, c| layer_cost(i + s, c),
+        );
+        prev = *part.last().expect("a strip has a step");
+        prev_to = Some(steps[run.end - 1].to);
+        chosen.extend(part);
     }
     chosen
 }
