@@ -176,8 +176,16 @@ fn preview_frame_picture_is_current() {
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
     let total = s["steps"].as_array().unwrap().len();
     // Two thirds through the print: printed strands dark, those to come light, the current
-    // strand orange with the nozzle.
-    let step = 2 * total / 3;
+    // strand orange with the nozzle. Of the twenty steps from there, the one whose strand
+    // spans most across the platform, so that it is not seen end-on (the camera is 20°
+    // above the platform).
+    let xy = |k: usize| {
+        let st = &s["steps"][k];
+        let v = |i: &serde_json::Value| s["vertices"][i.as_u64().unwrap() as usize].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<f64>>();
+        let (a, b) = (v(&st["from"]), v(&st["to"]));
+        (a[0] - b[0]).hypot(a[1] - b[1])
+    };
+    let step = (2 * total / 3..(2 * total / 3 + 20).min(total)).fold(2 * total / 3, |best, k| if xy(k) > xy(best) { k } else { best });
     let shot = tmp("new-preview.png");
     let _ = std::fs::remove_file(&shot);
     let profile = tmp("chromium-profile");
