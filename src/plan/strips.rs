@@ -277,13 +277,19 @@ impl Traverser<'_> {
                             p.distance(self.input.mesh.vertices()[v]) + STRIP_TURN_MM_PER_DEG * turn
                         }
                     };
-                    let key = (way.guard && self.closes_for_others(e, self.nearest_dir(&open)), cost);
+                    // Under the guard, whether this start closes a pose is asked only where
+                    // the answer decides: a start costing no less than a harmless one found
+                    // before cannot win either way.
+                    let decides = start.as_ref().is_none_or(|((closes, c), ..)| *closes || cost < *c);
+                    let key = (way.guard && decides && self.closes_for_others(e, self.nearest_dir(&open)), cost);
                     if start.as_ref().is_none_or(|(c, ..)| key < *c) {
                         start = Some((key, e, v, open));
                     }
                     break;
                 }
-                if last.is_none() && start.as_ref().is_some_and(|((closes, _), ..)| !closes) {
+                // Every start costs the same (none before, or not by distance): the first
+                // harmless one wins.
+                if (last.is_none() || !way.nearest_start) && start.as_ref().is_some_and(|((closes, _), ..)| !closes) {
                     break;
                 }
             }
@@ -465,8 +471,19 @@ impl Traverser<'_> {
 /// `steps[0]`, `arc(s, l, c, at)` the path that reaches `l` at step `s − 1` for `at` and
 /// goes on to `c` at step `s`, and `node(s, c)` is added to `c` at step `s > 0` after the
 /// cheapest arc into it. Ties go to the earlier candidate. Returns the orientation id per
-/// step. The orientation choices below differ only in these three prices.
-pub(crate) fn cheapest_path(steps: &[RawStep], first: impl Fn(usize) -> f64, arc: impl Fn(usize, usize, usize, f64) -> f64, node: impl Fn(usize, usize) -> f64) -> Vec<usize> {
+/// step. The orientation choices below differ only in these prices.
+///
+/// `change(s)` is a price every arc that changes orientation at step `s` pays at least
+/// (`arc(s, l, c, at) ≥ at + change(s)` for `l ≠ c`, 0 when there is none): where keeping
+/// `c` costs less than the cheapest path so far plus that, keeping wins outright and the
+/// other arcs into `c` are not priced — the same path, without a scan of every pair.
+pub(crate) fn cheapest_path(
+    steps: &[RawStep],
+    first: impl Fn(usize) -> f64,
+    arc: impl Fn(usize, usize, usize, f64) -> f64,
+    node: impl Fn(usize, usize) -> f64,
+    change: impl Fn(usize) -> f64,
+) -> Vec<usize> {
     if steps.is_empty() {
         return Vec::new();
     }
@@ -475,14 +492,32 @@ pub(crate) fn cheapest_path(steps: &[RawStep], first: impl Fn(usize) -> f64, arc
     let mut back: Vec<Vec<u32>> = vec![Vec::new()];
     for s in 1..steps.len() {
         let (cur, last) = (&steps[s].open, &steps[s - 1].open);
+        debug_assert!(cur.windows(2).all(|w| w[0] < w[1]), "open sets are sorted");
         let mut ncost = vec![f64::INFINITY; cur.len()];
         let mut nb = vec![0u32; cur.len()];
+        let floor = change(s);
+        // Every changing arc into any c costs at least this (float sums are monotonic).
+        let bound = if floor > 0.0 { cost.iter().copied().fold(f64::INFINITY, f64::min) + floor } else { f64::NEG_INFINITY };
+        // `last` and `cur` are sorted: `li` walks to c's place in `last`.
+        let mut li = 0;
         for (ci, &c) in cur.iter().enumerate() {
-            for (li, &l) in last.iter().enumerate() {
-                let v = arc(s, l as usize, c as usize, cost[li]);
-                if v < ncost[ci] {
+            while li < last.len() && last[li] < c {
+                li += 1;
+            }
+            let kept = (floor > 0.0 && li < last.len() && last[li] == c).then(|| arc(s, c as usize, c as usize, cost[li]));
+            match kept {
+                Some(v) if v < bound => {
                     ncost[ci] = v;
                     nb[ci] = li as u32;
+                }
+                _ => {
+                    for (lj, &l) in last.iter().enumerate() {
+                        let v = arc(s, l as usize, c as usize, cost[lj]);
+                        if v < ncost[ci] {
+                            ncost[ci] = v;
+                            nb[ci] = lj as u32;
+                        }
+                    }
                 }
             }
             ncost[ci] += node(s, c as usize);
@@ -527,6 +562,7 @@ pub(crate) fn choose_orientations_whole(steps: &[RawStep], dirs: &[glam::DVec3],
             v
         },
         |_, c| TILT_WEIGHT * tilt(c),
+        |s| if steps[s].strip == steps[s - 1].strip { pose_weight } else { 0.0 },
     )
 }
 
@@ -557,7 +593,7 @@ pub(crate) fn choose_orientations(steps: &[RawStep], dirs: &[glam::DVec3]) -> Ve
     let mut chosen = Vec::with_capacity(steps.len());
     let mut prev: usize = 0; // +z
     for run in strip_runs(steps) {
-        let part = cheapest_path(&steps[run], |k| angle(prev, k) + TILT_WEIGHT * tilt(k), |_, l, c, at| at + angle(l, c), |_, c| TILT_WEIGHT * tilt(c));
+        let part = cheapest_path(&steps[run], |k| angle(prev, k) + TILT_WEIGHT * tilt(k), |_, l, c, at| at + angle(l, c), |_, c| TILT_WEIGHT * tilt(c), |_| 0.0);
         prev = *part.last().expect("a strip has a step");
         chosen.extend(part);
     }

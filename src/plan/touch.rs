@@ -290,6 +290,7 @@ pub(crate) fn choose_orientations(steps: &[super::strips::RawStep], dirs: &[DVec
             },
             |s, l, c, at| at + if l == c { 0.0 } else { angle(l, c) + touch.cost(&touch.start[i + s], dirs[c]) },
             |s, c| layer_cost(i + s, c),
+            |_| 0.0,
         );
         prev = *part.last().expect("a strip has a step");
         prev_to = Some(steps[run.end - 1].to);
