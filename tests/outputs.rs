@@ -19,12 +19,16 @@ use wireplan::output::render::{render_html, render_png, render_svg, Colouring, V
 use wireplan::{generate, place, PlaceOptions, Printer, RawMesh, Schedule, Status, Step, UpAxis, WireMesh};
 
 fn plan_raw(raw: RawMesh, up: UpAxis, height: Option<f64>, printer: &Printer, source: &str) -> Schedule {
+    plan_raw_with(raw, up, height, printer, source, &PlanOptions::default())
+}
+
+fn plan_raw_with(raw: RawMesh, up: UpAxis, height: Option<f64>, printer: &Printer, source: &str, popts: &PlanOptions) -> Schedule {
     let (mesh, _) = WireMesh::try_new(raw).unwrap();
     let opts = PlaceOptions { up, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: height };
     let (mesh, _) = place(&mesh, &opts).unwrap();
     let dirs = printer.orientations();
     let g = collide(&mesh, printer, &dirs, &CollideOptions::default()).unwrap();
-    let mut s = plan(&mesh, printer, &dirs, &g, &PlanOptions::default());
+    let mut s = plan(&mesh, printer, &dirs, &g, popts);
     s.source = Some(source.to_string());
     s
 }
@@ -37,6 +41,21 @@ fn bunny() -> &'static Schedule {
         let (raw, _) = io::read_mesh(&path, &ReadLimits::default()).unwrap();
         let s = plan_raw(raw, UpAxis::PosY, Some(80.0), &Printer::default(), "bunny_quad_im60.obj");
         assert_eq!(s.status, Status::Complete);
+        s
+    })
+}
+
+/// The quad bunny planned with the paper's strips, which tilt the nozzle far and often
+/// (the long strips keep it nearly vertical): for the tests of tilts and their limits.
+fn tilted_bunny() -> &'static Schedule {
+    static S: OnceLock<Schedule> = OnceLock::new();
+    S.get_or_init(|| {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/meshes/bunny_quad_im60.obj");
+        let (raw, _) = io::read_mesh(&path, &ReadLimits::default()).unwrap();
+        let popts = PlanOptions { strips: wireplan::plan::StripRule::Paper, ..PlanOptions::default() };
+        let s = plan_raw_with(raw, UpAxis::PosY, Some(80.0), &Printer::default(), "bunny_quad_im60.obj", &popts);
+        assert_eq!(s.status, Status::Complete);
+        assert!(s.steps.iter().any(|st| st.orientation[2] < 0.5), "the paper's strips tilt some strand beyond 60°");
         s
     })
 }
@@ -197,11 +216,14 @@ fn gcode_inverts_to_the_plan_with_default_kinematics() {
     }
     assert!(text.contains("\nM83"), "relative extrusion");
     assert_eq!(text, wireplan::output::gcode_text(s).unwrap(), "byte-identical on a second run");
+    // The default plan keeps the nozzle nearly vertical; the paper's strips tilt it often.
+    let t = tilted_bunny();
+    check_gcode(t, &wireplan::output::gcode_text(t).unwrap());
 }
 
 #[test]
 fn gcode_inverts_with_a_pivot_signs_and_other_letters() {
-    let mut s = bunny().clone();
+    let mut s = tilted_bunny().clone();
     let k = &mut s.printer.kinematics;
     k.pivot_mm = [110.0, -42.5, 35.0];
     k.b_sign = -1.0;
@@ -226,7 +248,7 @@ fn gcode_inverts_with_a_pivot_signs_and_other_letters() {
 
 #[test]
 fn gcode_refuses_a_tilt_beyond_the_b_limits() {
-    let mut s = bunny().clone();
+    let mut s = tilted_bunny().clone();
     s.printer.kinematics.b_min_deg = -30.0;
     s.printer.kinematics.b_max_deg = 30.0;
     let first = s.steps.iter().position(|st| DVec3::from(st.orientation).normalize().z.acos().to_degrees() > 30.0 + 1e-6).unwrap();
