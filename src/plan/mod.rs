@@ -404,16 +404,16 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
             let done = matches!(r.outcome, Traversal::Done) || (!matches!(paper.outcome, Traversal::Done) && r.steps.len() >= paper.steps.len());
             done && rotation_deg(&r.chosen, dirs.dirs()) <= budget + 1e-9
         };
-        // The paper's strips themselves stay in the running: no way of long strips is kept
-        // that starts more often than they do.
-        let best = (0..runs.len()).filter(|&i| fits(&runs[i])).min_by_key(|&i| (runs[i].starts(), i)).filter(|&i| runs[i].starts() <= paper.starts());
+        // (starts, index) of the best fitting way. The paper's strips themselves stay in
+        // the running: no way of long strips is kept that starts more often than they do.
+        let best = (0..runs.len()).filter(|&i| fits(&runs[i])).map(|i| (runs[i].starts(), i)).min();
         let (order, orient) = runs.iter().fold((paper.order_ms, paper.orient_ms), |(a, b), r| (a + r.order_ms, b + r.orient_ms));
         match best {
-            Some(i) => {
+            Some((starts, i)) if starts <= paper.starts() => {
                 strip_rule = Some(LongStrips::FAMILY[i].name());
                 chosen_run = runs.into_iter().nth(i).expect("index of a run");
             }
-            None if runs.iter().any(fits) => {
+            Some(_) => {
                 strip_rule = Some("paper (no long strips start less often)".to_string());
                 chosen_run = paper;
             }

@@ -112,6 +112,10 @@ impl std::str::FromStr for StripRule {
 /// its open orientations, those shared with the strip so far.
 type LongCandidate = ((bool, bool, bool, bool), f64, EdgeId, Vec<u16>, Vec<u16>);
 
+/// A long-rule strip start under consideration: its key (closes a pose of others under
+/// the guard, travel cost), edge, end, its open orientations.
+type LongStart = ((bool, f64), EdgeId, VertexId, Vec<u16>);
+
 /// Orientations in both sorted lists.
 fn shared(a: &[u16], b: &[u16]) -> Vec<u16> {
     let (mut i, mut j, mut out) = (0, 0, Vec::new());
@@ -162,6 +166,26 @@ impl Traverser<'_> {
             }
         }
         (0..g.dirs()).filter(|&k| !bit(&blocked, k)).map(|k| k as u16).collect()
+    }
+
+    /// The unprinted edges of `set`, lowest field first (ties by id), and membership of
+    /// them per edge.
+    fn todo(&self, set: &[EdgeId]) -> (Vec<EdgeId>, Vec<bool>) {
+        let mut todo: Vec<EdgeId> = set.iter().copied().filter(|&e| !self.progress.printed[e]).collect();
+        todo.sort_by(|&a, &b| self.input.edge_field[a].total_cmp(&self.input.edge_field[b]).then(a.cmp(&b)));
+        let mut in_set = vec![false; self.input.mesh.edges().len()];
+        for &e in &todo {
+            in_set[e] = true;
+        }
+        (todo, in_set)
+    }
+
+    /// The held ends of `e`, where a strip may start it: lowest field first (ties by id).
+    fn held_ends(&self, e: EdgeId) -> Vec<VertexId> {
+        let [a, b] = self.input.mesh.edges()[e];
+        let mut ends: Vec<VertexId> = [a, b].into_iter().filter(|&v| self.progress.supported[v]).collect();
+        ends.sort_by(|&x, &y| self.input.vertex_field[x].total_cmp(&self.input.vertex_field[y]).then(x.cmp(&y)));
+        ends
     }
 
     /// Whether every G' predecessor of `e` is printed.
@@ -242,28 +266,19 @@ impl Traverser<'_> {
     /// on into any edge printable now that shares an open orientation with the strip so
     /// far, edges of `set` first.
     fn print_long_strips(&mut self, set: &[EdgeId], way: LongStrips) -> usize {
-        let mut todo: Vec<EdgeId> = set.iter().copied().filter(|&e| !self.progress.printed[e]).collect();
-        todo.sort_by(|&a, &b| self.input.edge_field[a].total_cmp(&self.input.edge_field[b]).then(a.cmp(&b)));
-        let mut in_set = vec![false; self.input.mesh.edges().len()];
-        for &e in &todo {
-            in_set[e] = true;
-        }
+        let (todo, mut in_set) = self.todo(set);
         let mut printed = 0;
         // How far beyond the set's highest field a strip may run on into other edges.
         let set_top = todo.iter().map(|&e| self.input.edge_field[e]).fold(f64::NEG_INFINITY, f64::max);
         let reach = way.reach.map_or(f64::INFINITY, |r| set_top + r * self.input.mean_edge);
         loop {
             let last = self.progress.last_end.map(|v| self.input.mesh.vertices()[v]);
-            // (closes a pose of others under the guard, travel cost), edge, end, open set.
-            let mut start: Option<((bool, f64), EdgeId, VertexId, Vec<u16>)> = None;
+            let mut start: Option<LongStart> = None;
             for &e in &todo {
                 if !in_set[e] || self.progress.printed[e] || !self.ready(e) {
                     continue;
                 }
-                let [a, b] = self.input.mesh.edges()[e];
-                let mut ends: Vec<VertexId> = [a, b].into_iter().filter(|&v| self.progress.supported[v]).collect();
-                ends.sort_by(|&x, &y| self.input.vertex_field[x].total_cmp(&self.input.vertex_field[y]).then(x.cmp(&y)));
-                for v in ends {
+                for v in self.held_ends(e) {
                     let open = self.open_now(e, v);
                     if open.is_empty() {
                         continue;
@@ -302,12 +317,9 @@ impl Traverser<'_> {
                     let k = self.nearest_dir(open) as usize;
                     let g = self.input.graph;
                     let victim = g.in_arcs(*e).filter(|&(arc, x)| self.rules.active[x] && !self.progress.printed[x] && bit(g.arc_set(arc), k) && self.ready(x)).find_map(|(_, x)| {
-                        let [a, b] = self.input.mesh.edges()[x];
-                        let mut ends: Vec<VertexId> = [a, b].into_iter().filter(|&w| self.progress.supported[w]).collect();
-                        ends.sort_by(|&p, &q| self.input.vertex_field[p].total_cmp(&self.input.vertex_field[q]).then(p.cmp(&q)));
-                        ends.into_iter().find_map(|w| {
+                        self.held_ends(x).into_iter().find_map(|w| {
                             let o = self.open_now(x, w);
-                            (!o.is_empty() && o.binary_search(&(k as u16)).is_ok()).then_some((x, w, o))
+                            o.binary_search(&(k as u16)).is_ok().then_some((x, w, o))
                         })
                     });
                     match victim {
@@ -389,12 +401,7 @@ impl Traverser<'_> {
 
     /// The paper's rule: greedy strips inside `set`.
     fn print_paper_strips(&mut self, set: &[EdgeId]) -> usize {
-        let mut todo: Vec<EdgeId> = set.iter().copied().filter(|&e| !self.progress.printed[e]).collect();
-        todo.sort_by(|&a, &b| self.input.edge_field[a].total_cmp(&self.input.edge_field[b]).then(a.cmp(&b)));
-        let mut in_set = vec![false; self.input.mesh.edges().len()];
-        for &e in &todo {
-            in_set[e] = true;
-        }
+        let (todo, mut in_set) = self.todo(set);
         let mut printed = 0;
         loop {
             // Start: the lowest-field ready edge with a supported end and an open orientation.
@@ -403,10 +410,7 @@ impl Traverser<'_> {
                 if !in_set[e] || self.progress.printed[e] || !self.ready(e) {
                     continue;
                 }
-                let [a, b] = self.input.mesh.edges()[e];
-                let mut ends: Vec<VertexId> = [a, b].into_iter().filter(|&v| self.progress.supported[v]).collect();
-                ends.sort_by(|&x, &y| self.input.vertex_field[x].total_cmp(&self.input.vertex_field[y]).then(x.cmp(&y)));
-                for v in ends {
+                for v in self.held_ends(e) {
                     let open = self.open_now(e, v);
                     if !open.is_empty() {
                         start = Some((e, v, open));
