@@ -282,13 +282,25 @@ pub(crate) fn choose_orientations(steps: &[super::strips::RawStep], dirs: &[DVec
         let i = run.start;
         let anew = prev_to != Some(steps[i].from);
         let layer_cost = |s: usize, c: usize| TILT_WEIGHT * tilt(c) + touch.cost(&touch.end[s], dirs[c]);
+        // The restart at step i + s in orientation c, priced once per (s, c) rather than
+        // once per pair of orientations: restart[s][c].
+        let restart: Vec<Vec<f64>> = run
+            .clone()
+            .map(|s| {
+                let mut r = vec![0.0; nd];
+                for &c in &steps[s].open {
+                    r[c as usize] = touch.cost(&touch.start[s], dirs[c as usize]);
+                }
+                r
+            })
+            .collect();
         let part = cheapest_path(
             &steps[run.clone()],
             |k| {
                 let restart = if anew || k != prev { touch.cost(&touch.start[i], dirs[k]) } else { 0.0 };
                 angle(prev, k) + restart + layer_cost(i, k)
             },
-            |s, l, c, at| at + if l == c { 0.0 } else { angle(l, c) + touch.cost(&touch.start[i + s], dirs[c]) },
+            |s, l, c, at| at + if l == c { 0.0 } else { angle(l, c) + restart[s][c] },
             |s, c| layer_cost(i + s, c),
             |_| 0.0,
         );
