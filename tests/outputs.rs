@@ -33,16 +33,19 @@ fn plan_raw_with(raw: RawMesh, up: UpAxis, height: Option<f64>, printer: &Printe
     s
 }
 
+/// The quad bunny at 80 mm with the default profile, planned with `popts`; complete.
+fn plan_bunny(popts: &PlanOptions) -> Schedule {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/meshes/bunny_quad_im60.obj");
+    let (raw, _) = io::read_mesh(&path, &ReadLimits::default()).unwrap();
+    let s = plan_raw_with(raw, UpAxis::PosY, Some(80.0), &Printer::default(), "bunny_quad_im60.obj", popts);
+    assert_eq!(s.status, Status::Complete);
+    s
+}
+
 /// The quad bunny at 80 mm with the default profile, as `wireplan plan` plans it.
 fn bunny() -> &'static Schedule {
     static S: OnceLock<Schedule> = OnceLock::new();
-    S.get_or_init(|| {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/meshes/bunny_quad_im60.obj");
-        let (raw, _) = io::read_mesh(&path, &ReadLimits::default()).unwrap();
-        let s = plan_raw(raw, UpAxis::PosY, Some(80.0), &Printer::default(), "bunny_quad_im60.obj");
-        assert_eq!(s.status, Status::Complete);
-        s
-    })
+    S.get_or_init(|| plan_bunny(&PlanOptions::default()))
 }
 
 /// The quad bunny planned with the paper's strips, which tilt the nozzle far and often
@@ -50,11 +53,7 @@ fn bunny() -> &'static Schedule {
 fn tilted_bunny() -> &'static Schedule {
     static S: OnceLock<Schedule> = OnceLock::new();
     S.get_or_init(|| {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/meshes/bunny_quad_im60.obj");
-        let (raw, _) = io::read_mesh(&path, &ReadLimits::default()).unwrap();
-        let popts = PlanOptions { strips: wireplan::plan::StripRule::Paper, ..PlanOptions::default() };
-        let s = plan_raw_with(raw, UpAxis::PosY, Some(80.0), &Printer::default(), "bunny_quad_im60.obj", &popts);
-        assert_eq!(s.status, Status::Complete);
+        let s = plan_bunny(&PlanOptions { strips: wireplan::plan::StripRule::Paper, ..PlanOptions::default() });
         assert!(s.steps.iter().any(|st| st.orientation[2] < 0.5), "the paper's strips tilt some strand beyond 60°");
         s
     })
