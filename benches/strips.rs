@@ -4,8 +4,8 @@
 //! starts counted in the G-code (an extruding move after a non-extruding one), edges per
 //! start, total rotation and the estimated print time; every plan judged by
 //! `wireplan::check`, by tests/contract/check_plan.py (the Python second opinion; Python 3
-//! with numpy: `WIREPLAN_PYTHON`, else `python3`) and its G-code replayed by
-//! `wireplan::simulate` (no move may collide).
+//! with numpy: `WIREPLAN_PYTHON`, else `python3`, else `/usr/bin/python3`) and its G-code
+//! replayed by `wireplan::simulate` (no move may collide).
 //!
 //! `cargo bench --bench strips` prints a Markdown table and, per kind of mesh, the lowest
 //! edges per start and the largest rotation ratio; README.md keeps the figures measured on
@@ -20,28 +20,35 @@ use wireplan::plan::{PlanOptions, StripRule};
 use wireplan::recover::RecoverOptions;
 use wireplan::{Schedule, Status};
 
+/// The first of `WIREPLAN_PYTHON`, `python3` and `/usr/bin/python3` that imports numpy
+/// (check_plan.py needs it), looked for once.
+fn numpy_python() -> Option<&'static str> {
+    static PY: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+    PY.get_or_init(|| {
+        let candidates = std::env::var("WIREPLAN_PYTHON").into_iter().chain(["python3".to_string(), "/usr/bin/python3".to_string()]);
+        candidates.into_iter().find(|py| std::process::Command::new(py).args(["-c", "import numpy"]).output().is_ok_and(|o| o.status.success()))
+    })
+    .as_deref()
+}
+
 /// tests/contract/check_plan.py's verdict on `s` (its last stdout line holds the figures,
-/// `valid` among them), run by the first of `WIREPLAN_PYTHON`, `python3` and
-/// `/usr/bin/python3` that gives one (the script needs numpy); `None` when none does.
+/// `valid` among them), or `None` when no Python with numpy is found.
 fn check_plan(name: &str, s: &Schedule) -> Option<bool> {
+    let py = numpy_python()?;
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/contract/check_plan.py");
     let path = std::env::temp_dir().join(format!("wireplan-strips-bench-{}.json", std::process::id()));
     std::fs::write(&path, serde_json::to_string(s).unwrap()).unwrap();
-    let pythons = std::env::var("WIREPLAN_PYTHON").into_iter().chain(["python3".to_string(), "/usr/bin/python3".to_string()]);
-    let verdict = pythons.into_iter().find_map(|py| {
-        let mut cmd = std::process::Command::new(&py);
-        cmd.arg(script).arg(&path).arg("--platform-tol").arg(s.printer.platform_tolerance_mm.to_string());
-        if s.status != Status::Complete {
-            cmd.arg("--allow-incomplete");
-        }
-        let out = cmd.output().ok()?;
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        let figures: serde_json::Value = stdout.lines().last().and_then(|l| serde_json::from_str(l).ok())?;
-        let valid = figures["valid"].as_bool().unwrap_or_else(|| panic!("{name}: check_plan.py ({py}) printed no verdict:\n{stdout}"));
-        Some(valid && out.status.code() == Some(0))
-    });
+    let mut cmd = std::process::Command::new(py);
+    cmd.arg(script).arg(&path).arg("--platform-tol").arg(s.printer.platform_tolerance_mm.to_string());
+    if s.status != Status::Complete {
+        cmd.arg("--allow-incomplete");
+    }
+    let out = cmd.output().unwrap_or_else(|e| panic!("{name}: {py}: {e}"));
     let _ = std::fs::remove_file(&path);
-    verdict
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let figures: serde_json::Value = stdout.lines().last().and_then(|l| serde_json::from_str(l).ok()).unwrap_or_else(|| panic!("{name}: check_plan.py ({py}) printed no figures:\n{stdout}{}", String::from_utf8_lossy(&out.stderr)));
+    let valid = figures["valid"].as_bool().unwrap_or_else(|| panic!("{name}: check_plan.py ({py}) printed no verdict:\n{stdout}"));
+    Some(valid && out.status.code() == Some(0))
 }
 
 /// The kind of mesh, for issue 15's bars (quad meshes ≥ 2.5 edges per start, triangle
