@@ -200,9 +200,10 @@ fn exponents(label: &str, xs: &[f64], rows: &[Row]) {
     println!();
     println!("| cost exponent vs {label} | exact graph | exact CPU | sampled graph | sampled CPU | C graph | C CPU |");
     println!("|---|---|---|---|---|---|---|");
-    let tools: [fn(&Row) -> (f64, f64); 3] = [|r| r.exact, |r| r.sampled, |r| r.c];
+    type Figures = fn(&Row) -> (f64, f64);
+    let tools: [Figures; 3] = [|r| r.exact, |r| r.sampled, |r| r.c];
     let slope = |pts: Vec<(f64, f64)>| if pts.iter().any(|p| p.1.is_nan() || p.1 <= 0.0) { "-".to_string() } else { format!("{:.2}", log_log_slope(&pts)) };
-    let mut line = |name: String, i: std::ops::Range<usize>| {
+    let line = |name: String, i: std::ops::Range<usize>| {
         let mut s = format!("| {name} |");
         for t in tools {
             for f in [|v: (f64, f64)| v.0, |v: (f64, f64)| v.1] {

@@ -354,10 +354,10 @@ mod tests {
                 let set = added.swap_remove((rng.next_u64() % added.len() as u64) as usize);
                 let mut newly = vec![0u64; words];
                 decrement(&mut sliced, words, &set, &mut newly);
-                for k in 0..130 {
+                for (k, count) in plain.iter_mut().enumerate().take(130) {
                     if bit(&set, k) {
-                        plain[k] -= 1;
-                        assert_eq!(bit(&newly, k), plain[k] == 0, "round {round}, orientation {k}");
+                        *count -= 1;
+                        assert_eq!(bit(&newly, k), *count == 0, "round {round}, orientation {k}");
                     } else {
                         assert!(!bit(&newly, k));
                     }

@@ -1,19 +1,24 @@
 //! A run of steps analysed on one factorization, through the Schur complement on the
 //! degrees of freedom T that the run's strands touch (all known in advance).
 //!
-//! With K_a the factored structure, Z = K_a⁻¹P (P selects T) and G = PᵀZ, the structure
-//! after more strands is K = K_a + PΔPᵀ (Δ dense on T) and M = G⁻¹ + Δ is the inverse of
-//! PᵀK⁻¹P, so a load f_T on T moves T by u_T = M⁻¹f_T, and a load f = f₀ + Pδ moves the
-//! whole structure by u = K_a⁻¹f₀ + Z(δ − Δu_T) with u_T = M⁻¹G⁻¹(PᵀK_a⁻¹f₀ + Gδ). One
-//! multi-column solve per run (Z's columns and K_a⁻¹ of the run's base loads); each step
-//! then costs one dense t×t Cholesky and one n×t product. Nodes first printed after the
-//! factorization keep a decoupled unit diagonal in K_a, so their columns of Z are unit
-//! vectors and cost no solve. Knows no schedules: loads and strands come from the caller.
+//! With K_a = QᵀLLᵀQ the factored structure, P selecting T, Z = K_a⁻¹P and G = PᵀZ, the
+//! structure after more strands is K = K_a + PΔPᵀ (Δ dense on T) and M = G⁻¹ + Δ is the
+//! inverse of PᵀK⁻¹P, so a load f_T on T moves T by u_T = M⁻¹f_T, and a load f = f₀ + Pδ
+//! moves the whole structure by u = K_a⁻¹f₀ + Z(δ − Δu_T) with
+//! u_T = M⁻¹G⁻¹(PᵀK_a⁻¹f₀ + Gδ).
+//!
+//! Per run: one whole solve of the caller's base loads (K_a⁻¹f₀), and W = L⁻¹QP, a forward
+//! solve of unit loads that visits only the supernodes they reach; then G = WᵀW. Z is never
+//! formed: the displacements of the run's steps are queued as their coefficients
+//! c = δ − Δu_T and finished together by one backward solve, Zc = QᵀL⁻ᵀ(Wc). Each step costs
+//! one dense t×t Cholesky. Nodes first printed after the factorization keep a decoupled unit
+//! diagonal in K_a, so their columns of Z are unit vectors and cost no solve. Knows no
+//! schedules: loads and strands come from the caller.
 
 use faer::linalg::solvers::Solve;
-use faer::{Mat, Side};
+use faer::{Accum, Mat, Par, Side};
 
-use super::solver::{Frame, SolveError};
+use super::solver::{Factor, Forward, Frame, SolveError};
 
 /// The run: T, Z, G⁻¹ and the accumulated update Δ.
 pub struct Batch {
@@ -24,10 +29,14 @@ pub struct Batch {
     present: usize,
     /// Slot in T per free node (first DOF / 6), `u32::MAX` outside T.
     slot: Vec<u32>,
-    /// n × (b + 6·present): K_a⁻¹ of the caller's `b` base loads, then Z's columns of the
-    /// present nodes (the other nodes' columns are unit vectors).
-    zp: Mat<f64>,
-    base_loads: usize,
+    factor: Factor,
+    /// n × b: K_a⁻¹ of the caller's `b` base loads.
+    base: Mat<f64>,
+    /// W = L⁻¹QP on the present nodes' DOFs (the other nodes' columns of Z are unit
+    /// vectors), on the rows the forward solve reached.
+    w: Forward,
+    /// Queued displacements: the base-load weights and the coefficients c of each.
+    queued: Vec<(Vec<f64>, Vec<f64>)>,
     ginv: Mat<f64>,
     g: Mat<f64>,
     delta: Mat<f64>,
@@ -50,25 +59,18 @@ impl Batch {
         for (i, &d) in order.iter().enumerate() {
             slot[d / 6] = i as u32;
         }
-        let b = loads.ncols();
-        let mut zp = Mat::<f64>::zeros(n, b + 6 * present);
-        zp.subcols_mut(0, b).copy_from(&loads);
-        for (i, &d0) in order[..present].iter().enumerate() {
-            for c in 0..6 {
-                zp[(d0 + c, b + 6 * i + c)] = 1.0;
-            }
-        }
-        frame.factor()?.solve(&mut zp);
+        let factor = frame.factor()?;
+        let mut base = loads;
+        factor.solve(&mut base);
+        let dofs: Vec<usize> = order[..present].iter().flat_map(|&d0| d0..d0 + 6).collect();
+        let w = factor.forward_units(&dofs);
         let t = 6 * order.len();
+        let tp = dofs.len();
         let mut g = Mat::<f64>::identity(t, t);
-        let tp = 6 * present;
-        for i in 0..tp {
-            let row = order[i / 6] + i % 6;
-            for j in 0..tp {
-                g[(i, j)] = zp[(row, b + j)];
-            }
+        if tp > 0 {
+            faer::linalg::matmul::matmul(g.as_mut().submatrix_mut(0, 0, tp, tp), Accum::Replace, w.values.transpose(), w.values.as_ref(), 1.0, Par::Seq);
         }
-        // Symmetrize: the solve leaves a rounding-level asymmetry.
+        // Symmetrize: the products leave a rounding-level asymmetry.
         for i in 0..tp {
             for j in 0..i {
                 let v = 0.5 * (g[(i, j)] + g[(j, i)]);
@@ -82,7 +84,7 @@ impl Batch {
             let llt = g.llt(Side::Lower).map_err(|_| SolveError::Singular)?;
             llt.solve(Mat::<f64>::identity(t, t))
         };
-        Ok(Batch { n, nodes: order, present, slot, zp, base_loads: b, ginv, g, delta: Mat::zeros(t, t), m: None })
+        Ok(Batch { n, nodes: order, present, slot, factor, base, w, queued: Vec::new(), ginv, g, delta: Mat::zeros(t, t), m: None })
     }
 
     /// DOFs in T.
@@ -99,11 +101,6 @@ impl Batch {
     pub fn slot(&self, d0: usize) -> Option<usize> {
         let s = *self.slot.get(d0 / 6)?;
         (s != u32::MAX).then_some(s as usize)
-    }
-
-    /// K_a⁻¹ of base load `c` (column `c` of the loads given to [`Batch::new`]).
-    pub fn base(&self, c: usize) -> faer::ColRef<'_, f64> {
-        self.zp.col(c)
     }
 
     /// Adds strand `i` of `frame` (already added to the frame); `first` are its ends (first
@@ -154,29 +151,23 @@ impl Batch {
         Ok([u[(s * 6, 0)], u[(s * 6 + 1, 0)], u[(s * 6 + 2, 0)]])
     }
 
-    /// The displacement of the current structure under f = Σ_c w_c·(base load c) + Pδ
-    /// (`delta` per DOF of T, slot-major), every DOF.
+    /// Queues the displacement of the current structure under
+    /// f = Σ_c w_c·(base load c) + Pδ (`delta` per DOF of T, slot-major), to be given by the
+    /// next [`Batch::displacements`] with the others queued since.
     ///
     /// # Errors
     /// The current structure is singular.
-    pub fn displacement(&mut self, w: &[f64], delta: &[f64]) -> Result<Vec<f64>, SolveError> {
+    pub fn queue_displacement(&mut self, w: &[f64], delta: &[f64]) -> Result<(), SolveError> {
         let t = self.len();
-        let b = self.base_loads;
-        let mut y0 = vec![0.0; self.n];
-        for (c, &wc) in w.iter().enumerate() {
-            if wc != 0.0 {
-                for (y, z) in y0.iter_mut().zip(self.zp.col(c).iter()) {
-                    *y += wc * z;
-                }
-            }
-        }
         if t == 0 {
-            return Ok(y0);
+            self.queued.push((w.to_vec(), Vec::new()));
+            return Ok(());
         }
         // a = PᵀK_a⁻¹f₀ + Gδ; u_T = M⁻¹G⁻¹a.
         let mut a = Mat::<f64>::zeros(t, 1);
         for i in 0..t {
-            let mut acc = y0[self.nodes[i / 6] + i % 6];
+            let row = self.nodes[i / 6] + i % 6;
+            let mut acc: f64 = w.iter().enumerate().map(|(c, wc)| wc * self.base[(row, c)]).sum();
             for (j, dj) in delta.iter().enumerate() {
                 if *dj != 0.0 {
                     acc += self.g[(i, j)] * dj;
@@ -186,20 +177,44 @@ impl Batch {
         }
         let q = &self.ginv * &a;
         let ut = self.m()?.solve(q);
-        // coef = δ − Δu_T.
+        // c = δ − Δu_T.
         let du = &self.delta * &ut;
         let coef: Vec<f64> = (0..t).map(|i| delta[i] - du[(i, 0)]).collect();
+        self.queued.push((w.to_vec(), coef));
+        Ok(())
+    }
+
+    /// The queued displacements, one column each (every DOF), in the order queued; the
+    /// queue empties.
+    pub fn displacements(&mut self) -> Mat<f64> {
+        let queued = std::mem::take(&mut self.queued);
+        let s = queued.len();
         let tp = 6 * self.present;
-        if tp > 0 {
-            let c = faer::Col::<f64>::from_fn(tp, |j| coef[j]);
-            let y = self.zp.subcols(b, tp) * &c;
-            for (yi, v) in y0.iter_mut().zip(y.iter()) {
-                *yi += v;
+        // Zc for the present nodes' part of c: QᵀL⁻ᵀ(W·c).
+        let mut y = Mat::<f64>::zeros(self.n, s);
+        if tp > 0 && s > 0 {
+            let c = Mat::<f64>::from_fn(tp, s, |i, j| queued[j].1[i]);
+            let wc = &self.w.values * &c;
+            for j in 0..s {
+                for (r, &row) in self.w.rows.iter().enumerate() {
+                    y[(row, j)] = wc[(r, j)];
+                }
+            }
+            self.factor.backward(&mut y);
+        }
+        let b = self.base.ncols();
+        for (j, (w, coef)) in queued.iter().enumerate() {
+            for (c, &wc) in w.iter().enumerate().take(b) {
+                if wc != 0.0 {
+                    for i in 0..self.n {
+                        y[(i, j)] += wc * self.base[(i, c)];
+                    }
+                }
+            }
+            for (k, cj) in coef.iter().enumerate().skip(tp) {
+                y[(self.nodes[k / 6] + k % 6, j)] += cj;
             }
         }
-        for (j, cj) in coef.iter().enumerate().skip(tp) {
-            y0[self.nodes[j / 6] + j % 6] += cj;
-        }
-        Ok(y0)
+        y
     }
 }

@@ -297,15 +297,20 @@ fn analyse_chunk(s: &Schedule, m: &StiffnessMaterial, verts: &[DVec3], clamped: 
                     }
                 }
             }
-            let y = batch.displacement(&g.to_array(), &delta).map_err(singular(k))?;
+            batch.queue_displacement(&g.to_array(), &delta).map_err(singular(k))?;
+            out.push(StepStiffness { max_deflection_mm: 0.0, start_compliance_mm_per_n: start, end_compliance_mm_per_n: end });
+        }
+        // The run's displacements, finished together.
+        let y = batch.displacements();
+        for (j, k) in (k0..k1).enumerate() {
             let mut max_u = 0.0f64;
             for i in 0..nd / 6 {
-                max_u = max_u.max(DVec3::new(y[i * 6], y[i * 6 + 1], y[i * 6 + 2]).length());
+                max_u = max_u.max(DVec3::new(y[(i * 6, j)], y[(i * 6 + 1, j)], y[(i * 6 + 2, j)]).length());
             }
             if !max_u.is_finite() {
                 return Err(StiffnessError::Mechanism { step: k, vertex: None });
             }
-            out.push(StepStiffness { max_deflection_mm: max_u, start_compliance_mm_per_n: start, end_compliance_mm_per_n: end });
+            out[k - a].max_deflection_mm = max_u;
         }
         k0 = k1;
     }

@@ -2,13 +2,18 @@
 //! strand that may be printed (upper triangle, six degrees of freedom per free node), its
 //! symbolic Cholesky factorization (faer) made once, and the numeric values of the strands
 //! printed so far; nodes not yet printed keep a decoupled unit diagonal, so every partial
-//! structure factors with the same symbolic analysis. Knows no schedules or loads beyond
+//! structure factors with the same symbolic analysis. A factor solves whole, or in its two
+//! halves (forward from unit loads, over the supernodes they reach; backward), for the
+//! Schur-complement runs of `batch`. Knows no schedules or loads beyond
 //! nodal forces; does not decide which strands are printed.
 
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use std::sync::Arc;
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, supernodal, LltRef, SymbolicCholesky, SymbolicCholeskyRaw};
+use faer::sparse::linalg::triangular_solve;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Mat, Side};
+use faer::{Accum, Conj, Mat, MatMut, Par, Side};
 use glam::DVec3;
 
 use super::element::{global_stiffness, BeamSection};
@@ -31,7 +36,8 @@ pub struct Frame {
     /// can reach).
     node: Vec<u32>,
     symbolic: SymbolicSparseColMat<usize>,
-    llt_symbolic: SymbolicLlt<usize>,
+    /// faer's symbolic Cholesky (fill-reducing order, supernodes), shared by every factor.
+    llt_symbolic: Arc<SymbolicCholesky<usize>>,
     /// Per strand: its 12×12 global stiffness and the value slots of its upper entries.
     strands: Vec<StrandSlots>,
     /// Diagonal value slot per degree of freedom.
@@ -50,10 +56,23 @@ struct StrandSlots {
     ends: [usize; 2],
 }
 
-/// A numeric factorization of one partial structure.
+/// A numeric factorization of one partial structure, K = QᵀLLᵀQ (Q faer's fill-reducing
+/// permutation). Besides whole solves it offers the two halves apart, in the elimination
+/// order: [`Factor::forward_units`] (L⁻¹Q of unit loads, visiting only the supernodes the
+/// loads reach) and [`Factor::backward`] (QᵀL⁻ᵀ).
 pub struct Factor {
-    llt: Llt<usize, f64>,
+    symbolic: Arc<SymbolicCholesky<usize>>,
+    values: Vec<f64>,
     n: usize,
+}
+
+/// L⁻¹Q of unit loads: the rows they reach (in the elimination order, ascending) and the
+/// values there, one column per load.
+pub struct Forward {
+    /// Elimination-order rows where some column may be nonzero.
+    pub rows: Vec<usize>,
+    /// `rows.len()` × loads.
+    pub values: Mat<f64>,
 }
 
 impl Factor {
@@ -61,7 +80,91 @@ impl Factor {
     /// each), in place.
     pub fn solve(&self, rhs: &mut Mat<f64>) {
         debug_assert_eq!(rhs.nrows(), self.n);
-        self.llt.solve_in_place(rhs.as_mut());
+        let llt = LltRef::new(&self.symbolic, &self.values);
+        let mut buf = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq));
+        llt.solve_in_place_with_conj(Conj::No, rhs.as_mut(), Par::Seq, MemStack::new(&mut buf));
+    }
+
+    /// The position of DOF `d` in the elimination order.
+    fn position(&self, d: usize) -> usize {
+        self.symbolic.perm().map_or(d, |p| p.arrays().1[d])
+    }
+
+    /// L⁻¹Q·[e_d for d in `dofs`]: a unit load per DOF, forward-solved. On the supernodal
+    /// factor only the supernodes the loads reach are visited (those with a nonzero row);
+    /// a simplicial factor (small structures) is solved whole.
+    pub fn forward_units(&self, dofs: &[usize]) -> Forward {
+        let (n, k) = (self.n, dofs.len());
+        let mut x = Mat::<f64>::zeros(n, k);
+        for (j, &d) in dofs.iter().enumerate() {
+            x[(self.position(d), j)] = 1.0;
+        }
+        let mut reached = vec![false; n];
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(sym) => {
+                let l = supernodal::SupernodalLltRef::new(sym, &self.values);
+                let mut tmp = Mat::<f64>::zeros(0, 0);
+                for s in 0..sym.n_supernodes() {
+                    let sn = l.supernode(s);
+                    let (start, size) = (sn.start(), sn.val().ncols());
+                    let top = x.as_ref().subrows(start, size);
+                    if top.col_iter().all(|c| c.iter().all(|v| *v == 0.0)) {
+                        continue;
+                    }
+                    reached[start..start + size].iter_mut().for_each(|r| *r = true);
+                    let (l_top, l_bot) = sn.val().split_at_row(size);
+                    let mut x_top = x.as_mut().subrows_mut(start, size);
+                    faer::linalg::triangular_solve::solve_lower_triangular_in_place(l_top, x_top.as_mut(), Par::Seq);
+                    let pattern = sn.pattern();
+                    tmp.resize_with(pattern.len(), k, |_, _| 0.0);
+                    faer::linalg::matmul::matmul(tmp.as_mut(), Accum::Replace, l_bot, x_top.as_ref(), 1.0, Par::Seq);
+                    for j in 0..k {
+                        for (idx, &i) in pattern.iter().enumerate() {
+                            x[(i, j)] -= tmp[(idx, j)];
+                        }
+                    }
+                }
+            }
+            SymbolicCholeskyRaw::Simplicial(sym) => {
+                let l = SparseColMatRef::new(sym.factor(), &self.values);
+                triangular_solve::solve_lower_triangular_in_place(l, Conj::No, x.as_mut(), Par::Seq);
+                reached.iter_mut().for_each(|r| *r = true);
+            }
+        }
+        let rows: Vec<usize> = (0..n).filter(|&i| reached[i]).collect();
+        let values = Mat::from_fn(rows.len(), k, |r, j| x[(rows[r], j)]);
+        Forward { rows, values }
+    }
+
+    /// QᵀL⁻ᵀ·x for columns `x` given in the elimination order, in place: with `x = L⁻¹Q·f`
+    /// it finishes the solve of K·u = f.
+    pub fn backward(&self, x: &mut Mat<f64>) {
+        debug_assert_eq!(x.nrows(), self.n);
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(sym) => {
+                let l = supernodal::SupernodalLltRef::new(sym, &self.values);
+                let mut buf = MemBuffer::new(sym.solve_in_place_scratch::<f64>(x.ncols(), Par::Seq));
+                l.l_transpose_solve_with_conj(Conj::No, x.as_mut(), Par::Seq, MemStack::new(&mut buf));
+            }
+            SymbolicCholeskyRaw::Simplicial(sym) => {
+                let l = SparseColMatRef::new(sym.factor(), &self.values);
+                triangular_solve::solve_lower_triangular_transpose_in_place(l, Conj::No, x.as_mut(), Par::Seq);
+            }
+        }
+        if let Some(p) = self.symbolic.perm() {
+            let inv = p.arrays().1;
+            let permuted = x.clone();
+            unpermute(x.as_mut(), &permuted, inv);
+        }
+    }
+}
+
+/// `out[i] = x[inv[i]]`, column by column.
+fn unpermute(mut out: MatMut<'_, f64>, x: &Mat<f64>, inv: &[usize]) {
+    for j in 0..x.ncols() {
+        for (i, &p) in inv.iter().enumerate() {
+            out[(i, j)] = x[(p, j)];
+        }
     }
 }
 
@@ -136,7 +239,7 @@ impl Frame {
         }
         let nnz = row_idx.len();
         let symbolic = SymbolicSparseColMat::new_checked(ndof, ndof, col_ptr, None, row_idx);
-        let llt_symbolic = SymbolicLlt::try_new(symbolic.as_ref(), Side::Upper).map_err(|e| SolveError::Backend(format!("{e:?}")))?;
+        let llt_symbolic = Arc::new(factorize_symbolic_cholesky(symbolic.as_ref(), Side::Upper, Default::default(), Default::default()).map_err(|e| SolveError::Backend(format!("{e:?}")))?);
         let mut values = vec![0.0; nnz];
         for &d in &diag {
             values[d] = 1.0;
@@ -204,10 +307,13 @@ impl Frame {
     /// [`SolveError::Singular`] when it is a mechanism.
     pub fn factor(&self) -> Result<Factor, SolveError> {
         let mat = SparseColMatRef::new(self.symbolic.as_ref(), &self.values);
-        match Llt::try_new_with_symbolic(self.llt_symbolic.clone(), mat, Side::Upper) {
-            Ok(llt) => Ok(Factor { llt, n: self.dofs() }),
-            Err(faer::sparse::linalg::LltError::Numeric(_)) => Err(SolveError::Singular),
-            Err(e) => Err(SolveError::Backend(format!("{e:?}"))),
+        let sym = &self.llt_symbolic;
+        let mut values = vec![0.0; sym.len_val()];
+        let mut buf = MemBuffer::try_new(sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default())).map_err(|e| SolveError::Backend(format!("{e:?}")))?;
+        match sym.factorize_numeric_llt(&mut values, mat, Side::Upper, Default::default(), Par::Seq, MemStack::new(&mut buf), Default::default()) {
+            Ok(_) => Ok(Factor { symbolic: Arc::clone(sym), values, n: self.dofs() }),
+            // The only numeric failure is a non-positive pivot.
+            Err(_) => Err(SolveError::Singular),
         }
     }
 }
