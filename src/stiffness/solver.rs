@@ -38,7 +38,9 @@ pub struct Frame {
     symbolic: SymbolicSparseColMat<usize>,
     /// faer's symbolic Cholesky (fill-reducing order, supernodes), shared by every factor.
     llt_symbolic: Arc<SymbolicCholesky<usize>>,
-    /// Per strand: its 12×12 global stiffness and the value slots of its upper entries.
+    /// Every strand's 12×12 global stiffness (shared between frames of one schedule).
+    elements: Arc<Vec<[[f64; 12]; 12]>>,
+    /// Per strand: the value slots of its upper entries.
     strands: Vec<StrandSlots>,
     /// Diagonal value slot per degree of freedom.
     diag: Vec<usize>,
@@ -50,7 +52,6 @@ pub struct Frame {
 
 #[derive(Debug, Clone)]
 struct StrandSlots {
-    k: Box<[[f64; 12]; 12]>,
     /// (local row, local col, value slot) for the upper-triangle entries on free DOFs.
     slots: Vec<(u8, u8, usize)>,
     ends: [usize; 2],
@@ -168,6 +169,15 @@ fn unpermute(mut out: MatMut<'_, f64>, x: &Mat<f64>, inv: &[usize]) {
     }
 }
 
+/// The global 12×12 stiffness of every strand (vertex pairs over `vertices`), to share
+/// between frames of the same strands ([`Frame::with_elements`]).
+///
+/// # Errors
+/// A strand shorter than `min_len` (its index).
+pub fn element_matrices(vertices: &[DVec3], strands: &[[usize; 2]], section: &BeamSection, min_len: f64) -> Result<Vec<[[f64; 12]; 12]>, SolveError> {
+    strands.iter().enumerate().map(|(i, &[a, b])| global_stiffness(vertices[a], vertices[b], section, min_len).ok_or(SolveError::Degenerate(i))).collect()
+}
+
 impl Frame {
     /// The frame of `strands` (vertex pairs) over `vertices`, with the vertices marked in
     /// `clamped` fixed in all six degrees of freedom. No strand is printed yet.
@@ -175,7 +185,18 @@ impl Frame {
     /// # Errors
     /// A strand shorter than `min_len` (its index), or faer failing on the pattern.
     pub fn new(vertices: &[DVec3], clamped: &[bool], strands: &[[usize; 2]], section: &BeamSection, min_len: f64) -> Result<Frame, SolveError> {
-        let mut node = vec![u32::MAX; vertices.len()];
+        let elements = Arc::new(element_matrices(vertices, strands, section, min_len)?);
+        Frame::with_elements(clamped, strands, elements)
+    }
+
+    /// The frame of the first `strands.len()` strands whose stiffnesses are `elements`
+    /// (from [`element_matrices`], possibly of more strands), `clamped` per vertex.
+    ///
+    /// # Errors
+    /// faer failing on the pattern.
+    pub fn with_elements(clamped: &[bool], strands: &[[usize; 2]], elements: Arc<Vec<[[f64; 12]; 12]>>) -> Result<Frame, SolveError> {
+        debug_assert!(elements.len() >= strands.len());
+        let mut node = vec![u32::MAX; clamped.len()];
         let mut nfree = 0u32;
         for &[a, b] in strands {
             for v in [a, b] {
@@ -185,42 +206,42 @@ impl Frame {
                 }
             }
         }
-        let ndof = nfree as usize * 6;
-        // Column-wise sets of upper rows (row ≤ col): node blocks joined by a strand.
-        let mut cols: Vec<Vec<usize>> = (0..ndof).map(|c| vec![c]).collect();
+        let nfree = nfree as usize;
+        let ndof = nfree * 6;
+        // Per free node y, the free nodes x ≤ y a strand joins it to, ascending (y last):
+        // the node blocks of the upper triangle in y's six columns.
+        let mut below: Vec<Vec<u32>> = (0..nfree as u32).map(|y| vec![y]).collect();
         for &[a, b] in strands {
             let (na, nb) = (node[a], node[b]);
-            for (x, y) in [(na, na), (na, nb), (nb, na), (nb, nb)] {
-                if x == u32::MAX || y == u32::MAX {
-                    continue;
-                }
-                for r in 0..6 {
-                    for c in 0..6 {
-                        let (gr, gc) = (x as usize * 6 + r, y as usize * 6 + c);
-                        if gr <= gc {
-                            cols[gc].push(gr);
-                        }
-                    }
-                }
+            if na != u32::MAX && nb != u32::MAX && na != nb {
+                below[na.max(nb) as usize].push(na.min(nb));
             }
         }
+        for l in &mut below {
+            l.sort_unstable();
+            l.dedup();
+        }
+        // Column 6y + c holds rows 6x..6x+6 of every x < y, then 6y..=6y+c.
         let mut col_ptr = Vec::with_capacity(ndof + 1);
         let mut row_idx = Vec::new();
         col_ptr.push(0usize);
-        for c in cols.iter_mut() {
-            c.sort_unstable();
-            c.dedup();
-            row_idx.extend_from_slice(c);
-            col_ptr.push(row_idx.len());
+        for (y, xs) in below.iter().enumerate() {
+            for c in 0..6 {
+                for &x in xs {
+                    let rows = if x as usize == y { c + 1 } else { 6 };
+                    row_idx.extend((0..rows).map(|r| x as usize * 6 + r));
+                }
+                col_ptr.push(row_idx.len());
+            }
         }
+        // The value slot of (row, col), row ≤ col, both in the pattern.
         let slot = |r: usize, c: usize| -> usize {
-            let (lo, hi) = (col_ptr[c], col_ptr[c + 1]);
-            lo + row_idx[lo..hi].binary_search(&r).expect("entry in the pattern")
+            let p = below[c / 6].binary_search(&((r / 6) as u32)).expect("a node block in the pattern");
+            col_ptr[c] + 6 * p + r % 6
         };
         let diag: Vec<usize> = (0..ndof).map(|d| slot(d, d)).collect();
         let mut out = Vec::with_capacity(strands.len());
-        for (i, &[a, b]) in strands.iter().enumerate() {
-            let k = global_stiffness(vertices[a], vertices[b], section, min_len).ok_or(SolveError::Degenerate(i))?;
+        for &[a, b] in strands {
             let mut slots = Vec::new();
             let gn = [node[a], node[b]];
             for lr in 0..12 {
@@ -235,7 +256,7 @@ impl Frame {
                     }
                 }
             }
-            out.push(StrandSlots { k: Box::new(k), slots, ends: [a, b] });
+            out.push(StrandSlots { slots, ends: [a, b] });
         }
         let nnz = row_idx.len();
         let symbolic = SymbolicSparseColMat::new_checked(ndof, ndof, col_ptr, None, row_idx);
@@ -244,7 +265,7 @@ impl Frame {
         for &d in &diag {
             values[d] = 1.0;
         }
-        Ok(Frame { node, symbolic, llt_symbolic, strands: out, diag, values, degree: vec![0; nfree as usize], present: vec![false; strands.len()] })
+        Ok(Frame { node, symbolic, llt_symbolic, elements, strands: out, diag, values, degree: vec![0; nfree], present: vec![false; strands.len()] })
     }
 
     /// Degrees of freedom of the whole pattern.
@@ -263,7 +284,7 @@ impl Frame {
     /// clamped).
     pub fn strand(&self, i: usize) -> ([Option<usize>; 2], &[[f64; 12]; 12]) {
         let st = &self.strands[i];
-        ([self.dof(st.ends[0]), self.dof(st.ends[1])], &st.k)
+        ([self.dof(st.ends[0]), self.dof(st.ends[1])], &self.elements[i])
     }
 
     /// Whether the free node whose first DOF is `d0` has a printed strand.
@@ -283,6 +304,7 @@ impl Frame {
         }
         self.present[i] = true;
         let s = &self.strands[i];
+        let k = &self.elements[i];
         for v in s.ends {
             if let Some(d0) = self.dof(v) {
                 let n = d0 / 6;
@@ -297,7 +319,7 @@ impl Frame {
         // A strand whose ends are the same free node's block twice does not occur
         // (`Frame::new` refuses zero-length strands), so each slot is hit once per pair.
         for &(lr, lc, slot) in &s.slots {
-            self.values[slot] += s.k[lr as usize][lc as usize];
+            self.values[slot] += k[lr as usize][lc as usize];
         }
     }
 
