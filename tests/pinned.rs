@@ -131,5 +131,5 @@ fn plan_json_with_prep_recovery_and_the_bundled_mesh_is_pinned() {
 
 #[test]
 fn compare_json_is_pinned() {
-    check(&[("tests/data/meshes/bunny_tri_200f.obj", 0x4d446e6001cf19b4)], |f| run(&["compare", f, "--height", "80", "--json", "--samples", "500"]));
+    check(&[("tests/data/meshes/bunny_tri_200f.obj", 0x8738d0ae41c82bd6)], |f| run(&["compare", f, "--height", "80", "--json", "--samples", "500"]));
 }

@@ -183,8 +183,8 @@ pub(crate) struct Inputs<'a> {
     vertex_field: Vec<f64>,
     /// The guiding field at each edge: the mean of its ends'.
     edge_field: Vec<f64>,
-    /// The orientation set D (ids index it).
-    dirs: &'a [glam::DVec3],
+    /// The angle between every pair of the orientation set D (ids index it).
+    angles: strips::Angles,
     /// The mean edge length, mm.
     mean_edge: f64,
 }
@@ -372,7 +372,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         let (p, q) = mesh.segment(e);
         p.distance(q)
     }).sum::<f64>() / n.max(1) as f64;
-    let input = Inputs { mesh, graph, platform: platform.clone(), vertex_field, edge_field, dirs: dirs.dirs(), mean_edge };
+    let input = Inputs { mesh, graph, platform: platform.clone(), vertex_field, edge_field, angles: strips::Angles::new(dirs.dirs()), mean_edge };
     let rules = Precedence { active: traversal_active, succ, pred };
     // One traversal and its orientations: the paper's strips (`None`) or one way of long ones.
     let run = |long: Option<LongStrips>| {
@@ -383,8 +383,8 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         let order_ms = t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
         let chosen = match long {
-            None => strips::choose_orientations(&steps, dirs.dirs()),
-            Some(_) => strips::choose_orientations_whole(&steps, dirs.dirs(), STRIP_POSE_WEIGHT),
+            None => strips::choose_orientations(&steps, dirs.dirs(), &input.angles),
+            Some(_) => strips::choose_orientations_whole(&steps, &input.angles, STRIP_POSE_WEIGHT),
         };
         let orient_ms = t.elapsed().as_secs_f64() * 1e3;
         Run { outcome, progress, steps, counts, chosen, order_ms, orient_ms }
@@ -433,7 +433,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     let t_orient = Instant::now();
     let touch_costs = opts.touch.as_ref().and_then(|t| touch::TouchCosts::new(mesh, &input.platform, t, &raw_steps));
     if let Some(tc) = &touch_costs {
-        chosen = touch::choose_orientations(&raw_steps, dirs.dirs(), tc);
+        chosen = touch::choose_orientations(&raw_steps, dirs.dirs(), &input.angles, tc);
         orient_ms += t_orient.elapsed().as_secs_f64() * 1e3;
     }
 

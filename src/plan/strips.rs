@@ -250,8 +250,7 @@ impl Traverser<'_> {
 
     /// The angle between orientations `a` and `b`, radians.
     fn angle(&self, a: u16, b: u16) -> f64 {
-        let d = self.input.dirs;
-        d[a as usize].dot(d[b as usize]).clamp(-1.0, 1.0).acos()
+        self.input.angles.get(a as usize, b as usize)
     }
 
     /// The orientation of `open` (not empty) that the last strip's turns least to, then the
@@ -477,10 +476,12 @@ impl Traverser<'_> {
 /// cheapest arc into it. Ties go to the earlier candidate. Returns the orientation id per
 /// step. The orientation choices below differ only in these prices.
 ///
+/// An arc never costs less than the path it goes on from (`arc(s, l, c, at) ≥ at`), and
 /// `change(s)` is a price every arc that changes orientation at step `s` pays at least
-/// (`arc(s, l, c, at) ≥ at + change(s)` for `l ≠ c`, 0 when there is none): where keeping
-/// `c` costs less than the cheapest path so far plus that, keeping wins outright and the
-/// other arcs into `c` are not priced — the same path, without a scan of every pair.
+/// (`arc(s, l, c, at) ≥ at + change(s)` for `l ≠ c`, 0 when there is none). So where keeping
+/// `c` costs less than the cheapest path so far plus that, keeping wins outright; otherwise
+/// the arcs into `c` are priced from the cheapest path up, until a path plus `change(s)`
+/// costs more than the best arc found — the same path as a scan of every pair.
 pub(crate) fn cheapest_path(
     steps: &[RawStep],
     first: impl Fn(usize) -> f64,
@@ -504,6 +505,8 @@ pub(crate) fn cheapest_path(
         let bound = if floor > 0.0 { cost.iter().copied().fold(f64::INFINITY, f64::min) + floor } else { f64::NEG_INFINITY };
         // `last` and `cur` are sorted: `li` walks to c's place in `last`.
         let mut li = 0;
+        // Indices into `last` by path cost (then index), made when first needed.
+        let mut by_cost: Option<Vec<u32>> = None;
         for (ci, &c) in cur.iter().enumerate() {
             while li < last.len() && last[li] < c {
                 li += 1;
@@ -515,11 +518,29 @@ pub(crate) fn cheapest_path(
                     nb[ci] = li as u32;
                 }
                 _ => {
-                    for (lj, &l) in last.iter().enumerate() {
-                        let v = arc(s, l as usize, c as usize, cost[lj]);
-                        if v < ncost[ci] {
+                    if let Some(v) = kept {
+                        ncost[ci] = v;
+                        nb[ci] = li as u32;
+                    }
+                    // From the cheapest path up: a changing arc costs at least its path
+                    // plus `floor`, so once that passes the best arc so far, none beats it.
+                    let by = by_cost.get_or_insert_with(|| {
+                        let mut by: Vec<u32> = (0..last.len() as u32).collect();
+                        by.sort_by(|&a, &b| cost[a as usize].total_cmp(&cost[b as usize]).then(a.cmp(&b)));
+                        by
+                    });
+                    for &lj in by.iter() {
+                        let at = cost[lj as usize];
+                        if at + floor.max(0.0) > ncost[ci] {
+                            break;
+                        }
+                        if kept.is_some() && lj as usize == li {
+                            continue;
+                        }
+                        let v = arc(s, last[lj as usize] as usize, c as usize, at);
+                        if v < ncost[ci] || (v == ncost[ci] && lj < nb[ci]) {
                             ncost[ci] = v;
-                            nb[ci] = lj as u32;
+                            nb[ci] = lj;
                         }
                     }
                 }
@@ -540,20 +561,33 @@ pub(crate) fn cheapest_path(
     chosen
 }
 
-/// Angles between orientations, once: the layered searches look them up many times.
-pub(crate) fn angle_table(dirs: &[glam::DVec3]) -> Vec<f64> {
-    let nd = dirs.len();
-    (0..nd * nd).map(|i| dirs[i / nd].dot(dirs[i % nd]).clamp(-1.0, 1.0).acos()).collect()
+/// Angles between orientations, made once per plan: the strip builder and the layered
+/// searches of every way look them up many times.
+pub(crate) struct Angles {
+    nd: usize,
+    table: Vec<f64>,
+}
+
+impl Angles {
+    /// Every pair of `dirs`, radians.
+    pub(crate) fn new(dirs: &[glam::DVec3]) -> Angles {
+        let nd = dirs.len();
+        Angles { nd, table: (0..nd * nd).map(|i| dirs[i / nd].dot(dirs[i % nd]).clamp(-1.0, 1.0).acos()).collect() }
+    }
+
+    /// The angle between orientations `a` and `b`, radians.
+    #[inline]
+    pub(crate) fn get(&self, a: usize, b: usize) -> f64 {
+        self.table[a * self.nd + b]
+    }
 }
 
 /// Chooses an orientation per step for the long strip rule: the path through all the open
 /// sets, strip after strip, of minimum total rotation (plus the preference for low tilt,
 /// and `pose_weight` radians per change of orientation inside a strip), one shortest path
 /// over every step's (step, orientation) layer rather than a greedy one per strip.
-pub(crate) fn choose_orientations_whole(steps: &[RawStep], dirs: &[glam::DVec3], pose_weight: f64) -> Vec<usize> {
-    let nd = dirs.len();
-    let table = angle_table(dirs);
-    let angle = |a: usize, b: usize| table[a * nd + b];
+pub(crate) fn choose_orientations_whole(steps: &[RawStep], angles: &Angles, pose_weight: f64) -> Vec<usize> {
+    let angle = |a: usize, b: usize| angles.get(a, b);
     let tilt = |a: usize| angle(0, a);
     cheapest_path(
         steps,
@@ -588,10 +622,8 @@ pub(crate) fn strip_runs(steps: &[RawStep]) -> Vec<std::ops::Range<usize>> {
 /// Chooses an orientation per step: per strip, the path through the open sets of minimum
 /// total rotation (plus a small preference for low tilt), starting from the previous
 /// strip's last orientation.
-pub(crate) fn choose_orientations(steps: &[RawStep], dirs: &[glam::DVec3]) -> Vec<usize> {
-    let nd = dirs.len();
-    let table = angle_table(dirs);
-    let angle = |a: usize, b: usize| table[a * nd + b];
+pub(crate) fn choose_orientations(steps: &[RawStep], dirs: &[glam::DVec3], angles: &Angles) -> Vec<usize> {
+    let angle = |a: usize, b: usize| angles.get(a, b);
     let tilts: Vec<f64> = dirs.iter().map(|d| d.z.clamp(-1.0, 1.0).acos()).collect();
     let tilt = |a: usize| tilts[a];
     let mut chosen = Vec::with_capacity(steps.len());

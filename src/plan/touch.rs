@@ -269,11 +269,10 @@ const TOUCH_OVER_COST: f64 = 1e3;
 /// every change of orientation (a new platform pose) makes, as the first step of a strip
 /// away from the previous end does. A touch over `--max-touch-compliance` is taken only
 /// where every open orientation exceeds it.
-pub(crate) fn choose_orientations(steps: &[super::strips::RawStep], dirs: &[DVec3], touch: &TouchCosts) -> Vec<usize> {
-    use super::strips::{angle_table, cheapest_path, strip_runs, TILT_WEIGHT};
+pub(crate) fn choose_orientations(steps: &[super::strips::RawStep], dirs: &[DVec3], angles: &super::strips::Angles, touch: &TouchCosts) -> Vec<usize> {
+    use super::strips::{cheapest_path, strip_runs, TILT_WEIGHT};
     let nd = dirs.len();
-    let table = angle_table(dirs);
-    let angle = |a: usize, b: usize| table[a * nd + b];
+    let angle = |a: usize, b: usize| angles.get(a, b);
     let tilt = |a: usize| dirs[a].z.clamp(-1.0, 1.0).acos();
     let mut chosen = Vec::with_capacity(steps.len());
     let mut prev: usize = 0; // +z
