@@ -511,9 +511,9 @@ pub(crate) fn cheapest_path(
             while li < last.len() && last[li] < c {
                 li += 1;
             }
-            let kept = (floor > 0.0 && li < last.len() && last[li] == c).then(|| arc(s, c as usize, c as usize, cost[li]));
+            let kept = (li < last.len() && last[li] == c).then(|| arc(s, c as usize, c as usize, cost[li]));
             match kept {
-                Some(v) if v < bound => {
+                Some(v) if floor > 0.0 && v < bound => {
                     ncost[ci] = v;
                     nb[ci] = li as u32;
                 }
