@@ -218,3 +218,87 @@ impl Batch {
         y
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stiffness::solver::tests::{section, tower};
+    use glam::DVec3;
+
+    /// Through a run of strands added after the factorization, the batch's touches and
+    /// displacements are those of the structure factored afresh after each strand.
+    #[test]
+    fn a_run_matches_a_fresh_factorization_after_every_strand() {
+        let (verts, clamped, strands) = tower(4, 8);
+        let mut frame = Frame::new(&verts, &clamped, &strands, &section(), 1e-6).unwrap();
+        let a = strands.len() / 2;
+        for i in 0..a {
+            frame.add(i);
+        }
+        let run = a..a + 12;
+        let mut nodes: Vec<usize> = Vec::new();
+        for i in run.clone() {
+            for v in strands[i] {
+                if let Some(d0) = frame.dof(v) {
+                    if !nodes.contains(&d0) {
+                        nodes.push(d0);
+                    }
+                }
+            }
+        }
+        let n = frame.dofs();
+        // Base loads: a downward weight on every node, and a sideways one.
+        let base = Mat::<f64>::from_fn(n, 2, |r, c| match (r % 6, c) {
+            (2, 0) => -0.01,
+            (0, 1) => 0.003,
+            _ => 0.0,
+        });
+        let mut batch = Batch::new(&frame, &nodes, base.clone()).unwrap();
+        let mut expected = Vec::new();
+        for i in run.clone() {
+            let first: Vec<usize> = strands[i].iter().filter_map(|&v| frame.dof(v)).filter(|&d0| !frame.node_present(d0)).collect();
+            frame.add(i);
+            batch.add(&frame, i, &first);
+            let fresh = frame.factor().unwrap();
+            // A touch at the strand's upper end, against a fresh solve.
+            let d0 = frame.dof(strands[i][1]).unwrap();
+            let f = DVec3::new(0.2, -0.5, -1.0);
+            let got = DVec3::from(batch.touch(d0, f.to_array()).unwrap());
+            let mut rhs = Mat::<f64>::zeros(n, 1);
+            for c in 0..3 {
+                rhs[(d0 + c, 0)] = f[c];
+            }
+            fresh.solve(&mut rhs);
+            let want = DVec3::new(rhs[(d0, 0)], rhs[(d0 + 1, 0)], rhs[(d0 + 2, 0)]);
+            assert!((got - want).length() <= 1e-9 * want.length(), "strand {i}: touch {got} against {want}");
+            // The base loads weighted, plus a load on T's first slot.
+            let w = [1.0, -2.0];
+            let mut delta = vec![0.0; batch.len()];
+            delta[1] = 0.05;
+            batch.queue_displacement(&w, &delta).unwrap();
+            let mut rhs = Mat::<f64>::from_fn(n, 1, |r, _| w[0] * base[(r, 0)] + w[1] * base[(r, 1)]);
+            rhs[(nodes[0] + 1, 0)] += 0.05;
+            // The placeholder diagonal of a node not printed yet carries no load.
+            for d0 in (0..n).step_by(6) {
+                if !frame.node_present(d0) {
+                    for c in 0..6 {
+                        rhs[(d0 + c, 0)] = 0.0;
+                    }
+                }
+            }
+            fresh.solve(&mut rhs);
+            expected.push(rhs);
+        }
+        let got = batch.displacements();
+        assert_eq!(got.ncols(), run.len());
+        for (j, want) in expected.iter().enumerate() {
+            // Only printed nodes' displacements mean anything.
+            for d0 in (0..n).step_by(6).filter(|&d0| frame.node_present(d0)) {
+                for c in 0..6 {
+                    let (g, w) = (got[(d0 + c, j)], want[(d0 + c, 0)]);
+                    assert!((g - w).abs() <= 1e-9 * want.norm_max(), "step {j}, DOF {}: {g} against {w}", d0 + c);
+                }
+            }
+        }
+    }
+}

@@ -86,6 +86,12 @@ impl Factor {
         llt.solve_in_place_with_conj(Conj::No, rhs.as_mut(), Par::Seq, MemStack::new(&mut buf));
     }
 
+    /// Whether faer chose its supernodal factorization (else the simplicial one).
+    #[cfg(test)]
+    pub(crate) fn is_supernodal(&self) -> bool {
+        matches!(self.symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_))
+    }
+
     /// The position of DOF `d` in the elimination order.
     fn position(&self, d: usize) -> usize {
         self.symbolic.perm().map_or(d, |p| p.arrays().1[d])
@@ -337,5 +343,91 @@ impl Frame {
             // The only numeric failure is a non-positive pivot.
             Err(_) => Err(SolveError::Singular),
         }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// An `m × m` lattice tower of `h` layers 10 mm apart (layer 0 clamped): verticals,
+    /// both horizontal directions and one diagonal per cell, strand by strand from the
+    /// bottom, so every prefix is held by the platform.
+    pub(crate) fn tower(m: usize, h: usize) -> (Vec<DVec3>, Vec<bool>, Vec<[usize; 2]>) {
+        let id = |i: usize, j: usize, k: usize| (k * m + j) * m + i;
+        let mut verts = vec![DVec3::ZERO; m * m * h];
+        for k in 0..h {
+            for j in 0..m {
+                for i in 0..m {
+                    // A slight skew, so that no two strands are parallel by construction.
+                    verts[id(i, j, k)] = DVec3::new(10.0 * i as f64 + 0.7 * k as f64, 10.0 * j as f64 + 0.3 * (i * k) as f64, 10.0 * k as f64);
+                }
+            }
+        }
+        let clamped = (0..verts.len()).map(|v| v < m * m).collect();
+        let mut strands = Vec::new();
+        for k in 1..h {
+            for j in 0..m {
+                for i in 0..m {
+                    strands.push([id(i, j, k - 1), id(i, j, k)]);
+                    if i + 1 < m && j + 1 < m {
+                        strands.push([id(i, j, k - 1), id(i + 1, j + 1, k)]);
+                    }
+                }
+            }
+            for j in 0..m {
+                for i in 0..m {
+                    if i + 1 < m {
+                        strands.push([id(i, j, k), id(i + 1, j, k)]);
+                    }
+                    if j + 1 < m {
+                        strands.push([id(i, j, k), id(i, j + 1, k)]);
+                    }
+                }
+            }
+        }
+        (verts, clamped, strands)
+    }
+
+    pub(crate) fn section() -> BeamSection {
+        BeamSection { ea: 1759.3, ei: 70.4, gj: 52.1 }
+    }
+
+    /// The forward half from unit loads, scattered and finished by the backward half, is
+    /// the whole solve; on both of faer's factorizations and on a partial structure.
+    #[test]
+    fn forward_and_backward_halves_make_the_whole_solve() {
+        let mut kinds = Vec::new();
+        for (m, h, printed) in [(2, 3, 1.0), (5, 10, 1.0), (5, 10, 0.6)] {
+            let (verts, clamped, strands) = tower(m, h);
+            let mut frame = Frame::new(&verts, &clamped, &strands, &section(), 1e-6).unwrap();
+            for i in 0..(printed * strands.len() as f64) as usize {
+                frame.add(i);
+            }
+            let factor = frame.factor().unwrap();
+            kinds.push(factor.is_supernodal());
+            let n = frame.dofs();
+            // A few DOFs high in the printed part, and one near the bottom.
+            let dofs: Vec<usize> = [frame.dof(strands[strands.len() / 2][1]).unwrap(), frame.dof(strands[0][1]).unwrap()].iter().flat_map(|&d0| [d0, d0 + 2, d0 + 4]).collect();
+            let fw = factor.forward_units(&dofs);
+            assert!(fw.rows.windows(2).all(|w| w[0] < w[1]));
+            let mut x = Mat::<f64>::zeros(n, dofs.len());
+            for (r, &row) in fw.rows.iter().enumerate() {
+                for j in 0..dofs.len() {
+                    x[(row, j)] = fw.values[(r, j)];
+                }
+            }
+            factor.backward(&mut x);
+            let mut want = Mat::<f64>::zeros(n, dofs.len());
+            for (j, &d) in dofs.iter().enumerate() {
+                want[(d, j)] = 1.0;
+            }
+            factor.solve(&mut want);
+            let scale = want.norm_max();
+            assert!(scale > 0.0);
+            let err = (&x - &want).norm_max();
+            assert!(err <= 1e-10 * scale, "m {m}, h {h}: {err} against {scale}");
+        }
+        assert!(kinds.contains(&true), "no supernodal factorization among the towers: {kinds:?}");
     }
 }
