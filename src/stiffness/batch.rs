@@ -20,7 +20,8 @@ use faer::{Accum, Mat, Par, Side};
 
 use super::solver::{Factor, Forward, Frame, SolveError};
 
-/// The run: T, Z, G⁻¹ and the accumulated update Δ.
+/// The run: T, the factor of K_a with W and G⁻¹, the accumulated update Δ, and the
+/// displacements queued.
 pub struct Batch {
     n: usize,
     /// T's nodes (first DOF), six DOFs each; those printed at the factorization first.
