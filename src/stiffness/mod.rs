@@ -118,15 +118,10 @@ pub fn starts_anew(s: &Schedule, k: usize) -> bool {
     a.to != b.from || (a.platform.b_deg - b.platform.b_deg).abs() > STIFFNESS_POSE_DEG || (a.platform.c_deg - b.platform.c_deg).abs() > STIFFNESS_POSE_DEG
 }
 
-/// Every step's strand, as the frame's vertex pairs (strand k is step k).
-fn strands_of(s: &Schedule) -> Vec<[usize; 2]> {
-    s.steps.iter().map(|st| [st.from, st.to]).collect()
-}
-
-/// The frame of a schedule's first `n` steps (strand k is step k), platform vertices
+/// The frame of the first `strands` of a schedule (strand k is step k), platform vertices
 /// clamped, over the element matrices of all its steps.
-fn frame_of(s: &Schedule, elements: &Arc<Vec<[[f64; 12]; 12]>>, n: usize, clamped: &[bool]) -> Result<Frame, StiffnessError> {
-    Frame::with_elements(clamped, &strands_of(s)[..n], Arc::clone(elements)).map_err(|e| StiffnessError::Backend(format!("{e:?}")))
+fn frame_of(strands: &[[usize; 2]], elements: &Arc<Vec<[[f64; 12]; 12]>>, clamped: &[bool]) -> Result<Frame, StiffnessError> {
+    Frame::with_elements(clamped, strands, Arc::clone(elements)).map_err(|e| StiffnessError::Backend(format!("{e:?}")))
 }
 
 /// The first step after which part of the structure is held by no strand path to a
@@ -192,7 +187,9 @@ pub fn analyse(s: &Schedule, m: &StiffnessMaterial) -> Result<StiffnessReport, S
         return Err(StiffnessError::Mechanism { step, vertex: Some(vertex) });
     }
     let area = std::f64::consts::PI * m.diameter_mm * m.diameter_mm / 4.0;
-    let elements = Arc::new(solver::element_matrices(&verts, &strands_of(s), &section(m), STIFFNESS_MIN_STRAND_MM).map_err(|e| match e {
+    // Strand k is step k; its beam matrix is made once and shared by every chunk's frame.
+    let strands: Vec<[usize; 2]> = s.steps.iter().map(|st| [st.from, st.to]).collect();
+    let elements = Arc::new(solver::element_matrices(&verts, &strands, &section(m), STIFFNESS_MIN_STRAND_MM).map_err(|e| match e {
         SolveError::Degenerate(step) => StiffnessError::Degenerate { step, min: STIFFNESS_MIN_STRAND_MM },
         other => StiffnessError::Backend(format!("{other:?}")),
     })?);
@@ -203,7 +200,7 @@ pub fn analyse(s: &Schedule, m: &StiffnessMaterial) -> Result<StiffnessReport, S
     let chunks: Vec<(usize, usize)> = (0..n).step_by(chunk).map(|a| (a, (a + chunk).min(n))).collect();
     let results: Vec<Result<Vec<StepStiffness>, StiffnessError>> = chunks
         .par_iter()
-        .map(|&(a, b)| analyse_chunk(s, &elements, &clamped, &weights, a, b))
+        .map(|&(a, b)| analyse_chunk(s, &strands, &elements, &clamped, &weights, a, b))
         .collect();
     let mut per_step = Vec::with_capacity(n);
     for r in results {
@@ -215,9 +212,8 @@ pub fn analyse(s: &Schedule, m: &StiffnessMaterial) -> Result<StiffnessReport, S
 /// The figures of steps `a..b`: a frame of the strands up to `b`, strands `0..a` printed,
 /// then runs of steps whose strands touch at most [`STIFFNESS_UPDATE_DOFS`] degrees of
 /// freedom, each on one factorization ([`Batch`]).
-#[allow(clippy::too_many_arguments)]
-fn analyse_chunk(s: &Schedule, elements: &Arc<Vec<[[f64; 12]; 12]>>, clamped: &[bool], weights: &[f64], a: usize, b: usize) -> Result<Vec<StepStiffness>, StiffnessError> {
-    let mut frame = frame_of(s, elements, b, clamped)?;
+fn analyse_chunk(s: &Schedule, strands: &[[usize; 2]], elements: &Arc<Vec<[[f64; 12]; 12]>>, clamped: &[bool], weights: &[f64], a: usize, b: usize) -> Result<Vec<StepStiffness>, StiffnessError> {
+    let mut frame = frame_of(&strands[..b], elements, clamped)?;
     let nd = frame.dofs();
     let mut node_w = vec![0.0f64; nd / 6];
     let mut printed = vec![false; s.vertices.len()];
