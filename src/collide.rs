@@ -4,7 +4,9 @@
 //!
 //! Orientation sets are bitsets over D stored in flat `u64` words (one allocation for
 //! all arcs: a graph can hold millions of arcs, and a `FixedBitSet` per arc would double
-//! the memory). The broad phase is a BVH (`obvhs`) over edge bounding boxes grown by the
+//! the memory). An arc keeps only the span of words from its first non-zero word to its
+//! last ([`ArcSet`]): an arc's orientations lie in a cap, and D is ordered by tilt, so a
+//! span is about half of D's words (2.5 of 5 on a 6,348-edge sphere). The broad phase is a BVH (`obvhs`) over edge bounding boxes grown by the
 //! nozzle's reach; orientation culling keeps, per pair, only the orientations within the
 //! nozzle's angular reach of the pair's cone of directions ([`crate::geom::DirIndex`]).
 //! Pairs run in parallel over nodes with `rayon`; results are collected in node order, so
@@ -114,9 +116,12 @@ pub struct CollisionGraph {
     dirs: usize,
     words: usize,
     out_start: Vec<u32>,
-    arc_source: Vec<u32>,
     arc_target: Vec<u32>,
-    arc_bits: Vec<u64>,
+    /// `arc_words[arc_span[k] .. arc_span[k + 1]]`: arc k's words from its first non-zero
+    /// one, which is word `arc_first[k]` of the set.
+    arc_span: Vec<u32>,
+    arc_first: Vec<u8>,
+    arc_words: Vec<u64>,
     in_start: Vec<u32>,
     in_arcs: Vec<u32>,
     self_bits: Vec<u64>,
@@ -126,6 +131,42 @@ pub struct CollisionGraph {
 
 /// An arc id.
 pub type ArcId = usize;
+
+/// R_c of one arc: the words of its bitset over D from `first` on (the words before and
+/// after `words` are zero). Bit k of word i is orientation 64 i + k.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ArcSet<'a> {
+    /// Index of the first stored word.
+    pub first: usize,
+    /// The stored words.
+    pub words: &'a [u64],
+}
+
+impl ArcSet<'_> {
+    /// (word index, word) of the stored words, ascending.
+    #[inline]
+    pub fn iter(&self) -> impl Iterator<Item = (usize, u64)> + '_ {
+        self.words.iter().enumerate().map(move |(i, &w)| (self.first + i, w))
+    }
+    /// Whether orientation `k` is in the set.
+    #[inline]
+    pub fn contains(&self, k: usize) -> bool {
+        (k / 64).checked_sub(self.first).and_then(|i| self.words.get(i)).is_some_and(|w| w >> (k % 64) & 1 == 1)
+    }
+    /// ORs the set into the `words`-long bitset `into`.
+    #[inline]
+    pub fn or_into(&self, into: &mut [u64]) {
+        for (d, s) in into[self.first..self.first + self.words.len()].iter_mut().zip(self.words) {
+            *d |= s;
+        }
+    }
+    /// The whole bitset, `words` long.
+    pub fn to_words(&self, words: usize) -> Vec<u64> {
+        let mut v = vec![0; words];
+        self.or_into(&mut v);
+        v
+    }
+}
 
 impl CollisionGraph {
     /// Number of nodes.
@@ -146,21 +187,33 @@ impl CollisionGraph {
     }
     /// Outgoing arcs of `a` as (arc, b): printing a after b collides in R_c(arc). Sorted by b.
     pub fn out_arcs(&self, a: EdgeId) -> impl Iterator<Item = (ArcId, EdgeId)> + '_ {
-        let (s, e) = (self.out_start[a] as usize, self.out_start[a + 1] as usize);
-        (s..e).map(move |k| (k, self.arc_target[k] as usize))
+        self.out_arc_ids(a).map(move |k| (k, self.arc_target[k] as usize))
+    }
+    /// The ids of `a`'s outgoing arcs: consecutive, and the nodes' runs follow each other
+    /// in node order from arc 0.
+    pub fn out_arc_ids(&self, a: EdgeId) -> std::ops::Range<ArcId> {
+        self.out_start[a] as usize..self.out_start[a + 1] as usize
     }
     /// Incoming arcs of `b` as (arc, a). Sorted by a.
     pub fn in_arcs(&self, b: EdgeId) -> impl Iterator<Item = (ArcId, EdgeId)> + '_ {
         let (s, e) = (self.in_start[b] as usize, self.in_start[b + 1] as usize);
-        self.in_arcs[s..e].iter().map(move |&k| (k as usize, self.arc_source[k as usize] as usize))
+        // The sources ascend with the arc ids: each is searched for from the last one on
+        // (no source per arc is stored).
+        let mut src = 0;
+        self.in_arcs[s..e].iter().map(move |&k| {
+            src = source_from(&self.out_start, src, k as usize);
+            (k as usize, src)
+        })
     }
     /// Source and target of an arc.
     pub fn arc_ends(&self, arc: ArcId) -> (EdgeId, EdgeId) {
-        (self.arc_source[arc] as usize, self.arc_target[arc] as usize)
+        (self.out_start.partition_point(|&x| x as usize <= arc) - 1, self.arc_target[arc] as usize)
     }
-    /// R_c of an arc as bitset words.
-    pub fn arc_set(&self, arc: ArcId) -> &[u64] {
-        &self.arc_bits[arc * self.words..(arc + 1) * self.words]
+    /// R_c of an arc.
+    #[inline]
+    pub fn arc_set(&self, arc: ArcId) -> ArcSet<'_> {
+        let (s, e) = (self.arc_span[arc] as usize, self.arc_span[arc + 1] as usize);
+        ArcSet { first: self.arc_first[arc] as usize, words: &self.arc_words[s..e] }
     }
     /// The arc from a to b, if any.
     pub fn find_arc(&self, a: EdgeId, b: EdgeId) -> Option<ArcId> {
@@ -180,6 +233,21 @@ impl CollisionGraph {
     pub fn stats(&self) -> &CollideStats {
         &self.stats
     }
+}
+
+/// The node whose run of out-arcs in `out_start` holds arc `k`, searched for from node
+/// `from` on (`out_start[from] <= k`) by galloping: the in-arcs of a node have ascending
+/// sources a few nodes apart, so the search mostly ends at the first or second probe.
+#[inline]
+fn source_from(out_start: &[u32], from: usize, k: usize) -> usize {
+    let (mut lo, mut hi, mut step) = (from, from + 1, 1);
+    while hi < out_start.len() && out_start[hi] as usize <= k {
+        lo = hi;
+        hi = lo + step;
+        step *= 2;
+    }
+    let hi = hi.min(out_start.len());
+    lo + out_start[lo + 1..hi].partition_point(|&x| x as usize <= k)
 }
 
 /// Builds the collision graph of `mesh` (already placed) for `printer`'s nozzle over `dirs`.
@@ -215,8 +283,11 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
 
     struct NodeOut {
-        /// Arc targets, ascending, and their R_c words back to back (no allocation per arc).
+        /// Arc targets, ascending, and their R_c spans back to back (no allocation per
+        /// arc): the first non-zero word's index and the span's length per arc.
         targets: Vec<u32>,
+        first: Vec<u8>,
+        len: Vec<u8>,
         bits: Vec<u64>,
         self_bits: Vec<u64>,
         platform: Vec<u64>,
@@ -239,8 +310,13 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         }
 
         fn push_arc(&mut self, b: usize, bits: &[u64]) {
+            let first = bits.iter().position(|w| *w != 0).unwrap_or(0);
+            let end = bits.iter().rposition(|w| *w != 0).map_or(first, |l| l + 1);
             self.targets.push(b as u32);
-            self.bits.extend_from_slice(bits);
+            // D has at most 4096 orientations (the profile's limit): 64 words.
+            self.first.push(first as u8);
+            self.len.push((end - first) as u8);
+            self.bits.extend_from_slice(&bits[first..end]);
             self.bits_set += bits.iter().map(|w| w.count_ones() as u64).sum::<u64>();
         }
     }
@@ -250,7 +326,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
                 return None;
             }
             let (a0, a1) = mesh.segment(a);
-            let mut out = NodeOut { targets: Vec::new(), bits: Vec::new(), self_bits: vec![0; 2 * words], platform: vec![0; words], pairs: 0, tests: 0, kernels: 0, bits_set: 0 };
+            let mut out = NodeOut { targets: Vec::new(), first: Vec::new(), len: Vec::new(), bits: Vec::new(), self_bits: vec![0; 2 * words], platform: vec![0; words], pairs: 0, tests: 0, kernels: 0, bits_set: 0 };
             // Self and platform sets.
             let low = a0.z.min(a1.z);
             for (k, f) in frames.iter().enumerate() {
@@ -418,9 +494,10 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     // Nodes run in parallel blocks; each block's arcs go straight into the flat arrays,
     // so only one block's buffers exist beside the graph (peak memory ≈ the graph).
     let mut out_start = Vec::with_capacity(n + 1);
-    let mut arc_source: Vec<u32> = Vec::new();
     let mut arc_target: Vec<u32> = Vec::new();
-    let mut arc_bits: Vec<u64> = Vec::new();
+    let mut arc_first: Vec<u8> = Vec::new();
+    let mut arc_span: Vec<u32> = vec![0];
+    let mut arc_words: Vec<u64> = Vec::new();
     let mut self_bits = Vec::with_capacity(2 * n * words);
     let mut platform_bits = Vec::with_capacity(n * words);
     let (mut pairs, mut tests, mut kernels, mut total_bits) = (0u64, 0u64, 0u64, 0u64);
@@ -432,14 +509,20 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
             return Err(CollideError::Interrupted);
         }
         let arcs_here: usize = outs.iter().flatten().map(|o| o.targets.len()).sum();
-        arc_source.reserve(arcs_here);
         arc_target.reserve(arcs_here);
-        arc_bits.reserve(arcs_here * words);
-        for (k, o) in outs.into_iter().flatten().enumerate() {
-            let a = start + k;
-            arc_source.extend(std::iter::repeat_n(a as u32, o.targets.len()));
+        arc_first.reserve(arcs_here);
+        arc_span.reserve(arcs_here);
+        arc_words.reserve(outs.iter().flatten().map(|o| o.bits.len()).sum());
+        for o in outs.into_iter().flatten() {
             arc_target.extend_from_slice(&o.targets);
-            arc_bits.extend_from_slice(&o.bits);
+            arc_first.extend_from_slice(&o.first);
+            for &l in &o.len {
+                let at = arc_span.last().copied().unwrap_or(0) as usize + l as usize;
+                // u32 like the arc ids: a graph of 2^32 words (32 GiB) is beyond any
+                // machine this runs on long before.
+                arc_span.push(at as u32);
+            }
+            arc_words.extend_from_slice(&o.bits);
             out_start.push(arc_target.len() as u32);
             self_bits.extend_from_slice(&o.self_bits);
             platform_bits.extend_from_slice(&o.platform);
@@ -477,8 +560,9 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
             closed += 1;
         }
     }
-    let graph_bytes = 4 * (out_start.len() + arc_source.len() + arc_target.len() + in_start.len() + in_arcs.len())
-        + 8 * (arc_bits.len() + self_bits.len() + platform_bits.len());
+    let graph_bytes = 4 * (out_start.len() + arc_target.len() + arc_span.len() + in_start.len() + in_arcs.len())
+        + arc_first.len()
+        + 8 * (arc_words.len() + self_bits.len() + platform_bits.len());
     let stats = CollideStats {
         method: match method {
             Method::Exact => "exact".to_string(),
@@ -495,7 +579,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         millis: start.elapsed().as_secs_f64() * 1000.0,
         graph_bytes,
     };
-    Ok(CollisionGraph { dirs: nd, words, out_start, arc_source, arc_target, arc_bits, in_start, in_arcs, self_bits, platform_bits, stats })
+    Ok(CollisionGraph { dirs: nd, words, out_start, arc_target, arc_span, arc_first, arc_words, in_start, in_arcs, self_bits, platform_bits, stats })
 }
 
 /// The bitset with every one of `n` orientations set.
@@ -573,7 +657,7 @@ pub(crate) mod tests {
                 match g.find_arc(a, b) {
                     Some(arc) => {
                         arcs += 1;
-                        assert_eq!(g.arc_set(arc), &set[..], "arc {a}->{b}");
+                        assert_eq!(g.arc_set(arc).to_words(g.words()), set, "arc {a}->{b}");
                     }
                     None => assert!(set.iter().all(|w| *w == 0), "missing arc {a}->{b}"),
                 }
@@ -600,8 +684,8 @@ pub(crate) mod tests {
         for arc in 0..sampled.arcs() {
             let (a, b) = sampled.arc_ends(arc);
             let e = exact.find_arc(a, b).expect("exact misses an arc the sampled mode found");
-            for (x, s) in exact.arc_set(e).iter().zip(sampled.arc_set(arc)) {
-                assert_eq!(x & s, *s, "arc {a}->{b}: sampled bit not in exact set");
+            for (x, s) in exact.arc_set(e).to_words(exact.words()).iter().zip(sampled.arc_set(arc).to_words(sampled.words())) {
+                assert_eq!(x & s, s, "arc {a}->{b}: sampled bit not in exact set");
                 strictly_more += (x & !s).count_ones();
             }
         }
@@ -610,7 +694,7 @@ pub(crate) mod tests {
         let g1 = one.install(|| collide(&mesh, &p, &d, &CollideOptions::default()).unwrap());
         let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
         let g2 = two.install(|| collide(&mesh, &p, &d, &CollideOptions::default()).unwrap());
-        assert_eq!(g1.arc_bits, g2.arc_bits);
+        assert_eq!((&g1.arc_span, &g1.arc_first, &g1.arc_words), (&g2.arc_span, &g2.arc_first, &g2.arc_words));
         assert_eq!(g1.arc_target, g2.arc_target);
         assert_eq!(g1.self_bits, exact.self_bits);
     }
@@ -651,7 +735,7 @@ pub(crate) mod tests {
                     match g.find_arc(a, b) {
                         Some(arc) => {
                             arcs += 1;
-                            assert_eq!(g.arc_set(arc), &set[..], "arc {a}->{b}");
+                            assert_eq!(g.arc_set(arc).to_words(g.words()), set, "arc {a}->{b}");
                         }
                         None => assert!(set.iter().all(|w| *w == 0), "missing arc {a}->{b}"),
                     }
@@ -660,6 +744,39 @@ pub(crate) mod tests {
             assert_eq!(arcs, g.arcs());
             assert!(g.arcs() > 0);
             assert!(g.stats().kernel_calls * 100 < g.stats().orientation_tests, "{:?}", g.stats());
+        }
+    }
+
+    #[test]
+    fn arc_sets_are_tight_spans_and_sources_are_found_without_storing_them() {
+        let mesh = grid_mesh(6, 5, 5.0, 2.0);
+        let p = Printer::default();
+        let g = collide(&mesh, &p, &p.orientations(), &CollideOptions::default()).unwrap();
+        assert!(g.arcs() > 0);
+        let mut short = 0;
+        for arc in 0..g.arcs() {
+            let s = g.arc_set(arc);
+            assert!(s.words.first().is_some_and(|w| *w != 0) && s.words.last().is_some_and(|w| *w != 0), "arc {arc}: {s:?}");
+            assert!(s.first + s.words.len() <= g.words());
+            short += usize::from(s.words.len() < g.words());
+            let dense = s.to_words(g.words());
+            for k in 0..64 * g.words() + 70 {
+                assert_eq!(s.contains(k), k < 64 * g.words() && dense[k / 64] >> (k % 64) & 1 == 1, "arc {arc}, orientation {k}");
+            }
+        }
+        assert!(short > 0, "every span is all of D's words: the test shows nothing");
+        for a in 0..g.nodes() {
+            for (arc, b) in g.out_arcs(a) {
+                assert_eq!(g.arc_ends(arc), (a, b));
+            }
+        }
+        // Runs with empty nodes between, searched for from every node at or before the one.
+        let out_start = [0u32, 0, 3, 3, 3, 7, 8, 8, 8, 20];
+        for k in 0..20 {
+            let v = (0..out_start.len() - 1).find(|&v| out_start[v] as usize <= k && k < out_start[v + 1] as usize).unwrap();
+            for from in (0..=v).filter(|&f| out_start[f] as usize <= k) {
+                assert_eq!(source_from(&out_start, from, k), v, "arc {k} from node {from}");
+            }
         }
     }
 

@@ -238,7 +238,7 @@ fn properties(raw: RawMesh, seed: u64, counts: &Counts) -> Result<(), TestCaseEr
         let k = dir_of(s.steps[i].orientation);
         for j in i + 1..n {
             if let Some(arc) = sg.find_arc(s.steps[i].edge, s.steps[j].edge) {
-                if bit(sg.arc_set(arc), k) {
+                if sg.arc_set(arc).contains(k) {
                     pairs.push((i, j));
                 }
             }
@@ -278,9 +278,7 @@ fn properties(raw: RawMesh, seed: u64, counts: &Counts) -> Result<(), TestCaseEr
         let mut blocked: Vec<u64> = sg.self_set(e, end).iter().zip(sg.platform_set(e)).map(|(a, b)| a | b).collect();
         for (arc, b) in sg.out_arcs(e) {
             if printed_before[b] {
-                for (w, x) in blocked.iter_mut().zip(sg.arc_set(arc)) {
-                    *w |= x;
-                }
+                sg.arc_set(arc).or_into(&mut blocked);
             }
         }
         let cur = DVec3::from(st.orientation);

@@ -157,9 +157,7 @@ pub fn execute(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &
         supported[b] = true;
         for (arc, x) in graph.in_arcs(e) {
             if !printed[x] {
-                for (dst, src) in blocked[x * words..(x + 1) * words].iter_mut().zip(graph.arc_set(arc)) {
-                    *dst |= src;
-                }
+                graph.arc_set(arc).or_into(&mut blocked[x * words..(x + 1) * words]);
             }
         }
     }

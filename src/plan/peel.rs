@@ -11,7 +11,7 @@
 //! bit per orientation, so adding or removing an arc is a ripple-carry add of its set,
 //! a few word operations per 64 orientations instead of one counter per orientation.
 
-use crate::collide::CollisionGraph;
+use crate::collide::{ArcSet, CollisionGraph};
 use crate::mesh::EdgeId;
 
 /// Per-node open-orientation bookkeeping shared by peeling and pruning.
@@ -118,45 +118,72 @@ impl OpenSets {
 
 impl NodeSets<'_> {
     /// Per end, |set ∩ zero ∖ closed_end| (`None`: the whole of D).
-    fn lost_if_cleared(&self, set: Option<&[u64]>) -> [u32; 2] {
+    fn lost_if_cleared(&self, set: Option<ArcSet<'_>>) -> [u32; 2] {
         let w = self.zero.len();
         let mut r = [0u32; 2];
         for (end, slot) in r.iter_mut().enumerate() {
             let c = &self.closed[end * w..(end + 1) * w];
-            *slot = (0..w).map(|i| (self.zero[i] & !c[i] & set.map_or(u64::MAX, |s| s[i])).count_ones()).sum();
+            *slot = match set {
+                None => (0..w).map(|i| (self.zero[i] & !c[i]).count_ones()).sum(),
+                Some(s) => s.iter().map(|(i, x)| (self.zero[i] & !c[i] & x).count_ones()).sum(),
+            };
         }
         r
     }
 
     /// Open orientations per start end.
+    #[cfg(test)]
     pub fn open(&self) -> [u32; 2] {
         *self.open
     }
 
     /// Adds an arc (v, ·) with orientation set `set` back into G'.
-    pub fn add_arc(&mut self, set: &[u64]) {
+    pub fn add_arc(&mut self, set: ArcSet<'_>) {
         // D has at most 4096 orientations (the profile's limit): 64 words.
         let mut newly = [0u64; 64];
-        let w = self.zero.len();
-        decrement(self.counts, w, set, &mut newly[..w]);
-        for (z, n) in self.zero.iter_mut().zip(&newly[..w]) {
+        let newly = &mut newly[..set.words.len()];
+        decrement(self.counts, self.zero.len(), set, newly);
+        // Mostly no counter reaches zero: nothing opens.
+        if newly.iter().all(|w| *w == 0) {
+            return;
+        }
+        for (z, n) in self.zero[set.first..].iter_mut().zip(newly.iter()) {
             *z |= n;
         }
-        let gained = self.lost_if_cleared(Some(&newly[..w]));
+        let gained = self.lost_if_cleared(Some(ArcSet { first: set.first, words: newly }));
         self.open[0] += gained[0];
         self.open[1] += gained[1];
     }
 
     /// Open orientations that removing an arc with `set` would close, per end.
-    pub fn would_close(&self, set: &[u64]) -> [u32; 2] {
+    pub fn would_close(&self, set: ArcSet<'_>) -> [u32; 2] {
         self.lost_if_cleared(Some(set))
     }
 
-    /// Removes an arc (v, ·) with orientation set `set` from G'.
-    pub fn remove_arc(&mut self, set: &[u64]) {
+    /// Removes an arc (v, ·) with orientation set `set` from G' when the node keeps an
+    /// open orientation from some end (the redundancy test of section 4.3); says whether
+    /// it did.
+    pub fn remove_arc_if_redundant(&mut self, set: ArcSet<'_>) -> bool {
         let lost = self.would_close(set);
+        let [o1, o2] = *self.open;
+        let redundant = o1 > lost[0] || o2 > lost[1];
+        if redundant {
+            self.take_out(set, lost);
+        }
+        redundant
+    }
+
+    /// Removes an arc (v, ·) with orientation set `set` from G'.
+    #[cfg(test)]
+    pub fn remove_arc(&mut self, set: ArcSet<'_>) {
+        let lost = self.would_close(set);
+        self.take_out(set, lost);
+    }
+
+    /// Removes an arc whose removal closes `lost` open orientations per end.
+    fn take_out(&mut self, set: ArcSet<'_>, lost: [u32; 2]) {
         increment(self.counts, self.zero.len(), set);
-        for (z, s) in self.zero.iter_mut().zip(set) {
+        for (z, s) in self.zero[set.first..].iter_mut().zip(set.words) {
             *z &= !s;
         }
         self.open[0] -= lost[0];
@@ -284,8 +311,8 @@ fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<
 
 /// Adds one to the bit-sliced counters (`planes × words`) of the orientations in `set`.
 /// The planes are enough for every count, so no carry leaves the last one.
-fn increment(planes: &mut [u64], words: usize, set: &[u64]) {
-    for (i, &s) in set.iter().enumerate() {
+fn increment(planes: &mut [u64], words: usize, set: ArcSet<'_>) {
+    for (i, s) in set.iter() {
         let mut carry = s;
         for plane in planes.chunks_exact_mut(words) {
             if carry == 0 {
@@ -301,9 +328,9 @@ fn increment(planes: &mut [u64], words: usize, set: &[u64]) {
 }
 
 /// Subtracts one from the bit-sliced counters of the orientations in `set` (each at least
-/// one) and marks in `newly` those that reached zero.
-fn decrement(planes: &mut [u64], words: usize, set: &[u64], newly: &mut [u64]) {
-    for (i, &s) in set.iter().enumerate() {
+/// one) and marks in `newly` (one word per word of the set's span) those that reached zero.
+fn decrement(planes: &mut [u64], words: usize, set: ArcSet<'_>, newly: &mut [u64]) {
+    for ((i, s), slot) in set.iter().zip(newly.iter_mut()) {
         let mut borrow = s;
         for plane in planes.chunks_exact_mut(words) {
             if borrow == 0 {
@@ -323,7 +350,7 @@ fn decrement(planes: &mut [u64], words: usize, set: &[u64], newly: &mut [u64]) {
                 break;
             }
         }
-        newly[i] = zero;
+        *slot = zero;
     }
 }
 
@@ -339,6 +366,13 @@ mod tests {
     use crate::printer::Printer;
     use crate::testutil::Lcg;
 
+    /// `set`'s words from its first non-zero one to its last, as the graph stores an arc.
+    fn stored_span(set: &[u64]) -> ArcSet<'_> {
+        let first = set.iter().position(|w| *w != 0).unwrap_or(0);
+        let end = set.iter().rposition(|w| *w != 0).map_or(first, |l| l + 1);
+        ArcSet { first, words: &set[first..end] }
+    }
+
     #[test]
     fn bit_sliced_counters_count() {
         // Random sets added and removed against plain counters, 130 orientations (three
@@ -353,7 +387,8 @@ mod tests {
             if remove {
                 let set = added.swap_remove((rng.next_u64() % added.len() as u64) as usize);
                 let mut newly = vec![0u64; words];
-                decrement(&mut sliced, words, &set, &mut newly);
+                let span = stored_span(&set);
+                decrement(&mut sliced, words, span, &mut newly[span.first..span.first + span.words.len()]);
                 for (k, count) in plain.iter_mut().enumerate().take(130) {
                     if bit(&set, k) {
                         *count -= 1;
@@ -365,7 +400,14 @@ mod tests {
             } else {
                 let mut set = vec![rng.next_u64() & rng.next_u64(), rng.next_u64(), rng.next_u64() & 3];
                 set[1] &= rng.next_u64();
-                increment(&mut sliced, words, &set);
+                // Spans of one, two and three words, as the graph stores them.
+                match rng.next_u64() % 4 {
+                    0 => set[0] = 0,
+                    1 => set[2] = 0,
+                    2 => (set[0], set[2]) = (0, 0),
+                    _ => {}
+                }
+                increment(&mut sliced, words, stored_span(&set));
                 for (k, c) in plain.iter_mut().enumerate() {
                     *c += bit(&set, k) as u32;
                 }

@@ -13,31 +13,31 @@ use rayon::prelude::*;
 /// (the paper: the height of the arc's end node), ties by arc id. Returns the number of
 /// arcs removed.
 pub(crate) fn prune(g: &CollisionGraph, p: &mut Peeled, key: impl Fn(usize) -> f64 + Sync) -> usize {
-    let kept = &p.kept;
-    let removed: Vec<Vec<usize>> = p
-        .open
+    // Each node's out-arcs are one run of arc ids, so each node writes its own run of
+    // `kept` (no list of removed arcs, which on a big graph is most of its arcs).
+    let mut runs: Vec<&mut [bool]> = Vec::with_capacity(g.nodes());
+    let mut rest = &mut p.kept[..];
+    for v in 0..g.nodes() {
+        let (run, tail) = rest.split_at_mut(g.out_arc_ids(v).len());
+        runs.push(run);
+        rest = tail;
+    }
+    p.open
         .par_nodes()
+        .zip(runs.into_par_iter())
         .enumerate()
-        .map(|(v, mut node)| {
-            let mut order: Vec<(f64, usize)> = g.out_arcs(v).filter(|&(a, _)| kept[a]).map(|(a, _)| (key(a), a)).collect();
+        .map(|(v, (mut node, kept))| {
+            let base = g.out_arc_ids(v).start;
+            let mut order: Vec<(f64, usize)> = g.out_arcs(v).filter(|&(a, _)| kept[a - base]).map(|(a, _)| (key(a), a)).collect();
             order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-            let mut gone = Vec::new();
+            let mut gone = 0;
             for (_, arc) in order {
-                let set = g.arc_set(arc);
-                let lost = node.would_close(set);
-                let [o1, o2] = node.open();
-                if o1 > lost[0] || o2 > lost[1] {
-                    node.remove_arc(set);
-                    gone.push(arc);
+                if node.remove_arc_if_redundant(g.arc_set(arc)) {
+                    kept[arc - base] = false;
+                    gone += 1;
                 }
             }
             gone
         })
-        .collect();
-    let mut count = 0;
-    for arc in removed.into_iter().flatten() {
-        p.kept[arc] = false;
-        count += 1;
-    }
-    count
+        .sum()
 }

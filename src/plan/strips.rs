@@ -160,9 +160,7 @@ impl Traverser<'_> {
         }
         for (arc, b) in g.out_arcs(e) {
             if self.progress.printed[b] {
-                for (w, r) in blocked.iter_mut().zip(g.arc_set(arc)) {
-                    *w |= r;
-                }
+                g.arc_set(arc).or_into(&mut blocked);
             }
         }
         (0..g.dirs()).filter(|&k| !bit(&blocked, k)).map(|k| k as u16).collect()
@@ -245,7 +243,7 @@ impl Traverser<'_> {
     /// traversal (`k` in some R_c(g, f) with g unprinted).
     fn closes_for_others(&self, f: EdgeId, k: u16) -> bool {
         let g = self.input.graph;
-        g.in_arcs(f).any(|(arc, e)| self.rules.active[e] && !self.progress.printed[e] && bit(g.arc_set(arc), k as usize))
+        g.in_arcs(f).any(|(arc, e)| self.rules.active[e] && !self.progress.printed[e] && g.arc_set(arc).contains(k as usize))
     }
 
     /// The angle between orientations `a` and `b`, radians.
@@ -315,7 +313,7 @@ impl Traverser<'_> {
                     let Some(((true, c), e, _, open)) = &start else { break };
                     let k = self.nearest_dir(open) as usize;
                     let g = self.input.graph;
-                    let victim = g.in_arcs(*e).filter(|&(arc, x)| self.rules.active[x] && !self.progress.printed[x] && bit(g.arc_set(arc), k) && self.ready(x)).find_map(|(_, x)| {
+                    let victim = g.in_arcs(*e).filter(|&(arc, x)| self.rules.active[x] && !self.progress.printed[x] && g.arc_set(arc).contains(k) && self.ready(x)).find_map(|(_, x)| {
                         self.held_ends(x).into_iter().find_map(|w| {
                             let o = self.open_now(x, w);
                             o.binary_search(&(k as u16)).is_ok().then_some((x, w, o))
