@@ -205,7 +205,12 @@ impl CollisionGraph {
             (k as usize, src)
         })
     }
-    /// Source and target of an arc.
+    /// Target of an arc (without [`CollisionGraph::arc_ends`]' search for the source).
+    #[inline]
+    pub fn arc_target(&self, arc: ArcId) -> EdgeId {
+        self.arc_target[arc] as usize
+    }
+    /// Source and target of an arc; the source is searched for in the nodes' runs.
     pub fn arc_ends(&self, arc: ArcId) -> (EdgeId, EdgeId) {
         (self.out_start.partition_point(|&x| x as usize <= arc) - 1, self.arc_target[arc] as usize)
     }

@@ -256,12 +256,15 @@ impl DirIndex {
         let blocks = &self.blocks[cell * self.per_cell..(cell + 1) * self.per_cell];
         let limit = limit as f32;
         let mut len = 0;
+        // The list is sorted by cosine, down through each block: a block whose last lane
+        // is in holds four, the first that is not ends the prefix.
         for b in blocks {
-            let n = b.cos.iter().filter(|c| **c >= limit).count();
-            len += n;
-            if n < INDEX_LANES {
-                break;
+            if b.cos[INDEX_LANES - 1] >= limit {
+                len += INDEX_LANES;
+                continue;
             }
+            len += b.cos.iter().filter(|c| **c >= limit).count();
+            break;
         }
         CapSlice { len, blocks: &blocks[..len.div_ceil(INDEX_LANES)] }
     }

@@ -278,6 +278,56 @@ impl Run {
         let s = &self.steps;
         usize::from(!s.is_empty()) + (1..s.len()).filter(|&i| s[i].from != s[i - 1].to || self.chosen[i] != self.chosen[i - 1]).count()
     }
+
+    /// The fewest starts any orientations could give these steps: [`Run::starts`] without
+    /// the orientation changes.
+    fn starts_bound(&self) -> usize {
+        let s = &self.steps;
+        usize::from(!s.is_empty()) + (1..s.len()).filter(|&i| s[i].from != s[i - 1].to).count()
+    }
+}
+
+/// Whether every way of long strips gets its orientations (tests compare the plans).
+#[inline]
+fn every_way() -> bool {
+    #[cfg(test)]
+    return tests::EVERY_WAY.with(|c| c.get());
+    #[cfg(not(test))]
+    false
+}
+
+/// Mutable borrows of `runs[i]` and `runs[j]`, i ≠ j.
+fn take_two(runs: &mut [Run], i: usize, j: usize) -> (&mut Run, &mut Run) {
+    let (lo, hi) = (i.min(j), i.max(j));
+    let (a, b) = runs.split_at_mut(hi);
+    let (x, y) = (&mut a[lo], &mut b[0]);
+    if i < j { (x, y) } else { (y, x) }
+}
+
+/// The least (starts, index) over the ways that fit, visiting as few ways as it can:
+/// `bounds[i]` is at most way i's starts; `visit` orients a batch of ways (the first
+/// alone, then two at a time, for two threads) and says, per way, its starts when it
+/// fits. Ways are visited in ascending (bound, index); once the next one's comes after
+/// the best found, no way left can be less, and the search stops (`every`: it never
+/// stops early).
+fn least_fitting(bounds: &[usize], every: bool, mut visit: impl FnMut(&[usize]) -> Vec<Option<usize>>) -> Option<(usize, usize)> {
+    let mut queue: Vec<usize> = (0..bounds.len()).collect();
+    queue.sort_by_key(|&i| (bounds[i], i));
+    let (mut best, mut next, mut batch): (Option<(usize, usize)>, usize, usize) = (None, 0, 1);
+    loop {
+        let may_win = |i: &usize| every || best.is_none_or(|b| (bounds[*i], *i) < b);
+        let take: Vec<usize> = queue[next..].iter().copied().take(batch).take_while(may_win).collect();
+        if take.is_empty() {
+            return best;
+        }
+        next += take.len();
+        for (&i, starts) in take.iter().zip(visit(&take)) {
+            if let Some(s) = starts {
+                best = Some(best.map_or((s, i), |b| b.min((s, i))));
+            }
+        }
+        batch = 2;
+    }
 }
 
 /// The sum of angles between consecutive orientations, degrees (`stats.total_rotation_deg`).
@@ -334,7 +384,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     let peel_ms = t_peel.elapsed().as_secs_f64() * 1e3;
     let t_prune = Instant::now();
     let removed = match opts.constraints {
-        Constraints::Paper | Constraints::FineLevels => prune::prune(graph, &mut peeled, |a| height[graph.arc_ends(a).1]),
+        Constraints::Paper | Constraints::FineLevels => prune::prune(graph, &mut peeled, |a| height[graph.arc_target(a)]),
         Constraints::TraversalFirst => prune::prune(graph, &mut peeled, |a| {
             let (v, u) = graph.arc_ends(a);
             // Most contradicting first, then the paper's order.
@@ -374,20 +424,23 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     }).sum::<f64>() / n.max(1) as f64;
     let input = Inputs { mesh, graph, platform: platform.clone(), vertex_field, edge_field, angles: strips::Angles::new(dirs.dirs()), mean_edge };
     let rules = Precedence { active: traversal_active, succ, pred };
-    // One traversal and its orientations: the paper's strips (`None`) or one way of long ones.
-    let run = |long: Option<LongStrips>| {
+    // One traversal: the paper's strips (`None`) or one way of long ones; its
+    // orientations are chosen apart (`orient`), so that ways which cannot win skip them.
+    let traverse = |long: Option<LongStrips>| {
         let t = Instant::now();
         let mut traverser = Traverser::new(&input, &rules, long);
         let outcome = if rules.active.iter().any(|a| *a) { traverser.traverse(opts.min_cut) } else { Traversal::Done };
         let Traverser { progress, steps, counts, .. } = traverser;
         let order_ms = t.elapsed().as_secs_f64() * 1e3;
+        Run { outcome, progress, steps, counts, chosen: Vec::new(), order_ms, orient_ms: 0.0 }
+    };
+    let orient = |run: &mut Run, long: Option<LongStrips>| {
         let t = Instant::now();
-        let chosen = match long {
-            None => strips::choose_orientations(&steps, dirs.dirs(), &input.angles),
-            Some(_) => strips::choose_orientations_whole(&steps, &input.angles, STRIP_POSE_WEIGHT),
+        run.chosen = match long {
+            None => strips::choose_orientations(&run.steps, dirs.dirs(), &input.angles),
+            Some(_) => strips::choose_orientations_whole(&run.steps, &input.angles, STRIP_POSE_WEIGHT),
         };
-        let orient_ms = t.elapsed().as_secs_f64() * 1e3;
-        Run { outcome, progress, steps, counts, chosen, order_ms, orient_ms }
+        run.orient_ms = t.elapsed().as_secs_f64() * 1e3;
     };
     let mut chosen_run: Run;
     let mut strip_rule = None;
@@ -397,16 +450,40 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         // strips, and that is complete where the paper's is (or prints as much). The
         // paper's run goes in the same parallel batch as the long ones.
         use rayon::prelude::*;
-        let mut runs: Vec<Run> = std::iter::once(None).chain(LongStrips::FAMILY.iter().map(|&w| Some(w))).collect::<Vec<_>>().into_par_iter().map(run).collect();
-        let paper = runs.remove(0);
-        let budget = STRIP_ROTATION_BUDGET * rotation_deg(&paper.chosen, dirs.dirs());
-        let fits = |r: &Run| {
+        let mut runs: Vec<Run> = std::iter::once(None).chain(LongStrips::FAMILY.iter().map(|&w| Some(w))).collect::<Vec<_>>().into_par_iter().map(traverse).collect();
+        let mut paper = runs.remove(0);
+        let fits = |r: &Run, paper: &Run, budget: f64| {
             let done = matches!(r.outcome, Traversal::Done) || (!matches!(paper.outcome, Traversal::Done) && r.steps.len() >= paper.steps.len());
             done && rotation_deg(&r.chosen, dirs.dirs()) <= budget + 1e-9
         };
-        // (starts, index) of the best fitting way. The paper's strips themselves stay in
-        // the running: no way of long strips is kept that starts more often than they do.
-        let best = (0..runs.len()).filter(|&i| fits(&runs[i])).map(|i| (runs[i].starts(), i)).min();
+        // The first way is oriented beside the paper's strips, whose rotation sets the
+        // budget; then the ways two at a time, skipping those that cannot win.
+        let bounds: Vec<usize> = runs.iter().map(Run::starts_bound).collect();
+        let (mut budget, mut paper_oriented) = (0.0, false);
+        let best = least_fitting(&bounds, every_way(), |batch| {
+            match *batch {
+                [i] if !paper_oriented => {
+                    let ri = &mut runs[i];
+                    rayon::join(|| orient(&mut paper, None), || orient(ri, Some(LongStrips::FAMILY[i])));
+                }
+                [i] => orient(&mut runs[i], Some(LongStrips::FAMILY[i])),
+                [i, j] => {
+                    let (ri, rj) = take_two(&mut runs, i, j);
+                    rayon::join(|| orient(ri, Some(LongStrips::FAMILY[i])), || orient(rj, Some(LongStrips::FAMILY[j])));
+                }
+                _ => unreachable!("batches of one or two ways"),
+            }
+            if !paper_oriented {
+                budget = STRIP_ROTATION_BUDGET * rotation_deg(&paper.chosen, dirs.dirs());
+                paper_oriented = true;
+            }
+            #[cfg(test)]
+            tests::ORIENTED.with(|c| c.set(c.get() + batch.len()));
+            batch.iter().map(|&k| fits(&runs[k], &paper, budget).then(|| runs[k].starts())).collect()
+        });
+        if !paper_oriented {
+            orient(&mut paper, None);
+        }
         let (order, orient) = runs.iter().fold((paper.order_ms, paper.orient_ms), |(a, b), r| (a + r.order_ms, b + r.orient_ms));
         match best {
             Some((starts, i)) if starts <= paper.starts() => {
@@ -424,7 +501,8 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         }
         (chosen_run.order_ms, chosen_run.orient_ms) = (order, orient);
     } else {
-        chosen_run = run(None);
+        chosen_run = traverse(None);
+        orient(&mut chosen_run, None);
     }
     let Run { outcome, progress, steps: raw_steps, counts, mut chosen, order_ms, mut orient_ms } = chosen_run;
 
@@ -590,3 +668,87 @@ pub fn peel_levels(s: &Schedule) -> Vec<Option<usize>> {
     s.peel_levels.clone().unwrap_or_else(|| vec![None; s.edges.len()])
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collide::{collide, CollideOptions};
+    use crate::place::{place, PlaceOptions, UpAxis};
+    use std::cell::Cell;
+
+    thread_local! {
+        /// Set: the long rule orients every way, skipping none.
+        pub(super) static EVERY_WAY: Cell<bool> = const { Cell::new(false) };
+        /// Ways of long strips oriented, counted on this thread.
+        pub(super) static ORIENTED: Cell<usize> = const { Cell::new(0) };
+    }
+
+    /// The ways skipped for their bound on starts change no plan: each mesh planned with
+    /// and without the skipping gives the same schedule, and some ways were skipped.
+    #[test]
+    fn ways_that_cannot_win_are_skipped_without_changing_the_plan() {
+        use crate::generate as g;
+        let printer = Printer::default();
+        let dirs = printer.orientations();
+        let meshes = [
+            (g::quad_sphere(4, 40.0), Some(80.0)),
+            (g::torus(20.0, 8.0, 16, 8, true), Some(80.0)),
+            (g::random_polygon_mesh(5, 8, 8.0, 0.4, 0.3), None),
+            (g::tube(15.0, 40.0, 12, 6), None),
+            (g::klein_bottle(8.0, 24, 12), Some(80.0)),
+        ];
+        let (mut skipped, mut ways) = (0, 0);
+        for (i, (raw, height)) in meshes.into_iter().enumerate() {
+            let (m, _) = WireMesh::try_new(raw).unwrap();
+            let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: glam::DMat3::IDENTITY, unit_mm: 1.0, height_mm: height };
+            let mesh = place(&m, &opts).unwrap().0;
+            let graph = collide(&mesh, &printer, &dirs, &CollideOptions::default()).unwrap();
+            let run = |every: bool| {
+                EVERY_WAY.with(|c| c.set(every));
+                ORIENTED.with(|c| c.set(0));
+                let s = plan(&mesh, &printer, &dirs, &graph, &PlanOptions::default());
+                (serde_json::to_string(&s).unwrap(), ORIENTED.with(|c| c.get()))
+            };
+            let (all, oriented_all) = run(true);
+            let (some, oriented) = run(false);
+            EVERY_WAY.with(|c| c.set(false));
+            assert_eq!(oriented_all, LongStrips::FAMILY.len(), "mesh {i}");
+            assert!(all == some, "mesh {i}: the plan changed when ways were skipped");
+            skipped += oriented_all - oriented;
+            ways += oriented_all;
+        }
+        assert!(skipped > 0, "no way skipped on any mesh: the test shows nothing");
+        assert!(skipped < ways);
+    }
+
+    /// [`least_fitting`] against the least over every way, on random ways (bounds at
+    /// most the starts, some ways unfit): the same answer, and fewer ways visited.
+    #[test]
+    fn least_fitting_finds_the_least_of_every_way() {
+        let mut rng = crate::testutil::Lcg::new(11);
+        let mut saved = 0;
+        for round in 0..2000 {
+            let n = 1 + (rng.next_u64() % 9) as usize;
+            let starts: Vec<usize> = (0..n).map(|_| 20 + (rng.next_u64() % 30) as usize).collect();
+            let bounds: Vec<usize> = starts.iter().map(|&s| s - (rng.next_u64() % 25).min(s as u64) as usize).collect();
+            let fit: Vec<bool> = (0..n).map(|_| rng.next_u64() % 3 != 0).collect();
+            let truth = (0..n).filter(|&i| fit[i]).map(|i| (starts[i], i)).min();
+            for every in [false, true] {
+                let mut visited = Vec::new();
+                let got = least_fitting(&bounds, every, |batch| {
+                    assert!(if visited.is_empty() { batch.len() == 1 } else { batch.len() <= 2 }, "batch {batch:?}");
+                    visited.extend_from_slice(batch);
+                    batch.iter().map(|&k| fit[k].then_some(starts[k])).collect()
+                });
+                assert_eq!(got, truth, "round {round}, every {every}: bounds {bounds:?}, starts {starts:?}, fit {fit:?}");
+                visited.sort_unstable();
+                visited.dedup();
+                if every {
+                    assert_eq!(visited.len(), n);
+                } else {
+                    saved += n - visited.len();
+                }
+            }
+        }
+        assert!(saved > 0);
+    }
+}

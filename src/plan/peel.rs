@@ -294,15 +294,16 @@ fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<
         levels.push(level);
     }
     // G' holds the arcs added back above: (x, u) with u peeled while x was not.
-    let kept: Vec<bool> = (0..g.arcs())
+    // Node by node: arc ids run through the nodes' out-arcs in order.
+    let kept: Vec<bool> = (0..n)
         .into_par_iter()
-        .map(|arc| {
-            let (x, u) = g.arc_ends(arc);
-            match (level_of[u], level_of[x]) {
+        .flat_map_iter(|x| {
+            let level_of = &level_of;
+            g.out_arcs(x).map(move |(_, u)| match (level_of[u], level_of[x]) {
                 (Some(lu), Some(lx)) => active[x] && lx > lu,
                 (Some(_), None) => active[x],
                 (None, _) => false,
-            }
+            })
         })
         .collect();
     let remaining = (0..n).filter(|&v| active[v] && level_of[v].is_none()).collect();
