@@ -139,18 +139,17 @@ impl NodeSets<'_> {
 
     /// Adds an arc (v, ·) with orientation set `set` back into G'.
     pub fn add_arc(&mut self, set: ArcSet<'_>) {
-        // D has at most 4096 orientations (the profile's limit): 64 words.
-        let mut newly = [0u64; 64];
-        let newly = &mut newly[..set.words.len()];
-        decrement(self.counts, self.zero.len(), set, newly);
-        // Mostly no counter reaches zero: nothing opens.
-        if newly.iter().all(|w| *w == 0) {
-            return;
+        let w = self.zero.len();
+        let mut gained = [0u32; 2];
+        for (i, s) in set.iter() {
+            // Mostly no counter reaches zero: nothing opens.
+            let newly = decrement_word(self.counts, w, i, s);
+            if newly != 0 {
+                self.zero[i] |= newly;
+                gained[0] += (newly & !self.closed[i]).count_ones();
+                gained[1] += (newly & !self.closed[w + i]).count_ones();
+            }
         }
-        for (z, n) in self.zero[set.first..].iter_mut().zip(newly.iter()) {
-            *z |= n;
-        }
-        let gained = self.lost_if_cleared(Some(ArcSet { first: set.first, words: newly }));
         self.open[0] += gained[0];
         self.open[1] += gained[1];
     }
@@ -330,29 +329,37 @@ fn increment(planes: &mut [u64], words: usize, set: ArcSet<'_>) {
 
 /// Subtracts one from the bit-sliced counters of the orientations in `set` (each at least
 /// one) and marks in `newly` (one word per word of the set's span) those that reached zero.
+#[cfg(test)]
 fn decrement(planes: &mut [u64], words: usize, set: ArcSet<'_>, newly: &mut [u64]) {
     for ((i, s), slot) in set.iter().zip(newly.iter_mut()) {
-        let mut borrow = s;
-        for plane in planes.chunks_exact_mut(words) {
-            if borrow == 0 {
-                break;
-            }
-            let word = &mut plane[i];
-            let next = !*word & borrow;
-            *word ^= borrow;
-            borrow = next;
-        }
-        debug_assert_eq!(borrow, 0, "counter underflow");
-        // Zero now where no plane holds a bit.
-        let mut zero = s;
-        for plane in planes.chunks_exact(words) {
-            zero &= !plane[i];
-            if zero == 0 {
-                break;
-            }
-        }
-        *slot = zero;
+        *slot = decrement_word(planes, words, i, s);
     }
+}
+
+/// Subtracts one from the bit-sliced counters of word `i`'s orientations in `s` (each at
+/// least one); returns those that reached zero.
+#[inline]
+fn decrement_word(planes: &mut [u64], words: usize, i: usize, s: u64) -> u64 {
+    let mut borrow = s;
+    for plane in planes.chunks_exact_mut(words) {
+        if borrow == 0 {
+            break;
+        }
+        let word = &mut plane[i];
+        let next = !*word & borrow;
+        *word ^= borrow;
+        borrow = next;
+    }
+    debug_assert_eq!(borrow, 0, "counter underflow");
+    // Zero now where no plane holds a bit.
+    let mut zero = s;
+    for plane in planes.chunks_exact(words) {
+        zero &= !plane[i];
+        if zero == 0 {
+            break;
+        }
+    }
+    zero
 }
 
 /// Whether bit `k` is set.
