@@ -6,9 +6,11 @@
 //! all arcs: a graph can hold millions of arcs, and a `FixedBitSet` per arc would double
 //! the memory). An arc keeps only the span of words from its first non-zero word to its
 //! last ([`ArcSet`]): an arc's orientations lie in a cap, and D is ordered by tilt, so a
-//! span is about half of D's words (2.5 of 5 on a 6,348-edge sphere). The broad phase is a BVH (`obvhs`) over edge bounding boxes grown by the
-//! nozzle's reach; orientation culling keeps, per pair, only the orientations within the
-//! nozzle's angular reach of the pair's cone of directions ([`crate::geom::DirIndex`]).
+//! span is about half of D's words (2.5 of 5 on a 6,348-edge sphere); its source is not
+//! stored but found in the nodes' runs of out-arcs. The broad phase is a BVH (`obvhs`)
+//! over edge bounding boxes grown by the nozzle's reach; orientation culling keeps, per
+//! pair, only the orientations within the nozzle's angular reach of the pair's cone of
+//! directions ([`crate::geom::DirIndex`]).
 //! Pairs run in parallel over nodes with `rayon`; results are collected in node order, so
 //! the graph is the same on any number of threads.
 
