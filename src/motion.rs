@@ -56,7 +56,7 @@ use crate::geom::{collides_nozzle_platform, collides_swept_nozzle_segment, dista
 use crate::machine::Pose;
 use crate::printer::Printer;
 use crate::schedule::Schedule;
-use crate::tolerance::{PLATFORM_SAMPLE_MM, POSE_UP, TURN_CLEARANCE_MM, TURN_STAGE_DEG};
+use crate::tolerance::{MAX_MODEL_RADIUS_MM, PLATFORM_SAMPLE_MM, POSE_UP, TURN_CLEARANCE_MM, TURN_STAGE_DEG};
 
 /// One non-extruding move; positions are the tool point (nozzle tip) in machine
 /// coordinates, mm.
@@ -121,6 +121,9 @@ pub enum MotionError {
     /// Every safe way to the step needs the tool point higher than the machine goes.
     #[error("step {step} (edge {edge}): the safe move to its start needs the tool point at Z {needed_mm:.3} mm, above kinematics.z_max_mm = {z_max_mm:.3}")]
     TooHigh { step: usize, edge: usize, needed_mm: f64, z_max_mm: f64 },
+    /// A printed vertex lies beyond any machine's reach.
+    #[error("step {step} (edge {edge}): vertex {vertex} lies {distance_mm:.6e} mm from the platform's centre, beyond {limit_mm} mm, which no machine reaches (is the schedule in millimetres?)")]
+    TooFar { step: usize, edge: usize, vertex: usize, distance_mm: f64, limit_mm: f64 },
     /// Not even the always-safe way is free: the plan itself is not collision-free there.
     #[error("step {step} (edge {edge}): no safe way from vertex {vertex}: even a level travel above the print is blocked at its {blocked} (is the plan checked?)")]
     NoExit { step: usize, edge: usize, vertex: usize, blocked: &'static str },
@@ -272,10 +275,19 @@ struct Candidate {
 /// The motion of a whole schedule, its poses taken from `steps[k].platform`.
 ///
 /// # Errors
-/// A step whose pose does not bring its orientation up; a step that needs the tool point
+/// A step whose pose does not bring its orientation up; a printed vertex farther than
+/// [`MAX_MODEL_RADIUS_MM`] from the platform's centre; a step that needs the tool point
 /// above `z_max_mm`; a vertex with no safe exit.
 pub fn plan_motion(s: &Schedule) -> Result<MotionPlan, MotionError> {
     let p = &s.printer;
+    for (i, st) in s.steps.iter().enumerate() {
+        for v in [st.from, st.to] {
+            let distance_mm = DVec3::from(s.vertices[v]).length();
+            if distance_mm.is_nan() || distance_mm > MAX_MODEL_RADIUS_MM {
+                return Err(MotionError::TooFar { step: i, edge: st.edge, vertex: v, distance_mm, limit_mm: MAX_MODEL_RADIUS_MM });
+            }
+        }
+    }
     let poses: Vec<Pose> = s.steps.iter().map(|st| Pose { b_deg: st.platform.b_deg, c_deg: st.platform.c_deg }).collect();
     for (i, (st, pose)) in s.steps.iter().zip(&poses).enumerate() {
         let up = pose.rotation() * DVec3::from(st.orientation).normalize();

@@ -100,6 +100,12 @@ pub const PREP_ANGLE_EPS_RAD: f64 = 1e-9;
 /// above the highest point any printed vertex can reach during the turn.
 pub const TURN_CLEARANCE_MM: f64 = 0.5;
 
+/// Motion between strands: the farthest a printed vertex may lie from the printing frame's
+/// origin (the platform's centre), mm. No 5-axis wire printer has a platform near this
+/// size; a schedule beyond it (another unit, a corrupt file) is refused by the motion
+/// planner at once instead of sampling turns kilometres wide.
+pub const MAX_MODEL_RADIUS_MM: f64 = 1000.0;
+
 /// Motion between strands: the platform plane is tested along a turn at poses close enough
 /// that the nozzle's lowest point moves by at most this much (mm) between them, and each
 /// tested pose must clear the plane by as much.

@@ -127,6 +127,24 @@ fn a_print_that_needs_more_z_than_the_machine_has_is_refused_naming_the_step() {
     wireplan::output::gcode_text(&s).unwrap();
 }
 
+/// A vertex far beyond any machine (a schedule in the wrong unit, a corrupt file: the
+/// fuzzer found one at 2·10⁹⁰ mm that took 14 s to refuse) is refused before any move is
+/// planned, naming the step and the vertex.
+#[test]
+fn a_vertex_beyond_any_machine_is_refused_before_planning_moves_naming_it() {
+    let (name, s) = &shared_plans().iter().find(|(n, _)| n == "bunny_quad_im60.obj").unwrap();
+    let mut s = s.clone();
+    let v = s.steps[3].to;
+    s.vertices[v][0] = 2.0e90;
+    let e = wireplan::output::gcode_text(&s).unwrap_err().to_string();
+    assert!(e.contains(&format!("vertex {v} lies 2.000000e90 mm from the platform's centre, beyond 1000 mm")), "{name}: {e}");
+    // 900 mm away is far, but a machine could reach it: no such refusal.
+    s.vertices[v][0] = 900.0;
+    if let Err(e) = wireplan::output::gcode_text(&s) {
+        assert!(!e.to_string().contains("from the platform's centre"), "{name}: {e}");
+    }
+}
+
 #[test]
 fn moves_between_strands_never_extrude_or_turn_while_moving() {
     let (_, s) = &shared_plans().iter().find(|(n, _)| n == "spot_control_mesh.obj").unwrap();

@@ -603,6 +603,18 @@ fn fuzz_regressions_pass_their_target() {
     for name in files_in(&dir).into_iter().filter(|n| n != "README.md") {
         seen += 1;
         let path = dir.join(&name);
+        if name.starts_with("read_schedule-") {
+            // As the schedule target runs it: read, check, then the writers; the G-code
+            // writer refuses it with a reason (exit 2), it does not hang.
+            let r = wireplan().arg("check").arg(&path).output().unwrap();
+            assert!(matches!(r.status.code(), Some(0 | 1)), "{name}: {}", String::from_utf8_lossy(&r.stderr));
+            let out = temp_dir(&format!("robust-fuzz-{seen}"));
+            let r = wireplan().arg("gcode").arg(&path).arg("-o").arg(out.join("p.gcode")).output().unwrap();
+            let err = String::from_utf8_lossy(&r.stderr);
+            assert!(r.status.code() == Some(2) && err.contains("from the platform's centre, beyond 1000 mm"), "{name}: {err}");
+            let _ = std::fs::remove_dir_all(&out);
+            continue;
+        }
         assert!(name.starts_with("read_frame-") || name.starts_with("read_obj-") || name.starts_with("read_stl-") || name.starts_with("read_gltf-") || name.starts_with("read_3mf-"), "{name}: unknown target");
         // As the mesh targets run it (fuzz/src/lib.rs).
         let (raw, format) = io::read_mesh(&path, &ReadLimits::default()).unwrap();
