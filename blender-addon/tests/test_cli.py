@@ -139,6 +139,51 @@ def test_cli_job_reads_progress_lines_apart_from_the_messages(cli, tmp_path):
     job.close()
 
 
+def test_a_line_written_while_a_poll_reads_is_kept_whole(cli, tmp_path):
+    """The CLI writes a line between a poll's seek and its read (forced here: the read
+    asks for the next line and waits until it is written). Reading must not move where
+    the CLI writes: every line arrives, in order."""
+    import os
+    exe = script_cli(tmp_path, (
+        "import os\n"
+        "for i in range(4):\n"
+        "    while not os.path.exists('go%d' % i): time.sleep(0.005)\n"
+        "    sys.stderr.write('wireplan: note: line %d\\n' % i); sys.stderr.flush()\n"
+        "    open('done%d' % i, 'w').close()\n"
+    ))
+
+    class WritesWhileReading:
+        """The job's stderr reader, with the CLI's next line written inside each read."""
+        def __init__(self, f):
+            self.f, self.k = f, 1
+
+        def seek(self, n):
+            return self.f.seek(n)
+
+        def read(self):
+            if self.k < 4:
+                (tmp_path / f"go{self.k}").touch()
+                while not (tmp_path / f"done{self.k}").exists():
+                    time.sleep(0.005)
+                self.k += 1
+            return self.f.read()
+
+        def close(self):
+            self.f.close()
+
+    job = cli.CliJob([exe, "plan"], cwd=str(tmp_path), log_dir=str(tmp_path)).start()
+    job._err = WritesWhileReading(job._err)
+    (tmp_path / "go0").touch()
+    while not (tmp_path / "done0").exists():
+        time.sleep(0.005)
+    while not job.poll():
+        time.sleep(0.005)
+    assert job.returncode == 0, job.stderr
+    assert job.stderr == "\n".join(f"wireplan: note: line {i}" for i in range(4))
+    job.close()
+    assert not [n for n in os.listdir(tmp_path) if n.startswith("wireplan-plan-")], "the job's files are left behind"
+
+
 def test_cli_job_cancel_kills_the_process(cli, tmp_path):
     exe = script_cli(tmp_path, "time.sleep(60)")
     job = cli.CliJob([exe, "plan"], log_dir=str(tmp_path)).start()

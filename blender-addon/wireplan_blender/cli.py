@@ -209,15 +209,23 @@ class CliJob:
         self.cancelled = False
         self._out = self._err = None
         self._read_at = 0
+        self._paths = []
         self._pending = b""
         self._lines = []
 
     def start(self):
         name = os.path.basename(self.args[1]) if len(self.args) > 1 else "run"
-        self._out = tempfile.TemporaryFile(prefix=f"wireplan-{name}-out-", dir=self.log_dir)
-        self._err = tempfile.TemporaryFile(prefix=f"wireplan-{name}-err-", dir=self.log_dir)
+        # The CLI writes through files of its own and the polls read through others: a
+        # file object handed to the child shares its offset with it, so a poll's seek
+        # would move where the CLI writes next and garble its lines.
+        for what in ("out", "err"):
+            fd, path = tempfile.mkstemp(prefix=f"wireplan-{name}-{what}-", dir=self.log_dir)
+            os.close(fd)
+            self._paths.append(path)
+        out_w, err_w = (open(p, "wb") for p in self._paths)
+        self._out, self._err = (open(p, "rb") for p in self._paths)
         try:
-            self.proc = subprocess.Popen(self.args, stdin=subprocess.DEVNULL, stdout=self._out, stderr=self._err, cwd=self.cwd)
+            self.proc = subprocess.Popen(self.args, stdin=subprocess.DEVNULL, stdout=out_w, stderr=err_w, cwd=self.cwd)
         except FileNotFoundError as e:
             self._close()
             raise CliError(f"wireplan executable not found: {self.args[0]}") from e
@@ -227,6 +235,10 @@ class CliJob:
         except OSError as e:
             self._close()
             raise CliError(f"cannot run {self.args[0]}: {e}") from e
+        finally:
+            # The child holds its own copies.
+            out_w.close()
+            err_w.close()
         return self
 
     @property
@@ -309,6 +321,12 @@ class CliJob:
             if f is not None:
                 f.close()
         self._out = self._err = None
+        for path in self._paths:
+            try:
+                os.remove(path)
+            except OSError:
+                pass
+        self._paths = []
 
     def close(self):
         """Frees the files once the caller has read stdout and stderr."""
