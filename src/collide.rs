@@ -144,7 +144,14 @@ pub struct ArcSet<'a> {
     pub words: &'a [u64],
 }
 
-impl ArcSet<'_> {
+impl<'a> ArcSet<'a> {
+    /// The span of the bitset `set`: its words from the first non-zero one to the last
+    /// (none when `set` is empty), as the graph stores an arc.
+    pub fn spanning(set: &'a [u64]) -> ArcSet<'a> {
+        let first = set.iter().position(|w| *w != 0).unwrap_or(0);
+        let end = set.iter().rposition(|w| *w != 0).map_or(first, |l| l + 1);
+        ArcSet { first, words: &set[first..end] }
+    }
     /// (word index, word) of the stored words, ascending.
     #[inline]
     pub fn iter(&self) -> impl Iterator<Item = (usize, u64)> + '_ {
@@ -317,13 +324,12 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         }
 
         fn push_arc(&mut self, b: usize, bits: &[u64]) {
-            let first = bits.iter().position(|w| *w != 0).unwrap_or(0);
-            let end = bits.iter().rposition(|w| *w != 0).map_or(first, |l| l + 1);
+            let span = ArcSet::spanning(bits);
             self.targets.push(b as u32);
             // D has at most 4096 orientations (the profile's limit): 64 words.
-            self.first.push(first as u8);
-            self.len.push((end - first) as u8);
-            self.bits.extend_from_slice(&bits[first..end]);
+            self.first.push(span.first as u8);
+            self.len.push(span.words.len() as u8);
+            self.bits.extend_from_slice(span.words);
             self.bits_set += bits.iter().map(|w| w.count_ones() as u64).sum::<u64>();
         }
     }

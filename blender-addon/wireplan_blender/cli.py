@@ -218,11 +218,12 @@ class CliJob:
         # The CLI writes through files of its own and the polls read through others: a
         # file object handed to the child shares its offset with it, so a poll's seek
         # would move where the CLI writes next and garble its lines.
+        writers = []
         for what in ("out", "err"):
             fd, path = tempfile.mkstemp(prefix=f"wireplan-{name}-{what}-", dir=self.log_dir)
-            os.close(fd)
+            writers.append(os.fdopen(fd, "wb"))
             self._paths.append(path)
-        out_w, err_w = (open(p, "wb") for p in self._paths)
+        out_w, err_w = writers
         self._out, self._err = (open(p, "rb") for p in self._paths)
         try:
             self.proc = subprocess.Popen(self.args, stdin=subprocess.DEVNULL, stdout=out_w, stderr=err_w, cwd=self.cwd)

@@ -374,13 +374,6 @@ mod tests {
     use crate::printer::Printer;
     use crate::testutil::Lcg;
 
-    /// `set`'s words from its first non-zero one to its last, as the graph stores an arc.
-    fn stored_span(set: &[u64]) -> ArcSet<'_> {
-        let first = set.iter().position(|w| *w != 0).unwrap_or(0);
-        let end = set.iter().rposition(|w| *w != 0).map_or(first, |l| l + 1);
-        ArcSet { first, words: &set[first..end] }
-    }
-
     #[test]
     fn bit_sliced_counters_count() {
         // Random sets added and removed against plain counters, 130 orientations (three
@@ -395,7 +388,7 @@ mod tests {
             if remove {
                 let set = added.swap_remove((rng.next_u64() % added.len() as u64) as usize);
                 let mut newly = vec![0u64; words];
-                let span = stored_span(&set);
+                let span = ArcSet::spanning(&set);
                 decrement(&mut sliced, words, span, &mut newly[span.first..span.first + span.words.len()]);
                 for (k, count) in plain.iter_mut().enumerate().take(130) {
                     if bit(&set, k) {
@@ -415,7 +408,7 @@ mod tests {
                     2 => (set[0], set[2]) = (0, 0),
                     _ => {}
                 }
-                increment(&mut sliced, words, stored_span(&set));
+                increment(&mut sliced, words, ArcSet::spanning(&set));
                 for (k, c) in plain.iter_mut().enumerate() {
                     *c += bit(&set, k) as u32;
                 }
