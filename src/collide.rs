@@ -214,6 +214,10 @@ impl CollisionGraph {
             (k as usize, src)
         })
     }
+    /// How many arcs come into `b`.
+    pub fn in_degree(&self, b: EdgeId) -> usize {
+        (self.in_start[b + 1] - self.in_start[b]) as usize
+    }
     /// Target of an arc (without [`CollisionGraph::arc_ends`]' search for the source).
     #[inline]
     pub fn arc_target(&self, arc: ArcId) -> EdgeId {

@@ -259,6 +259,10 @@ pub struct Stats {
     /// (planner, long strip rule).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub strip_pose_ends: Option<usize>,
+    /// Runs of steps moved after the orientations were chosen to go on from, or into,
+    /// another run, each saving starts (planner, long strip rule).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub strip_joins: Option<usize>,
     /// The strip rule planned with (planner, long rule): `long (…)` naming the way of long
     /// strips kept, or `paper (…)` when none was complete within the rotation budget;
     /// absent with `--strips paper`.

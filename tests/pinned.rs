@@ -12,7 +12,8 @@
 //! (`--strips paper` still gives the hashes of before, `tests/strips.rs`) and `compare`
 //! gained the `paper-strips` row. And for issue 15 once more: the guarded ways of long
 //! strips joined the ones the planner tries (bunny_quad_im60 and others now keep a
-//! guarded way; the icosphere keeps the plan of before).
+//! guarded way; the icosphere keeps the plan of before). And for issue 15 a third time:
+//! the long rule joins the kept plan's runs where a move saves starts (`plan::join`).
 
 use std::process::Command;
 
@@ -71,16 +72,16 @@ fn check(pins: &[(&str, u64)], hash_of: impl Fn(&str) -> Vec<u8>) {
 fn plan_json_of_shared_meshes_and_frames_is_pinned() {
     check(
         &[
-            ("tests/data/meshes/blub_control_mesh.obj", 0x01a246bec66b0b83),
-            ("tests/data/meshes/bunny_quad_im60.obj", 0xf58c8450bb3cc442),
-            ("tests/data/meshes/bunny_tri_200f.obj", 0xb0b1874aa9e3ed6b),
-            ("tests/data/meshes/bunny_tri_iso.obj", 0x061cbbd8d998737b),
-            ("tests/data/meshes/fandisk_quad_im100.obj", 0x929a2fb5fadd3693),
-            ("tests/data/meshes/icosphere_642v.obj", 0x1ca73475f5e5bc06),
-            ("tests/data/meshes/penguin_control_mesh.obj", 0xea42af81dcc1317b),
-            ("tests/data/meshes/spot_control_mesh.obj", 0x18541623650df121),
-            ("tests/data/frames/simple_frame.json", 0xd97f562162c50a27),
-            ("tests/data/frames/four-frame.json", 0x62dbfe6b738d431b),
+            ("tests/data/meshes/blub_control_mesh.obj", 0xed6108a1c3e5a62c),
+            ("tests/data/meshes/bunny_quad_im60.obj", 0x1b25aff860b1e1fe),
+            ("tests/data/meshes/bunny_tri_200f.obj", 0x293e91cde52193f5),
+            ("tests/data/meshes/bunny_tri_iso.obj", 0x2c77872e8d0fbb02),
+            ("tests/data/meshes/fandisk_quad_im100.obj", 0x4fc39dc310295235),
+            ("tests/data/meshes/icosphere_642v.obj", 0x06d9ddc9f05b46bc),
+            ("tests/data/meshes/penguin_control_mesh.obj", 0x3a470dbbefe99c01),
+            ("tests/data/meshes/spot_control_mesh.obj", 0x663ece6e7e1c6ed3),
+            ("tests/data/frames/simple_frame.json", 0xda19f9e0261d92d3),
+            ("tests/data/frames/four-frame.json", 0x218dc30fb397856b),
         ],
         plan_json,
     );
@@ -114,11 +115,11 @@ fn plan_json_with_prep_recovery_and_the_bundled_mesh_is_pinned() {
     assert!(ok.success());
     check(
         &[
-            ("bundled", 0x88c32c0e3b8a9521),
-            ("woven", 0x0003033fae66a172),
-            ("tests/data/meshes/bunny_tri_iso.obj --height 80 --quads", 0xc8b59cff989ff76b),
-            ("tests/data/meshes/fandisk_quad_im100.obj --up +z --height 80 --cut-base 0.5 --flatten-base 2", 0xc0a305bf2167c23d),
-            ("tests/data/frames/simple_frame.json --faces-from-edges", 0xe052d32fa9a024b6),
+            ("bundled", 0x2e9ca2f723098151),
+            ("woven", 0x26d50a1f64745ecf),
+            ("tests/data/meshes/bunny_tri_iso.obj --height 80 --quads", 0xcad508bbacdc71c1),
+            ("tests/data/meshes/fandisk_quad_im100.obj --up +z --height 80 --cut-base 0.5 --flatten-base 2", 0x7a857bfcba191269),
+            ("tests/data/frames/simple_frame.json --faces-from-edges", 0xa8eae5dd9daac442),
         ],
         |case| match case {
             "bundled" => plan_in(root, &[]),
@@ -131,5 +132,5 @@ fn plan_json_with_prep_recovery_and_the_bundled_mesh_is_pinned() {
 
 #[test]
 fn compare_json_is_pinned() {
-    check(&[("tests/data/meshes/bunny_tri_200f.obj", 0x8738d0ae41c82bd6)], |f| run(&["compare", f, "--height", "80", "--json", "--samples", "500"]));
+    check(&[("tests/data/meshes/bunny_tri_200f.obj", 0xb4a991aa86288c97)], |f| run(&["compare", f, "--height", "80", "--json", "--samples", "500"]));
 }

@@ -69,8 +69,9 @@ pub enum Command {
         #[arg(long)]
         timings: bool,
         /// How strips are built: `long` (strips run on across the edge sets and contour
-        /// steps, one platform pose per strip) or `paper` (greedy strips inside each of
-        /// E0, E1, E2, as in section 5.3).
+        /// steps, one platform pose per strip, then strips moved to go on from one another
+        /// where that saves extrusion starts) or `paper` (greedy strips inside each of E0,
+        /// E1, E2, as in section 5.3).
         #[arg(long, value_name = "RULE", default_value = "long", value_parser = ["long", "paper"])]
         strips: String,
         #[command(flatten)]

@@ -4,6 +4,7 @@
 //! minimum-rotation orientations (5.3). Reads no files and builds no collision graph.
 
 mod contour;
+mod join;
 mod order;
 mod peel;
 mod prune;
@@ -504,7 +505,18 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         chosen_run = traverse(None);
         orient(&mut chosen_run, None);
     }
-    let Run { outcome, progress, steps: raw_steps, counts, mut chosen, order_ms, mut orient_ms } = chosen_run;
+    let Run { outcome, progress, steps: mut raw_steps, mut counts, mut chosen, order_ms, mut orient_ms } = chosen_run;
+
+    // Long rule: runs of the kept plan joined where a move saves starts (issue 15).
+    let joins = (opts.strips == StripRule::Long).then(|| {
+        let t = Instant::now();
+        let moves = join::Joiner { mesh, graph, platform: &input.platform }.join(&mut raw_steps, &mut chosen);
+        if moves > 0 {
+            counts.strips = raw_steps.last().map_or(0, |s| s.strip + 1);
+        }
+        orient_ms += t.elapsed().as_secs_f64() * 1e3;
+        moves
+    });
 
     // `--stiffness order`: the orientations of the steps chosen above are chosen again with
     // the touches priced in (issue 16).
@@ -617,6 +629,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         strip_rule,
         strip_pose_breaks: (opts.strips != StripRule::Paper).then_some(pose_breaks),
         strip_pose_ends: (opts.strips != StripRule::Paper).then_some(counts.pose_ends),
+        strip_joins: joins,
         printed: Some(sched.steps.len()),
         max_cantilever_mm: Some(round3(max_span)),
         strands_over_max_strand: Some(long),

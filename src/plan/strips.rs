@@ -107,6 +107,43 @@ impl std::str::FromStr for StripRule {
     }
 }
 
+/// The orientations open for printing `e` from `from` after the edges in `printed`:
+/// outside the self and platform sets and outside R_c(e, b) for every printed b.
+pub(crate) fn open_after(g: &crate::collide::CollisionGraph, mesh: &crate::mesh::WireMesh, e: EdgeId, from: VertexId, printed: &[bool]) -> Vec<u16> {
+    let end = usize::from(mesh.edges()[e][0] != from);
+    let mut blocked: Vec<u64> = g.self_set(e, end).iter().zip(g.platform_set(e)).map(|(s, p)| s | p).collect();
+    for (arc, b) in g.out_arcs(e) {
+        if printed[b] {
+            g.arc_set(arc).or_into(&mut blocked);
+        }
+    }
+    (0..g.dirs()).filter(|&k| !bit(&blocked, k)).map(|k| k as u16).collect()
+}
+
+/// The long rule's limits on a strand `d` (start to far end) to a free end, from a vertex
+/// hanging on `chain` free strands in a row: at most [`STRIP_MAX_CHAIN`] in a row, and one
+/// hung from a free tip rising within [`STRIP_CHAIN_MAX_TILT_DEG`] of vertical.
+pub(crate) fn may_hang_free(chain: usize, d: glam::DVec3) -> bool {
+    if chain + 1 > STRIP_MAX_CHAIN {
+        return false;
+    }
+    chain == 0 || d.z >= d.length() * STRIP_CHAIN_MAX_TILT_DEG.to_radians().cos()
+}
+
+/// Records a strand printed from `from` to `to` in the holds: both ends hold, a strand
+/// between two held ends leaves neither hanging, one to a free end hangs that end on one
+/// more free strand than its start.
+pub(crate) fn record_hold(supported: &mut [bool], chain: &mut [u8], from: VertexId, to: VertexId) {
+    if supported[to] {
+        chain[from] = 0;
+        chain[to] = 0;
+    } else {
+        chain[to] = chain[from].saturating_add(1);
+    }
+    supported[from] = true;
+    supported[to] = true;
+}
+
 /// A long-rule extension under consideration: its key (in the set, more to print, far end
 /// held, keeps the strip's orientation; the last first with `keep_first`), field, edge,
 /// its open orientations, those shared with the strip so far.
@@ -149,21 +186,9 @@ pub(crate) struct RawStep {
 }
 
 impl Traverser<'_> {
-    /// Open orientations for printing `e` from `from` now: outside the self and platform
-    /// sets and outside R_c(e, b) for every printed b.
+    /// Open orientations for printing `e` from `from` now ([`open_after`] the printed edges).
     pub(crate) fn open_now(&self, e: EdgeId, from: VertexId) -> Vec<u16> {
-        let end = if self.input.mesh.edges()[e][0] == from { 0 } else { 1 };
-        let g = self.input.graph;
-        let mut blocked = vec![0u64; g.words()];
-        for (w, (s, p)) in blocked.iter_mut().zip(g.self_set(e, end).iter().zip(g.platform_set(e))) {
-            *w = s | p;
-        }
-        for (arc, b) in g.out_arcs(e) {
-            if self.progress.printed[b] {
-                g.arc_set(arc).or_into(&mut blocked);
-            }
-        }
-        (0..g.dirs()).filter(|&k| !bit(&blocked, k)).map(|k| k as u16).collect()
+        open_after(self.input.graph, self.input.mesh, e, from, &self.progress.printed)
     }
 
     /// The unprinted edges of `set`, lowest field first (ties by id), and membership of
@@ -205,38 +230,21 @@ impl Traverser<'_> {
     /// the hanging chain at the far end, the step.
     fn print_step(&mut self, e: EdgeId, from: VertexId, strip: usize, open: Vec<u16>) -> VertexId {
         let to = self.input.mesh.other_end(e, from);
-        if self.progress.supported[to] {
-            // A bridge: both ends now hold each other.
-            self.progress.chain[from] = 0;
-            self.progress.chain[to] = 0;
-        } else {
-            self.progress.chain[to] = self.progress.chain[from].saturating_add(1);
-        }
+        record_hold(&mut self.progress.supported, &mut self.progress.chain, from, to);
         self.progress.printed[e] = true;
-        self.progress.supported[from] = true;
-        self.progress.supported[to] = true;
         self.progress.last_end = Some(to);
         self.steps.push(RawStep { edge: e, from, to, strip, open });
         to
     }
 
     /// Whether the long rule lets a strand from `at` to `far` hang there: a strand to a
-    /// held end always; one to a free end only when `at` hangs on fewer than
-    /// [`STRIP_MAX_CHAIN`] free strands, and, when `at` hangs at all, only rising within
-    /// [`STRIP_CHAIN_MAX_TILT_DEG`] of vertical.
+    /// held end always, one to a free end within [`may_hang_free`].
     fn may_hang(&self, at: VertexId, far: VertexId) -> bool {
         if self.progress.supported[far] {
             return true;
         }
-        let chain = self.progress.chain[at] as usize;
-        if chain + 1 > STRIP_MAX_CHAIN {
-            return false;
-        }
-        if chain == 0 {
-            return true;
-        }
         let d = self.input.mesh.vertices()[far] - self.input.mesh.vertices()[at];
-        d.z >= d.length() * STRIP_CHAIN_MAX_TILT_DEG.to_radians().cos()
+        may_hang_free(self.progress.chain[at] as usize, d)
     }
 
     /// Whether printing `f` now would close orientation `k` for an unprinted edge of the
