@@ -79,7 +79,8 @@ pub struct MotionPlan {
     pub poses: Vec<Pose>,
     /// The moves before each step; empty where the strip goes on without lifting.
     pub before: Vec<Vec<Move>>,
-    /// The moves after the last strand (a lift clear of the print).
+    /// The moves after the last strand: a lift clear of the print and, when the last pose
+    /// is tilted, a safe turn back to level (B = 0).
     pub after: Vec<Move>,
 }
 
@@ -124,6 +125,10 @@ pub enum MotionError {
     /// A printed vertex lies beyond any machine's reach.
     #[error("step {step} (edge {edge}): vertex {vertex} lies {distance_mm:.6e} mm from the platform's centre, beyond {limit_mm} mm, which no machine reaches (is the schedule in millimetres?)")]
     TooFar { step: usize, edge: usize, vertex: usize, distance_mm: f64, limit_mm: f64 },
+    /// Levelling the platform after the last strand needs the tool point higher than the
+    /// machine goes.
+    #[error("after the last step: levelling the platform safely needs the tool point at Z {needed_mm:.3} mm, above kinematics.z_max_mm = {z_max_mm:.3}")]
+    LevelTooHigh { needed_mm: f64, z_max_mm: f64 },
     /// Not even the always-safe way is free: the plan itself is not collision-free there.
     #[error("step {step} (edge {edge}): no safe way from vertex {vertex}: even a level travel above the print is blocked at its {blocked} (is the plan checked?)")]
     NoExit { step: usize, edge: usize, vertex: usize, blocked: &'static str },
@@ -308,16 +313,44 @@ pub fn plan_motion(s: &Schedule) -> Result<MotionPlan, MotionError> {
         z_max: p.kinematics.z_max_mm,
     };
     let before: Vec<Vec<Move>> = (0..s.steps.len()).into_par_iter().map(|j| transition(&scene, &poses, j)).collect::<Result<_, _>>()?;
-    let after = match s.steps.len() {
-        0 => Vec::new(),
-        n => {
-            let pose = poses[n - 1];
-            let v = pose.to_machine(&p.kinematics, scene.model(s.steps[n - 1].to));
-            let z = (scene.top(pose, n) + scene.lift).max(v.z + scene.lift).min(scene.z_max.max(v.z));
-            vec![Move::Lift(v.with_z(z))]
-        }
-    };
+    let after = park(&scene, &poses)?;
     Ok(MotionPlan { poses, before, after })
+}
+
+/// The moves after the last strand: a lift clear of the print, then, when the last pose is
+/// tilted, the platform tilted back to level (B = 0, C kept) above the turn height (or at
+/// the stations beside the platform, as the fallback between strands does). The profile's
+/// end block then starts from a level platform with the head above the print.
+fn park(sc: &Scene<'_>, poses: &[Pose]) -> Result<Vec<Move>, MotionError> {
+    let s = sc.s;
+    let Some(last) = s.steps.last() else {
+        return Ok(Vec::new());
+    };
+    let n = s.steps.len();
+    let pose = poses[n - 1];
+    let v = pose.to_machine(&s.printer.kinematics, sc.model(last.to));
+    let clear = (sc.top(pose, n) + sc.lift).max(v.z + sc.lift);
+    // Level is B = 0; C stays where it is (it turns the platform in its own plane).
+    let level = Pose { b_deg: 0.0, c_deg: pose.c_deg };
+    if pose == level {
+        return Ok(vec![Move::Lift(v.with_z(clear.min(sc.z_max.max(v.z))))]);
+    }
+    let z = clear.max(sc.turn_height(pose, level, n));
+    let direct = vec![Move::Lift(v.with_z(z)), Move::Turn(level)];
+    if z <= sc.z_max && safe(sc, &direct, pose, v, n).is_ok() {
+        return Ok(direct);
+    }
+    let stations = sc.turn_stations(pose, level);
+    let z = stations.iter().map(|(t, _)| t.z).fold(clear, f64::max);
+    let mut moves = vec![Move::Lift(v.with_z(z))];
+    for (t, p) in &stations {
+        moves.extend([Move::Travel(t.with_z(z)), Move::Turn(*p)]);
+    }
+    match safe(sc, &moves, pose, v, n) {
+        Err(blocked) => Err(MotionError::NoExit { step: n - 1, edge: last.edge, vertex: last.to, blocked }),
+        Ok(()) if z > sc.z_max => Err(MotionError::LevelTooHigh { needed_mm: z, z_max_mm: sc.z_max }),
+        Ok(()) => Ok(moves),
+    }
 }
 
 /// The moves before step `j`.

@@ -87,7 +87,9 @@ pub struct Gcode {
     pub max_strand_mm: f64,
     /// Lines written before the first move.
     pub start: String,
-    /// Lines written after the last move.
+    /// Lines written after the last move, when the head is above the print and the
+    /// platform level again (the planned moves end so). Moves written here are not planned:
+    /// `simulate` replays them like any other.
     pub end: String,
 }
 
@@ -227,7 +229,7 @@ impl Printer {
                     z_max_mm: 125.0,
                 };
                 p.gcode.start = "; RepRapFirmware (Duet), Open5x\nG21 ; millimetres\nG90 ; absolute positions\nM83 ; relative extrusion\nT0 ; select the tool, which M109 heats\nG28 ; home all axes".into();
-                p.gcode.end = "M104 S0 ; hotend off\nG0 U0 V0 F3000 ; bed level again\nM84 ; motors off".into();
+                p.gcode.end = "M104 S0 ; hotend off\nM84 ; motors off".into();
             }
             "paper-delta" => {
                 // A delta head (tall carriage, long nozzle) over a tilt-and-rotate stage whose

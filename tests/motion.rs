@@ -242,3 +242,43 @@ fn every_preset_plans_a_shared_mesh_with_its_own_letters_within_its_limits() {
     assert!(open5x.contains("\nT0 ") && open5x.contains("\nM109 S210"), "RRF selects the tool, then heats it");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every G-code ends with the platform level: the planner turns it back after the last
+/// strand, above the turn height, so the profile's end block never has to (open5x's once
+/// levelled the bed 2 mm above the print and swept the spot's last strands through the
+/// nozzle: simulate caught it). On the shared plans and on the spot with every preset, the
+/// last tilt word is 0 (C may stay where it is: it turns the platform in its own plane) and
+/// no move collides.
+#[test]
+fn every_print_ends_with_the_platform_level_and_no_move_colliding() {
+    let mesh = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/meshes/spot_control_mesh.obj");
+    let mut cases: Vec<(String, Schedule)> = shared_plans().to_vec();
+    for (name, _) in wireplan::printer::PRESETS {
+        let printer = Printer::preset(name).unwrap();
+        let (raw, _) = io::read_mesh(Path::new(mesh), &ReadLimits::default()).unwrap();
+        let (m, _) = WireMesh::try_new(raw).unwrap();
+        let (m, _) = place(&m, &PlaceOptions { up: UpAxis::PosY, extra_rotation: DMat3::IDENTITY, unit_mm: 1.0, height_mm: Some(60.0) }).unwrap();
+        let dirs = printer.orientations();
+        let g = collide(&m, &printer, &dirs, &CollideOptions::default()).unwrap();
+        cases.push((format!("spot at 60 mm, {name}"), plan(&m, &printer, &dirs, &g, &PlanOptions::default())));
+    }
+    let mut tilted = 0;
+    for (name, s) in &cases {
+        let text = wireplan::output::gcode_text(s).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let k = &s.printer.kinematics;
+        let (bl, cl) = (k.b_axis.chars().next().unwrap(), k.c_axis.chars().next().unwrap());
+        let Some(last) = s.steps.last().map(|st| st.platform) else {
+            continue;
+        };
+        tilted += usize::from(last.b_deg != 0.0 || last.c_deg != 0.0);
+        let (mut b, mut c) = (None, None);
+        for line in text.lines().filter(|l| l.starts_with("G0") || l.starts_with("G1")) {
+            b = word(line, bl).or(b);
+            c = word(line, cl).or(c);
+        }
+        assert!(b.is_none_or(|b| b == 0.0), "{name}: ends at {bl}{b:?} {cl}{c:?}");
+        let r = wireplan::simulate::simulate_text(&text, s).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(r.colliding_moves, 0, "{name}: {:?}", r.collisions.first());
+    }
+    assert!(tilted > 0, "no plan ends tilted: the test shows nothing");
+}

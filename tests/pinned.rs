@@ -13,7 +13,8 @@
 //! gained the `paper-strips` row. And for issue 15 once more: the guarded ways of long
 //! strips joined the ones the planner tries (bunny_quad_im60 and others now keep a
 //! guarded way; the icosphere keeps the plan of before). And for issue 15 a third time:
-//! the long rule joins the kept plan's runs where a move saves starts (`plan::join`).
+//! the long rule joins the kept plan's runs where a move saves starts (`plan::join`), and
+//! `compare`'s times include the turn back to level after the last strand.
 
 use std::process::Command;
 
@@ -132,5 +133,5 @@ fn plan_json_with_prep_recovery_and_the_bundled_mesh_is_pinned() {
 
 #[test]
 fn compare_json_is_pinned() {
-    check(&[("tests/data/meshes/bunny_tri_200f.obj", 0xb4a991aa86288c97)], |f| run(&["compare", f, "--height", "80", "--json", "--samples", "500"]));
+    check(&[("tests/data/meshes/bunny_tri_200f.obj", 0xe4cd424a4289dde0)], |f| run(&["compare", f, "--height", "80", "--json", "--samples", "500"]));
 }

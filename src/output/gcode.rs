@@ -229,10 +229,13 @@ mod tests {
         let text = gcode_text(&schedule(&[[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])).unwrap();
         assert_eq!(text.matches("; lift").count(), 1, "{text}");
         // Level first: no turn from home. Then one turn, with the tool point above the
-        // printed strand (z = 0) by the turn clearance at least.
+        // printed strand (z = 0) by the turn clearance at least, and one back to level
+        // after the last strand.
         let text = gcode_text(&schedule(&[[0.0, 0.0, 1.0], [0.5, 0.0, 0.866]])).unwrap();
         assert_eq!(text.matches("; lift").count(), 2, "{text}");
-        assert_eq!(text.matches("; turn the platform").count(), 1, "{text}");
+        assert_eq!(text.matches("; turn the platform").count(), 2, "{text}");
+        let last_turn = text.lines().rfind(|l| l.ends_with("; turn the platform")).unwrap();
+        assert!(last_turn.starts_with("G0 B0.000 C"), "{text}");
         let lines: Vec<&str> = text.lines().collect();
         let turn = lines.iter().position(|l| l.ends_with("; turn the platform")).unwrap();
         let z_at_turn = lines[..turn].iter().rev().find_map(|l| l.split_whitespace().find_map(|w| w.strip_prefix('Z'))).unwrap();

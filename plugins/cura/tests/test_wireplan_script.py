@@ -93,11 +93,12 @@ def extruding_moves(text):
 
 
 def motion_lines(wireplan_gcode):
-    """The G0/G1/G4 lines of the steps of a wireplan G-code file (start and end blocks off)."""
+    """The G0/G1/G4 lines of the steps of a wireplan G-code file (start and end blocks off):
+    from the first step to the last lift, and the turn back to level after it, if any."""
     lines = wireplan_gcode.splitlines()
     first = next(i for i, l in enumerate(lines) if l.startswith("; step "))
     body = lines[first:]
-    body = body[:max(i for i, l in enumerate(body) if "; lift" in l) + 1]
+    body = body[:max(i for i, l in enumerate(body) if "; lift" in l or "; turn the platform" in l) + 1]
     return [l for l in body if l[:2] in ("G0", "G1", "G4")]
 
 

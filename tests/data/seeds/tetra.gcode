@@ -5,7 +5,7 @@
 ; steps: 6 (unprinted edges: 0)
 ; machine = pivot + R_B(b)*R_C(c)*model, pivot [0.000, 0.000, 0.000] mm; head vertical; B = 1.000*b about machine Y, C = 1.000*c about the platform normal (continuous)
 ; wire 0.800 mm, filament 1.750 mm, relative E 0.20898 per mm of strand
-; estimated time 0.6 min: strands 0.4, dwells 0.1, moves between strands 0.1 (4 starts, 29.4 mm lifted, 77.7 mm travelled, 244.7 deg turned)
+; estimated time 0.6 min: strands 0.4, dwells 0.1, moves between strands 0.1 (4 starts, 31.3 mm lifted, 79.6 mm travelled, 281.6 deg turned)
 G21 ; millimetres
 G90 ; absolute positions
 M83 ; relative extrusion
@@ -43,7 +43,8 @@ G0 B-36.870 C-90.000 F3000 ; turn the platform
 G0 Z10.392 F3000 ; approach
 G1 X-5.179 Y-10.000 Z16.528 E4.180 F300
 G4 P500 ; cool the node
-G0 Z18.528 F3000 ; lift
+G0 Z20.500 F3000 ; lift
+G0 B0.000 C-90.000 F3000 ; turn the platform
 M104 S0 ; hotend off
 M84 ; motors off
 ; end of wireplan G-code
