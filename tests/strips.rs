@@ -184,3 +184,44 @@ fn long_strips_without_turning_where_the_paper_never_turns() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Issue 15's bars on generated meshes of the success benchmark, planned as the bench does
+/// (pipeline defaults, +z up): random polygon mesh #5 (38 quads, 52 triangles) at least 6
+/// edges per G-code extrusion start, #4 (mostly quads) at least 2.5, both with runs joined,
+/// at most 1.2× the paper strips' rotation and passing all three checkers; and the
+/// tetrahedron at the fewest starts any order allows (its four odd vertices need two).
+#[test]
+fn long_strips_meet_the_bars_on_generated_meshes() {
+    use wireplan::collide::CollideOptions;
+    use wireplan::generate as g;
+    use wireplan::pipeline::{self, Input, LoadOptions};
+    use wireplan::plan::{PlanOptions, StripRule};
+    use wireplan::recover::RecoverOptions;
+    let d = dir("generated");
+    let cases = [
+        ("random polygon mesh #5", g::random_polygon_mesh(5, 8, 8.0, 0.4, 0.3), None, 6.0),
+        ("random polygon mesh #4", g::random_polygon_mesh(4, 8, 8.0, 0.4, 0.3), None, 2.5),
+        ("tetrahedron", g::tetrahedron(30.0), Some(80.0), 3.0),
+    ];
+    for (name, raw, height, min) in cases {
+        let l = pipeline::load(Input::Raw { mesh: raw, name: name.to_string() }, &LoadOptions { up: Some(wireplan::UpAxis::PosZ), height_mm: height, ..Default::default() }).unwrap();
+        let plan = |strips| pipeline::plan(&l, &PlanOptions { strips, ..PlanOptions::default() }, &RecoverOptions::default(), &CollideOptions::default()).unwrap().schedule;
+        let (paper, long) = (plan(StripRule::Paper), plan(StripRule::Long));
+        assert_eq!(long.status, wireplan::Status::Complete, "{name}");
+        let text = wireplan::output::gcode_text(&long).unwrap();
+        let starts = gcode_starts(&text);
+        let per = long.steps.len() as f64 / starts as f64;
+        assert!(per >= min, "{name}: {} edges in {starts} starts ({per:.2} per start, want at least {min})", long.steps.len());
+        let (r, rp) = (long.stats.total_rotation_deg.unwrap(), paper.stats.total_rotation_deg.unwrap());
+        assert!(r <= 1.2 * rp, "{name}: rotation {r}° against the paper strips' {rp}°");
+        if name.starts_with("random") {
+            assert!(long.stats.strip_joins.is_some_and(|j| j > 0), "{name}: no run joined");
+        }
+        let stem = name.replace([' ', '#'], "_");
+        let (json, gcode) = (d.join(format!("{stem}.plan.json")), d.join(format!("{stem}.gcode")));
+        std::fs::write(&json, serde_json::to_string(&long).unwrap()).unwrap();
+        std::fs::write(&gcode, &text).unwrap();
+        assert_passes(name, &json, &gcode, &long);
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

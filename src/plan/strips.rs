@@ -70,13 +70,14 @@ pub(crate) struct LongStrips {
 
 impl LongStrips {
     /// The ways tried, in order of preference at equal starts.
-    pub(crate) const FAMILY: [LongStrips; 7] = [
+    pub(crate) const FAMILY: [LongStrips; 8] = [
         LongStrips { nearest_start: false, keep_first: false, reach: Some(1.0), guard: false },
         LongStrips { nearest_start: true, keep_first: false, reach: None, guard: false },
         LongStrips { nearest_start: true, keep_first: true, reach: None, guard: false },
         LongStrips { nearest_start: false, keep_first: false, reach: Some(1.0), guard: true },
         LongStrips { nearest_start: true, keep_first: false, reach: None, guard: true },
         LongStrips { nearest_start: false, keep_first: false, reach: Some(0.0), guard: false },
+        LongStrips { nearest_start: false, keep_first: false, reach: Some(0.5), guard: false },
         LongStrips { nearest_start: false, keep_first: false, reach: Some(f64::NEG_INFINITY), guard: false },
     ];
 
