@@ -241,6 +241,24 @@ impl Scene<'_> {
             .collect()
     }
 
+    /// The way round that is safe by the rules alone: from `v` a lift to a level at least
+    /// `base_z` and above every station, then at that level to each station of
+    /// `stations` ([`Scene::turn_stations`]) and its stage of the turn. Returns the moves,
+    /// the tool point they end at and the length of its path.
+    fn turn_beside(&self, v: DVec3, base_z: f64, stations: &[(DVec3, Pose)]) -> (Vec<Move>, DVec3, f64) {
+        let z = stations.iter().map(|(t, _)| t.z).fold(base_z, f64::max);
+        let mut moves = vec![Move::Lift(v.with_z(z))];
+        let mut at = v.with_z(z);
+        let mut path = z - v.z;
+        for (t, pose) in stations {
+            let t = t.with_z(z);
+            path += at.distance(t);
+            moves.extend([Move::Travel(t), Move::Turn(*pose)]);
+            at = t;
+        }
+        (moves, at, path)
+    }
+
     /// Is the turn `from → to` with the tool point fixed at `tool` clear of the platform?
     fn turn_platform_clear(&self, from: Pose, to: Pose, tool: DVec3) -> bool {
         let rel = tool - self.pivot;
@@ -340,12 +358,8 @@ fn park(sc: &Scene<'_>, poses: &[Pose]) -> Result<Vec<Move>, MotionError> {
     if z <= sc.z_max && safe(sc, &direct, pose, v, n).is_ok() {
         return Ok(direct);
     }
-    let stations = sc.turn_stations(pose, level);
-    let z = stations.iter().map(|(t, _)| t.z).fold(clear, f64::max);
-    let mut moves = vec![Move::Lift(v.with_z(z))];
-    for (t, p) in &stations {
-        moves.extend([Move::Travel(t.with_z(z)), Move::Turn(*p)]);
-    }
+    let (moves, at, _) = sc.turn_beside(v, clear, &sc.turn_stations(pose, level));
+    let z = at.z;
     match safe(sc, &moves, pose, v, n) {
         Err(blocked) => Err(MotionError::NoExit { step: n - 1, edge: last.edge, vertex: last.to, blocked }),
         Ok(()) if z > sc.z_max => Err(MotionError::LevelTooHigh { needed_mm: z, z_max_mm: sc.z_max }),
@@ -406,18 +420,9 @@ fn transition(sc: &Scene<'_>, poses: &[Pose], j: usize) -> Result<Vec<Move>, Mot
     // `turn_stations`); kept to say what blocks it when nothing is safe.
     let fallback = {
         let stations = if turn { sc.turn_stations(pi, pj) } else { Vec::new() };
-        let z = top_i.max(top_j).max(zt).max(v.z + lift).max(u.z + lift);
-        let z = stations.iter().map(|(t, _)| t.z).fold(z, f64::max);
-        let mut moves = vec![Move::Lift(v.with_z(z))];
-        let mut path = (z - v.z) + (z - u.z);
-        let mut at = v.with_z(z);
-        for (t, pose) in &stations {
-            let t = t.with_z(z);
-            path += at.distance(t);
-            moves.extend([Move::Travel(t), Move::Turn(*pose)]);
-            at = t;
-        }
-        path += at.distance(u.with_z(z));
+        let (mut moves, at, path) = sc.turn_beside(v, top_i.max(top_j).max(zt).max(v.z + lift).max(u.z + lift), &stations);
+        let z = at.z;
+        let path = path + (z - u.z) + at.distance(u.with_z(z));
         moves.extend([Move::Travel(u.with_z(z)), Move::Approach(u)]);
         candidates.push(Candidate { moves: moves.clone(), cost: lin(path) + turn_s });
         moves

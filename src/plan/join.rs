@@ -67,8 +67,8 @@ impl Move {
     /// The new order as (old index, from, to), lazily.
     fn order<'a>(&'a self, steps: &'a [RawStep]) -> impl Iterator<Item = (usize, usize, usize)> + 'a {
         let Range { start: cs, end: ce } = self.run.clone();
-        let moved: Box<dyn Iterator<Item = usize>> = if self.reversed { Box::new((cs..ce).rev()) } else { Box::new(cs..ce) };
         let rev = self.reversed;
+        let moved = (cs..ce).map(move |k| if rev { cs + ce - 1 - k } else { k });
         (0..self.at)
             .map(move |i| (i, steps[i].from, steps[i].to))
             .chain(moved.map(move |i| if rev { (i, steps[i].to, steps[i].from) } else { (i, steps[i].from, steps[i].to) }))
