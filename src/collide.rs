@@ -8,7 +8,9 @@
 //! last ([`ArcSet`]): an arc's orientations lie in a cap, and D is ordered by tilt, so a
 //! span is about half of D's words (2.5 of 5 on a 6,348-edge sphere); its source is not
 //! stored but found in the nodes' runs of out-arcs. The broad phase is a BVH (`obvhs`)
-//! over edge bounding boxes grown by the nozzle's reach; orientation culling keeps, per
+//! over edge bounding boxes grown by the nozzle's reach (skipped when the grown box holds
+//! the whole model), and drops edges lying wholly deeper below the printed one than the
+//! nozzle reaches below its tip; orientation culling keeps, per
 //! pair, only the orientations within the nozzle's angular reach of the pair's cone of
 //! directions ([`crate::geom::DirIndex`]).
 //! Pairs run in parallel over nodes with `rayon`; results are collected in node order, so
@@ -92,7 +94,8 @@ pub struct CollideStats {
     pub nodes: usize,
     /// Orientations in D.
     pub orientations: usize,
-    /// Ordered pairs (a, b) that survived the broad phase.
+    /// Ordered pairs (a, b) that survived the broad phase: b within the nozzle's reach of
+    /// a, and not wholly deeper below a than the nozzle reaches below its tip.
     pub pairs_considered: u64,
     /// Pair-orientation kernel evaluations after culling.
     pub orientation_tests: u64,
@@ -295,6 +298,15 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         .collect();
     let indices: Vec<u32> = (0..n as u32).collect();
     let bvh = PlocBuilder::new().build(PlocSearchDistance::Minimum, &boxes, indices, SortPrecision::U64, 1);
+    // The whole model's box: a node whose grown box holds it has every edge as a
+    // candidate, in id order, without a traversal or a sort (in a model smaller than the
+    // nozzle's reach, every node).
+    let scene = boxes.iter().fold(Aabb::empty(), |acc, b| acc.union(b));
+    let all: Vec<u32> = (0..n as u32).collect();
+    // Every tip lies on or above its edge's lowest point, and the nozzle reaches at most
+    // `depth` below its tip: an edge whose top is lower than that is never hit.
+    let depth = shape.depth_below_tip();
+    let top: Vec<f64> = (0..n).map(|e| mesh.segment(e).0.z.max(mesh.segment(e).1.z)).collect();
 
     let done = AtomicUsize::new(0);
     let step = (n / 100).max(1);
@@ -361,21 +373,27 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
             let r = reach as f32;
             let grow = Vec3A::splat(r);
             let query = Aabb::new(boxes[a].min - grow, boxes[a].max + grow);
-            let mut partners: Vec<u32> = Vec::new();
-            bvh.aabb_traverse(query, |bvh, node| {
-                let node = &bvh.nodes[node as usize];
-                let first = node.first_index as usize;
-                for i in first..first + node.prim_count as usize {
-                    partners.push(bvh.primitive_indices[i]);
-                }
-                true
-            });
-            partners.sort_unstable();
+            let mut found: Vec<u32> = Vec::new();
+            let partners: &[u32] = if query.min.cmple(scene.min).all() && query.max.cmpge(scene.max).all() {
+                &all
+            } else {
+                bvh.aabb_traverse(query, |bvh, node| {
+                    let node = &bvh.nodes[node as usize];
+                    let first = node.first_index as usize;
+                    for i in first..first + node.prim_count as usize {
+                        found.push(bvh.primitive_indices[i]);
+                    }
+                    true
+                });
+                found.sort_unstable();
+                &found
+            };
+            let deep = low - depth;
             let mut bits = vec![0u64; words];
             let mut flags: Vec<u8> = Vec::with_capacity(nd + 4);
-            for &b in &partners {
+            for &b in partners {
                 let b = b as usize;
-                if b == a {
+                if b == a || top[b] < deep {
                     continue;
                 }
                 let (b0, b1) = mesh.segment(b);

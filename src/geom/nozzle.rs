@@ -88,6 +88,17 @@ impl NozzleShape {
         shape
     }
 
+    /// How far below the tip (in world z) the nozzle can reach along any orientation of
+    /// the upper hemisphere, with the kernels' slack: a segment whose every point lies
+    /// deeper than this below every tip position is never hit. A head point along ω is
+    /// a·ω + r with a ≥ 0 and r ⊥ ω, so its height is at least −|r|, and |r| is at most
+    /// the head's radius or the cone's rim radius.
+    pub fn depth_below_tip(&self) -> f64 {
+        let s = KERNEL_SLACK_MM;
+        let rim = (self.head_radius + s).max(self.tan_a * (self.cone_len + s) + s);
+        (rim + 2.0 * s) * (1.0 + crate::tolerance::CULL_WIDEN) + crate::tolerance::CULL_WIDEN
+    }
+
     /// Farthest distance of any nozzle point from the tip.
     pub fn reach(&self) -> f64 {
         let top = self.head_end;
@@ -532,10 +543,41 @@ pub fn collides_nozzle_platform(shape: &NozzleShape, w: DVec3, tip_z: f64) -> bo
 mod tests {
     use super::*;
     use crate::testutil::Lcg;
-    use crate::printer::Printer;
+    use crate::printer::{Orientations, Printer};
 
     fn shape() -> NozzleShape {
         NozzleShape::new(&Printer::default().nozzle)
+    }
+
+    /// No orientation of the hemisphere hits a segment deeper below every tip than
+    /// `depth_below_tip`, and the bound is tight: a level segment a little higher, off to
+    /// the side, is hit by the horizontal orientations (the head's rim, or with a small
+    /// head, the cone's).
+    #[test]
+    fn nothing_deeper_than_depth_below_tip_is_hit() {
+        let mut small = Printer::default().nozzle;
+        small.head_radius_mm = 4.0;
+        let dirs = Orientations::new(305, 90.0);
+        let frames: Vec<DirFrame> = dirs.dirs().iter().map(|w| DirFrame::new(*w)).collect();
+        let mut rng = Lcg::new(41);
+        for nozzle in [Printer::default().nozzle, small] {
+            let shape = NozzleShape::planning(&nozzle);
+            let depth = shape.depth_below_tip();
+            let (a0, a1) = (DVec3::ZERO, DVec3::new(6.0, 0.0, 3.0));
+            for _ in 0..300 {
+                let b0 = DVec3::new(rng.range(-20.0, 26.0), rng.range(-20.0, 20.0), -depth - rng.range(0.0, 2.0));
+                let b1 = DVec3::new(rng.range(-20.0, 26.0), rng.range(-20.0, 20.0), -depth - rng.range(0.0, 2.0));
+                assert!(frames.iter().all(|f| !collides_swept_nozzle_segment(&shape, f, a0, a1, b0, b1)), "{b0} {b1}");
+            }
+            // Level segments 1 mm higher, just past the cone's rim or the head's bottom
+            // (D's lowest orientations are a little above the horizon).
+            let z = -depth + 1.0;
+            let hit = [14.5, 16.0].iter().any(|&y| {
+                let (b0, b1) = (DVec3::new(-20.0, y, z), DVec3::new(26.0, y, z));
+                frames.iter().any(|f| collides_swept_nozzle_segment(&shape, f, a0, a1, b0, b1))
+            });
+            assert!(hit, "depth {depth}");
+        }
     }
 
     #[test]
