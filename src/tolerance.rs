@@ -32,6 +32,11 @@ pub const DEGENERATE_AREA_RELATIVE: f64 = 1e-12;
 /// distances. Wider only sends more orientations to the exact tests.
 pub const CULL_WIDEN: f64 = 1e-6;
 
+/// How far (relative) a lower bound of a squared distance must clear its threshold before
+/// it stands in for the exact test it spares (`geom::FarHead`'s lanes): far above the
+/// rounding of either, so both say the same.
+pub const LANE_BOUND_RELATIVE: f64 = 1e-9;
+
 /// The band (mm, and for the cone's angle test `z − cos α·|y|`, mm too) around the
 /// nozzle's surface within which the sampled mode's closed forms leave an orientation to
 /// the polygon kernel: grown by it they prove a miss, shrunk by it a hit. Wider than the

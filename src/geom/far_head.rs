@@ -18,6 +18,12 @@
 //! tip perpendicular to ω). Under the design's bounds every such point with y·ω > 0 lies
 //! in the head slab, so the head test is exactly "minimum ≤ R² and y·ω > 0".
 //!
+//! In lanes ([`FarHead::mark_hits`]) most orientations are decided before the edges and
+//! the interior are looked at: a corner within R is a hit (the exact test's first clause),
+//! and f lies above its tangent plane at each corner, so a tangent plane whose least value
+//! over the square clears R² is a miss. A block of four runs the whole test only when one
+//! of its lanes is left between the two.
+//!
 //! For the other pairs [`AxisGram`] gives the collision graph bounds that spare most
 //! calls of the polygon kernel: P farther than R from the axis misses the head, farther
 //! than the cone's rim radius misses the cone, and P's nearest point to the axis inside
@@ -26,7 +32,7 @@
 use glam::DVec3;
 
 use super::{CapSlice, DirectionCone, NozzleShape};
-use crate::tolerance::{KERNEL_SLACK_MM, SINGULAR_RELATIVE};
+use crate::tolerance::{KERNEL_SLACK_MM, LANE_BOUND_RELATIVE, SINGULAR_RELATIVE};
 
 /// The parallelogram P = {y0 + s·u + t·v} prepared for distances from nozzle axes.
 #[derive(Debug, Clone, Copy)]
@@ -39,12 +45,17 @@ pub struct AxisGram {
 }
 
 impl AxisGram {
+    /// The Gram products y0·y0, y0·u, y0·v, u·u, u·v, v·v of P = {y0 + s·u + t·v}.
+    fn products(y0: DVec3, u: DVec3, v: DVec3) -> [f64; 6] {
+        [y0.dot(y0), y0.dot(u), y0.dot(v), u.dot(u), u.dot(v), v.dot(v)]
+    }
+
     /// P with world corners `corners` (cyclic: b0 − a0, b1 − a0, b1 − a1, b0 − a1).
     pub fn new(corners: &[DVec3; 4]) -> AxisGram {
         let y0 = corners[0];
         let u = corners[1] - corners[0];
         let v = corners[3] - corners[0];
-        AxisGram { y0, u, v, g: [y0.dot(y0), y0.dot(u), y0.dot(v), u.dot(u), u.dot(v), v.dot(v)] }
+        AxisGram { y0, u, v, g: AxisGram::products(y0, u, v) }
     }
 
     /// The squared distance from the axis along unit `w` as a function on the square,
@@ -52,16 +63,7 @@ impl AxisGram {
     #[inline]
     pub fn along(&self, w: DVec3) -> AxisDistance {
         let (a0, au, av) = (self.y0.dot(w), self.u.dot(w), self.v.dot(w));
-        let g = &self.g;
-        let q = Quadratic {
-            c: g[0] - a0 * a0,
-            bu: g[1] - a0 * au,
-            bv: g[2] - a0 * av,
-            quu: (g[3] - au * au).max(0.0),
-            quv: g[4] - au * av,
-            qvv: (g[5] - av * av).max(0.0),
-        };
-        AxisDistance { q, axial: [a0, au, av] }
+        AxisDistance { q: Quadratic::along(&self.g, a0, au, av), axial: [a0, au, av] }
     }
 }
 
@@ -221,29 +223,38 @@ impl FarHead {
         let AxisGram { y0, u, v, g } = self.gram;
         let axis = self.axis;
         let n = cap.len;
+        let r2 = self.r2;
+        // A lower bound must clear R² by this much before it stands for the exact test.
+        let r2_clear = r2 * (1.0 + LANE_BOUND_RELATIVE);
         for (chunk, block) in cap.blocks.iter().enumerate() {
             let start = chunk * LANES;
             let (wx, wy, wz) = (block.x, block.y, block.z);
-            let (mut hit_mask, mut side_mask) = (0u32, 0u32);
+            let mut quads = [Quadratic::ZERO; LANES];
+            let (mut corner_mask, mut miss_mask, mut side_mask) = (0u32, 0u32, 0u32);
+            // First the corners, which decide nearly every orientation: one of them
+            // within R is a hit (the exact test's first clause), and the tangent planes
+            // of the convex f at the corners bound it from below over the square, so
+            // one of them above R² (with a margin) is a miss.
             for l in 0..LANES {
                 let dot = |p: DVec3| p.x * wx[l] + p.y * wy[l] + p.z * wz[l];
                 let c = dot(axis);
-                let (a0, au, av) = (dot(y0), dot(u), dot(v));
-                let q = Quadratic {
-                    c: g[0] - a0 * a0,
-                    bu: g[1] - a0 * au,
-                    bv: g[2] - a0 * av,
-                    quu: (g[3] - au * au).max(0.0),
-                    quv: g[4] - au * av,
-                    qvv: (g[5] - av * av).max(0.0),
-                };
+                let q = Quadratic::along(&g, dot(y0), dot(u), dot(v));
+                quads[l] = q;
                 // Where −ω may be near P's directions the side must be found (rare).
                 let side = c <= -self.cos_limit;
-                hit_mask |= ((q.reaches(self.r2) & !side) as u32) << l;
+                corner_mask |= ((q.corner_min() <= r2) as u32) << l;
+                miss_mask |= ((q.lower_bound() > r2_clear) as u32) << l;
                 side_mask |= (side as u32) << l;
             }
             let valid = (1u32 << LANES.min(n - start)) - 1;
-            let (mut hit_mask, mut side_mask) = (hit_mask & valid, side_mask & valid);
+            let mut hit_mask = corner_mask & !side_mask & valid;
+            if (corner_mask | miss_mask | side_mask) & valid != valid {
+                for (l, q) in quads.iter().enumerate() {
+                    hit_mask |= ((q.reaches(r2) & (side_mask >> l & 1 == 0)) as u32) << l;
+                }
+                hit_mask &= valid;
+            }
+            let mut side_mask = side_mask & valid;
             while side_mask != 0 {
                 let l = side_mask.trailing_zeros() as usize;
                 let w = DVec3::new(wx[l], wy[l], wz[l]);
@@ -274,6 +285,57 @@ struct Quadratic {
 }
 
 impl Quadratic {
+    const ZERO: Quadratic = Quadratic { c: 0.0, bu: 0.0, bv: 0.0, quu: 0.0, quv: 0.0, qvv: 0.0 };
+
+    /// The squared distance from an axis of P = {y0 + s·u + t·v}, from P's Gram products
+    /// `g` (y0·y0, y0·u, y0·v, u·u, u·v, v·v) and the axial coordinates of y0, u and v.
+    #[inline(always)]
+    fn along(g: &[f64; 6], a0: f64, au: f64, av: f64) -> Quadratic {
+        Quadratic {
+            c: g[0] - a0 * a0,
+            bu: g[1] - a0 * au,
+            bv: g[2] - a0 * av,
+            quu: (g[3] - au * au).max(0.0),
+            quv: g[4] - au * av,
+            qvv: (g[5] - av * av).max(0.0),
+        }
+    }
+
+    /// f at the corners (0, 0), (1, 0), (0, 1), (1, 1), with the arithmetic of
+    /// [`Quadratic::reaches`].
+    #[inline(always)]
+    fn corners(&self) -> [f64; 4] {
+        let Quadratic { c, bu, bv, quu, quv, qvv } = *self;
+        let f10 = c + 2.0 * bu + quu;
+        let f01 = c + 2.0 * bv + qvv;
+        let f11 = f10 + 2.0 * (bv + quv) + qvv;
+        [c, f10, f01, f11]
+    }
+
+    /// The least of f at the corners: at most `r2` makes [`Quadratic::reaches`] true.
+    #[inline(always)]
+    fn corner_min(&self) -> f64 {
+        let [f00, f10, f01, f11] = self.corners();
+        f00.min(f10).min(f01).min(f11)
+    }
+
+    /// A lower bound of f over the square: f is convex, so it lies above its tangent
+    /// plane at each corner, whose least value over the square is the corner's value
+    /// plus the downhill parts of its gradient (∇f/2 = (bu + quu s + quv t,
+    /// bv + quv s + qvv t)).
+    #[inline(always)]
+    fn lower_bound(&self) -> f64 {
+        let Quadratic { bu, bv, quu, quv, qvv, .. } = *self;
+        let [f00, f10, f01, f11] = self.corners();
+        let down = |g: f64| 2.0 * g.min(0.0);
+        let up = |g: f64| 2.0 * g.max(0.0);
+        let at00 = f00 + down(bu) + down(bv);
+        let at10 = f10 - up(bu + quu) + down(bv + quv);
+        let at01 = f01 + down(bu + quv) - up(bv + qvv);
+        let at11 = f11 - up(bu + quu + quv) - up(bv + quv + qvv);
+        at00.max(at10).max(at01).max(at11)
+    }
+
     /// Whether the unconstrained minimiser is a proper point inside the square; its
     /// numerators and the determinant.
     #[inline]
@@ -291,9 +353,7 @@ impl Quadratic {
     #[inline]
     fn reaches(&self, r2: f64) -> bool {
         let Quadratic { c, bu, bv, quu, quv, qvv } = *self;
-        let f10 = c + 2.0 * bu + quu;
-        let f01 = c + 2.0 * bv + qvv;
-        let f11 = f10 + 2.0 * (bv + quv) + qvv;
+        let [_, f10, f01, f11] = self.corners();
         // An edge c + 2 b x + q x² over [0, 1] has an interior minimum ≤ r2 iff
         // 0 < −b < q and (c − r2) q ≤ b².
         let edge = |c: f64, b: f64, q: f64| (-b > 0.0) & (-b < q) & ((c - r2) * q <= b * b);
@@ -445,6 +505,35 @@ mod tests {
             marked += fast.iter().map(|w| w.count_ones()).sum::<u32>();
         }
         assert!(marked > 2_000, "{marked}");
+    }
+
+    /// The lanes' shortcuts: the corners' least value is at least the minimum over the
+    /// square, the tangent-plane bound at most it, and between them they decide most
+    /// orientations (so the exact test runs for few).
+    #[test]
+    fn corner_and_tangent_bounds_enclose_the_minimum() {
+        let dirs = Printer::default().orientations();
+        let mut rng = Lcg::new(43);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
+        let r2 = 15.1f64 * 15.1;
+        let (mut decided, mut all) = (0, 0);
+        for _ in 0..300 {
+            let a0 = DVec3::new(rnd(-5.0, 5.0), rnd(-5.0, 5.0), rnd(-5.0, 5.0));
+            let a1 = a0 + DVec3::new(rnd(-8.0, 8.0), rnd(-8.0, 8.0), rnd(-8.0, 8.0));
+            let b0 = DVec3::new(rnd(-50.0, 50.0), rnd(-50.0, 50.0), rnd(0.0, 70.0));
+            let b1 = b0 + DVec3::new(rnd(-9.0, 9.0), rnd(-9.0, 9.0), rnd(-9.0, 9.0));
+            let gram = AxisGram::new(&[b0 - a0, b1 - a0, b1 - a1, b0 - a1]);
+            for w in dirs.dirs() {
+                let q = gram.along(*w).q;
+                let (min, _, _) = q.minimum();
+                let slack = 1e-9 * min.abs().max(1.0);
+                assert!(q.lower_bound() <= min + slack && q.corner_min() >= min - slack, "{} {} {}", q.lower_bound(), min, q.corner_min());
+                assert!(q.corner_min() > r2 || q.reaches(r2));
+                decided += (q.corner_min() <= r2 || q.lower_bound() > r2 * (1.0 + LANE_BOUND_RELATIVE)) as usize;
+                all += 1;
+            }
+        }
+        assert!(decided * 10 > all * 9, "{decided} of {all}");
     }
 
     #[test]
