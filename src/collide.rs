@@ -236,6 +236,33 @@ impl CollisionGraph {
         let (s, e) = (self.arc_span[arc] as usize, self.arc_span[arc + 1] as usize);
         ArcSet { first: self.arc_first[arc] as usize, words: &self.arc_words[s..e] }
     }
+    /// Targets of `a`'s outgoing arcs, ascending, one per arc of [`CollisionGraph::out_arc_ids`].
+    #[inline]
+    pub fn out_targets(&self, a: EdgeId) -> &[u32] {
+        &self.arc_target[self.out_start[a] as usize..self.out_start[a + 1] as usize]
+    }
+
+    /// Calls `f` with the R_c of each arc of `arcs`, reading a batch of sets ahead. Sets
+    /// picked sparsely out of the arrays lie on cache lines of their own; loads of a whole
+    /// batch issued before any is used overlap, where loads interleaved with the caller's
+    /// branchy work wait one by one (peeling's scans spent half their time so).
+    #[inline]
+    pub fn for_each_arc_set(&self, arcs: &[ArcId], mut f: impl FnMut(ArcId, ArcSet<'_>)) {
+        const AHEAD: usize = 16;
+        for batch in arcs.chunks(AHEAD) {
+            let mut touched = 0u64;
+            for &arc in batch {
+                let (s, e) = (self.arc_span[arc] as usize, self.arc_span[arc + 1] as usize);
+                // Every arc has a non-empty span; its first and last words cover its lines.
+                touched ^= self.arc_words[s] ^ self.arc_words[e - 1];
+            }
+            std::hint::black_box(touched);
+            for &arc in batch {
+                f(arc, self.arc_set(arc));
+            }
+        }
+    }
+
     /// The arc from a to b, if any.
     pub fn find_arc(&self, a: EdgeId, b: EdgeId) -> Option<ArcId> {
         let (s, e) = (self.out_start[a] as usize, self.out_start[a + 1] as usize);

@@ -272,23 +272,30 @@ fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<
         let incoming: usize = level.iter().map(|&u| in_degree[u]).sum();
         if incoming.saturating_mul(scan_ratio) >= unpeeled_out {
             let (level_id, at) = (i as u32, &at);
-            open.par_nodes().enumerate().for_each(|(x, mut node)| {
+            open.par_nodes().enumerate().for_each_init(Vec::new, |matched, (x, mut node)| {
                 if active[x] && at[x] == UNPEELED {
-                    for (arc, b) in g.out_arcs(x) {
-                        if at[b] == level_id {
-                            node.add_arc(g.arc_set(arc));
+                    // The arcs into the level first, then their sets, read ahead.
+                    matched.clear();
+                    let first = g.out_arc_ids(x).start;
+                    for (k, &b) in g.out_targets(x).iter().enumerate() {
+                        if at[b as usize] == level_id {
+                            matched.push(first + k);
                         }
                     }
+                    g.for_each_arc_set(matched, |_, set| node.add_arc(set));
                 }
             });
         } else {
-            for &u in &level {
-                for (arc, x) in g.in_arcs(u) {
-                    if active[x] && level_of[x].is_none() {
-                        open.node(x).add_arc(g.arc_set(arc));
-                    }
-                }
-            }
+            // By source, so that one node's arcs are added together, and their sets read
+            // ahead.
+            let mut incoming: Vec<(EdgeId, usize)> = level.iter().flat_map(|&u| g.in_arcs(u)).filter(|&(_, x)| active[x] && level_of[x].is_none()).map(|(arc, x)| (x, arc)).collect();
+            incoming.sort_unstable();
+            let arcs: Vec<usize> = incoming.iter().map(|&(_, arc)| arc).collect();
+            let mut next = incoming.iter();
+            g.for_each_arc_set(&arcs, |_, set| {
+                let &(x, _) = next.next().expect("one source per arc");
+                open.node(x).add_arc(set);
+            });
         }
         levels.push(level);
     }
