@@ -242,6 +242,8 @@ pub(crate) struct Traverser<'a> {
     /// The printed steps in order, orientations not yet chosen.
     steps: Vec<RawStep>,
     counts: Counters,
+    /// What [`Traverser::open_now`] keeps between calls.
+    blocked: std::cell::RefCell<strips::BlockedSets>,
 }
 
 impl<'a> Traverser<'a> {
@@ -254,7 +256,8 @@ impl<'a> Traverser<'a> {
             last_end: None,
             last_dir: 0,
         };
-        Traverser { input, rules, long, progress, steps: Vec::new(), counts: Counters::default() }
+        let blocked = std::cell::RefCell::new(strips::BlockedSets::new(input.mesh.edges().len(), input.graph.words()));
+        Traverser { input, rules, long, progress, steps: Vec::new(), counts: Counters::default(), blocked }
     }
 }
 

@@ -111,14 +111,63 @@ impl std::str::FromStr for StripRule {
 /// The orientations open for printing `e` from `from` after the edges in `printed`:
 /// outside the self and platform sets and outside R_c(e, b) for every printed b.
 pub(crate) fn open_after(g: &crate::collide::CollisionGraph, mesh: &crate::mesh::WireMesh, e: EdgeId, from: VertexId, printed: &[bool]) -> Vec<u16> {
-    let end = usize::from(mesh.edges()[e][0] != from);
-    let mut blocked: Vec<u64> = g.self_set(e, end).iter().zip(g.platform_set(e)).map(|(s, p)| s | p).collect();
+    let mut blocked = vec![0; g.words()];
+    block_by_printed(g, e, printed, &mut blocked);
+    open_outside(g, mesh, e, from, &blocked)
+}
+
+/// ORs into `blocked` R_c(e, b) of every printed b.
+fn block_by_printed(g: &crate::collide::CollisionGraph, e: EdgeId, printed: &[bool], blocked: &mut [u64]) {
     for (arc, b) in g.out_arcs(e) {
         if printed[b] {
-            g.arc_set(arc).or_into(&mut blocked);
+            g.arc_set(arc).or_into(blocked);
         }
     }
+}
+
+/// The orientations outside `by_arcs`, e's self set drawn from `from` and its platform set.
+fn open_outside(g: &crate::collide::CollisionGraph, mesh: &crate::mesh::WireMesh, e: EdgeId, from: VertexId, by_arcs: &[u64]) -> Vec<u16> {
+    let end = usize::from(mesh.edges()[e][0] != from);
+    let blocked: Vec<u64> = g.self_set(e, end).iter().zip(g.platform_set(e)).zip(by_arcs).map(|((s, p), a)| s | p | a).collect();
     (0..g.dirs()).filter(|&k| !bit(&blocked, k)).map(|k| k as u16).collect()
+}
+
+/// What a traversal keeps of [`open_after`]'s work: per edge, the union of R_c(e, b) over
+/// the edges b of the first `seen[e]` steps. The printed edges are the steps' edges and
+/// only grow, so a later query ORs in the sets of the steps since, each found by a binary
+/// search among e's out-arcs, instead of reading every out-arc again.
+pub(crate) struct BlockedSets {
+    words: usize,
+    bits: Vec<u64>,
+    seen: Vec<u32>,
+}
+
+/// A binary search for one arc against reading one out-arc, in the choice between
+/// bringing a kept set up to date and building it again.
+const SEARCH_STEPS: usize = 16;
+
+impl BlockedSets {
+    pub(crate) fn new(nodes: usize, words: usize) -> BlockedSets {
+        BlockedSets { words, bits: vec![0; nodes * words], seen: vec![0; nodes] }
+    }
+
+    /// e's union as of `steps` (whose edges are exactly the `printed` ones).
+    fn update(&mut self, g: &crate::collide::CollisionGraph, e: EdgeId, steps: &[RawStep], printed: &[bool]) -> &[u64] {
+        let row = &mut self.bits[e * self.words..(e + 1) * self.words];
+        let seen = self.seen[e] as usize;
+        if (steps.len() - seen) * SEARCH_STEPS < g.out_arc_ids(e).len() {
+            for st in &steps[seen..] {
+                if let Some(arc) = g.find_arc(e, st.edge) {
+                    g.arc_set(arc).or_into(row);
+                }
+            }
+        } else {
+            row.fill(0);
+            block_by_printed(g, e, printed, row);
+        }
+        self.seen[e] = steps.len() as u32;
+        row
+    }
 }
 
 /// The long rule's limits on a strand `d` (start to far end) to a free end, from a vertex
@@ -189,7 +238,9 @@ pub(crate) struct RawStep {
 impl Traverser<'_> {
     /// Open orientations for printing `e` from `from` now ([`open_after`] the printed edges).
     pub(crate) fn open_now(&self, e: EdgeId, from: VertexId) -> Vec<u16> {
-        open_after(self.input.graph, self.input.mesh, e, from, &self.progress.printed)
+        let mut kept = self.blocked.borrow_mut();
+        let by_arcs = kept.update(self.input.graph, e, &self.steps, &self.progress.printed);
+        open_outside(self.input.graph, self.input.mesh, e, from, by_arcs)
     }
 
     /// The unprinted edges of `set`, lowest field first (ties by id), and membership of
@@ -641,4 +692,45 @@ pub(crate) fn choose_orientations(steps: &[RawStep], dirs: &[glam::DVec3], angle
         chosen.extend(part);
     }
     chosen
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collide::{collide, CollideOptions};
+    use crate::printer::Printer;
+    use crate::testutil::Lcg;
+
+    /// The kept sets, brought up to date step by step or built again, are the union over
+    /// the printed edges at every query, on a random print order with queries between the
+    /// prints (some soon after the last, some after many steps).
+    #[test]
+    fn kept_blocked_sets_are_the_union_over_the_printed_edges() {
+        let mesh = crate::collide::tests::grid_mesh(9, 7, 6.0, 1.5);
+        let printer = Printer::default();
+        let g = collide(&mesh, &printer, &printer.orientations(), &CollideOptions::default()).unwrap();
+        let n = mesh.edges().len();
+        let mut rng = Lcg::new(47);
+        let mut order: Vec<EdgeId> = (0..n).collect();
+        for i in (1..n).rev() {
+            order.swap(i, (rng.next_u64() % (i as u64 + 1)) as usize);
+        }
+        let mut kept = BlockedSets::new(n, g.words());
+        let (mut printed, mut steps) = (vec![false; n], Vec::new());
+        let (mut queries, mut nonempty) = (0, 0);
+        for &e in &order {
+            let [a, b] = mesh.edges()[e];
+            steps.push(RawStep { edge: e, from: a, to: b, strip: 0, open: Vec::new() });
+            printed[e] = true;
+            for _ in 0..(rng.next_u64() % 4) {
+                let q = (rng.next_u64() % n as u64) as usize;
+                let mut expect = vec![0; g.words()];
+                block_by_printed(&g, q, &printed, &mut expect);
+                assert_eq!(kept.update(&g, q, &steps, &printed), &expect[..], "edge {q} after {} steps", steps.len());
+                queries += 1;
+                nonempty += expect.iter().any(|w| *w != 0) as usize;
+            }
+        }
+        assert!(queries > 100 && nonempty > queries / 2, "{nonempty} of {queries}");
+    }
 }
