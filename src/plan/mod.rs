@@ -202,7 +202,8 @@ pub(crate) struct Precedence {
 
 /// How far the traversal has got: what is printed and which vertices hold.
 pub(crate) struct Progress {
-    /// Edges printed so far.
+    /// Edges printed so far: exactly the edges of the traversal's steps, set where a step
+    /// is pushed (`strips::BlockedSets` relies on it).
     printed: Vec<bool>,
     /// Vertices that hold: on the platform or an end of a printed edge.
     supported: Vec<bool>,
