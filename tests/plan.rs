@@ -24,9 +24,7 @@ fn plan_raw(raw: RawMesh, up: UpAxis, height: Option<f64>, printer: &Printer) ->
 /// when check_plan.py crashes instead of judging.
 fn contract_check(s: &Schedule, name: &str) -> Option<crate::common::Verdict> {
     let py = crate::check::python()?;
-    let dir = std::env::temp_dir().join(format!("wireplan-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path: PathBuf = dir.join(format!("{name}.plan.json"));
+    let path: PathBuf = std::env::temp_dir().join(format!("wireplan-test-{}-{}.plan.json", std::process::id(), name.replace(['/', ' '], "_")));
     std::fs::write(&path, s.to_json()).unwrap();
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/contract/check_plan.py");
     let out = Command::new(&py)
@@ -35,6 +33,7 @@ fn contract_check(s: &Schedule, name: &str) -> Option<crate::common::Verdict> {
         .args(["--platform-tol", &s.printer.platform_tolerance_mm.to_string(), "--allow-incomplete"])
         .output()
         .unwrap();
+    let _ = std::fs::remove_file(&path);
     Some(crate::common::check_plan_verdict(&out).unwrap_or_else(|e| panic!("{name}: {e}")))
 }
 
@@ -162,13 +161,21 @@ fn same_input_gives_byte_identical_json() {
     let a = plan_raw(generate::quad_sphere(4, 20.0), UpAxis::PosZ, None, &p).to_json();
     let b = plan_raw(generate::quad_sphere(4, 20.0), UpAxis::PosZ, None, &p).to_json();
     assert_eq!(a, b);
-    let out = Command::new(env!("CARGO_BIN_EXE_wireplan")).args(["plan", "-q", "-o"]).arg(std::env::temp_dir().join("wp-det-1.json")).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let out = Command::new(env!("CARGO_BIN_EXE_wireplan")).args(["plan", "-q", "-o"]).arg(std::env::temp_dir().join("wp-det-2.json")).output().unwrap();
-    assert!(out.status.success());
-    let x = std::fs::read(std::env::temp_dir().join("wp-det-1.json")).unwrap();
-    let y = std::fs::read(std::env::temp_dir().join("wp-det-2.json")).unwrap();
-    assert_eq!(x, y);
+    // Two runs of the bundled plan: the schedule and the outputs written beside it, byte
+    // for byte.
+    let base = |run: usize| std::env::temp_dir().join(format!("wp-det-{}-{run}.json", std::process::id()));
+    for run in [1, 2] {
+        let out = Command::new(env!("CARGO_BIN_EXE_wireplan")).args(["plan", "-q", "-o"]).arg(base(run)).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let x = std::fs::read(base(1)).unwrap();
+    for ext in ["json", "3mf", "gcode", "html", "order.svg"] {
+        let (a, b) = (std::fs::read(base(1).with_extension(ext)).unwrap(), std::fs::read(base(2).with_extension(ext)).unwrap());
+        assert!(a == b, "the bundled plan's .{ext} differs between two runs");
+        for run in [1, 2] {
+            let _ = std::fs::remove_file(base(run).with_extension(ext));
+        }
+    }
     let s = Schedule::from_json(std::str::from_utf8(&x).unwrap()).unwrap();
     assert_eq!(s.status, Status::Complete);
     assert_eq!(s.edges.len(), 468);

@@ -23,7 +23,10 @@ fn bundled_plan_is_valid_and_broken_documents_are_not() {
     let run = std::process::Command::new(env!("CARGO_BIN_EXE_wireplan")).args(["plan", "-q", "-o"]).arg(&out).output().unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let text = std::fs::read_to_string(&out).unwrap();
-    let _ = std::fs::remove_file(&out);
+    // The bundled plan writes its other outputs beside the schedule.
+    for ext in ["json", "3mf", "gcode", "html", "order.svg"] {
+        let _ = std::fs::remove_file(out.with_extension(ext));
+    }
     assert_valid(&text);
     let val = validator();
     let mut v: Value = serde_json::from_str(&text).unwrap();

@@ -293,7 +293,8 @@ fn order_lowers_the_p95_touch_compliance_and_plans_stay_checked() {
     let frame = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/frames/semi_sphere.json");
     let py = crate::check::python();
     for (name, input, args) in [("bunny", mesh, &["--height", "80"][..]), ("semi_sphere", frame, &[][..])] {
-        let (report, _, _) = plan_mode(input, args, "report", name);
+        let (report, report_json, report_gc) = plan_mode(input, args, "report", name);
+        let _ = (std::fs::remove_file(&report_json), std::fs::remove_file(&report_gc));
         let (order, json, gc) = plan_mode(input, args, "order", name);
         assert_eq!(order.status, Status::Complete, "{name}");
         assert_eq!(order.steps.len(), report.steps.len(), "{name}");
