@@ -242,23 +242,25 @@ impl CollisionGraph {
         &self.arc_target[self.out_start[a] as usize..self.out_start[a + 1] as usize]
     }
 
-    /// Calls `f` with the R_c of each arc of `arcs`, reading a batch of sets ahead. Sets
-    /// picked sparsely out of the arrays lie on cache lines of their own; loads of a whole
-    /// batch issued before any is used overlap, where loads interleaved with the caller's
-    /// branchy work wait one by one (peeling's scans spent half their time so).
+    /// Calls `f` with each item of `items`, in order, and the R_c of its arc (`arc_of`),
+    /// reading a batch of sets ahead. Sets picked sparsely out of the arrays lie on cache
+    /// lines of their own; loads of a whole batch issued before any is used overlap, where
+    /// loads interleaved with the caller's branchy work wait one by one (peeling's scans
+    /// spent half their time so).
     #[inline]
-    pub fn for_each_arc_set(&self, arcs: &[ArcId], mut f: impl FnMut(ArcId, ArcSet<'_>)) {
+    pub fn for_each_arc_set<T>(&self, items: &[T], arc_of: impl Fn(&T) -> ArcId, mut f: impl FnMut(&T, ArcSet<'_>)) {
         const AHEAD: usize = 16;
-        for batch in arcs.chunks(AHEAD) {
+        for batch in items.chunks(AHEAD) {
             let mut touched = 0u64;
-            for &arc in batch {
+            for item in batch {
+                let arc = arc_of(item);
                 let (s, e) = (self.arc_span[arc] as usize, self.arc_span[arc + 1] as usize);
                 // Every arc has a non-empty span; its first and last words cover its lines.
                 touched ^= self.arc_words[s] ^ self.arc_words[e - 1];
             }
             std::hint::black_box(touched);
-            for &arc in batch {
-                f(arc, self.arc_set(arc));
+            for item in batch {
+                f(item, self.arc_set(arc_of(item)));
             }
         }
     }
@@ -333,7 +335,12 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     // Every tip lies on or above its edge's lowest point, and the nozzle reaches at most
     // `depth` below its tip: an edge whose top is lower than that is never hit.
     let depth = shape.depth_below_tip();
-    let top: Vec<f64> = (0..n).map(|e| mesh.segment(e).0.z.max(mesh.segment(e).1.z)).collect();
+    let top: Vec<f64> = (0..n)
+        .map(|e| {
+            let (p, q) = mesh.segment(e);
+            p.z.max(q.z)
+        })
+        .collect();
 
     let done = AtomicUsize::new(0);
     let step = (n / 100).max(1);

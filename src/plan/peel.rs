@@ -282,7 +282,7 @@ fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<
                             matched.push(first + k);
                         }
                     }
-                    g.for_each_arc_set(matched, |_, set| node.add_arc(set));
+                    g.for_each_arc_set(matched, |&arc| arc, |_, set| node.add_arc(set));
                 }
             });
         } else {
@@ -290,12 +290,7 @@ fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<
             // ahead.
             let mut incoming: Vec<(EdgeId, usize)> = level.iter().flat_map(|&u| g.in_arcs(u)).filter(|&(_, x)| active[x] && level_of[x].is_none()).map(|(arc, x)| (x, arc)).collect();
             incoming.sort_unstable();
-            let arcs: Vec<usize> = incoming.iter().map(|&(_, arc)| arc).collect();
-            let mut next = incoming.iter();
-            g.for_each_arc_set(&arcs, |_, set| {
-                let &(x, _) = next.next().expect("one source per arc");
-                open.node(x).add_arc(set);
-            });
+            g.for_each_arc_set(&incoming, |&(_, arc)| arc, |&(x, _), set| open.node(x).add_arc(set));
         }
         levels.push(level);
     }

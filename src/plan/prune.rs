@@ -30,10 +30,9 @@ pub(crate) fn prune(g: &CollisionGraph, p: &mut Peeled, key: impl Fn(usize) -> f
             let base = g.out_arc_ids(v).start;
             let mut order: Vec<(f64, usize)> = g.out_arcs(v).filter(|&(a, _)| kept[a - base]).map(|(a, _)| (key(a), a)).collect();
             order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-            let arcs: Vec<usize> = order.into_iter().map(|(_, arc)| arc).collect();
             let mut gone = 0;
             // In order, with the sets read ahead (they lie sparsely in the arrays).
-            g.for_each_arc_set(&arcs, |arc, set| {
+            g.for_each_arc_set(&order, |&(_, arc)| arc, |&(_, arc), set| {
                 if node.remove_arc_if_redundant(set) {
                     kept[arc - base] = false;
                     gone += 1;
