@@ -270,7 +270,7 @@ fn every_print_ends_with_the_platform_level_and_no_move_colliding() {
         let Some(last) = s.steps.last().map(|st| st.platform) else {
             continue;
         };
-        tilted += usize::from(last.b_deg != 0.0 || last.c_deg != 0.0);
+        tilted += usize::from(last.b_deg != 0.0);
         let (mut b, mut c) = (None, None);
         for line in text.lines().filter(|l| l.starts_with("G0") || l.starts_with("G1")) {
             b = word(line, bl).or(b);
