@@ -55,6 +55,13 @@ pub struct Verdict {
     pub figures: serde_json::Value,
 }
 
+/// The schedule at `plan_json` and the outputs `wireplan plan` writes beside it
+/// (`pipeline::companion_paths`), for tests that compare or remove them.
+pub fn plan_outputs(plan_json: &std::path::Path) -> [std::path::PathBuf; 5] {
+    let c = wireplan::pipeline::companion_paths(plan_json);
+    [plan_json.to_path_buf(), c.gcode, c.three_mf, c.html, c.order_svg]
+}
+
 /// Reads the verdict of a `check_plan.py` run, or says why the run is no verdict.
 ///
 /// check_plan.py ends every verdict with one JSON line of figures on stdout, holding

@@ -43,10 +43,9 @@ pub fn plan_in(dir: &std::path::Path, args: &[&str]) -> Vec<u8> {
     let out = Command::new(env!("CARGO_BIN_EXE_wireplan")).current_dir(dir).args(["plan", "-q", "-o", &p]).args(args).output().unwrap();
     assert!(out.status.code().is_some_and(|c| c == 0 || c == 3), "wireplan plan {args:?}: {}", String::from_utf8_lossy(&out.stderr));
     let bytes = std::fs::read(&path).unwrap();
-    for ext in ["plan.json", "gcode", "3mf", "html", "order.svg"] {
-        let _ = std::fs::remove_file(path.with_extension("").with_extension(ext));
+    for f in crate::common::plan_outputs(&path) {
+        let _ = std::fs::remove_file(f);
     }
-    let _ = std::fs::remove_file(&path);
     bytes
 }
 

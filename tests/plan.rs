@@ -169,12 +169,10 @@ fn same_input_gives_byte_identical_json() {
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     }
     let x = std::fs::read(base(1)).unwrap();
-    for ext in ["json", "3mf", "gcode", "html", "order.svg"] {
-        let (a, b) = (std::fs::read(base(1).with_extension(ext)).unwrap(), std::fs::read(base(2).with_extension(ext)).unwrap());
-        assert!(a == b, "the bundled plan's .{ext} differs between two runs");
-        for run in [1, 2] {
-            let _ = std::fs::remove_file(base(run).with_extension(ext));
-        }
+    for (f1, f2) in crate::common::plan_outputs(&base(1)).into_iter().zip(crate::common::plan_outputs(&base(2))) {
+        let (a, b) = (std::fs::read(&f1).unwrap(), std::fs::read(&f2).unwrap());
+        assert!(a == b, "{} and {} differ: the bundled plan is not deterministic", f1.display(), f2.display());
+        let _ = (std::fs::remove_file(&f1), std::fs::remove_file(&f2));
     }
     let s = Schedule::from_json(std::str::from_utf8(&x).unwrap()).unwrap();
     assert_eq!(s.status, Status::Complete);

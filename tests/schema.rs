@@ -24,8 +24,8 @@ fn bundled_plan_is_valid_and_broken_documents_are_not() {
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let text = std::fs::read_to_string(&out).unwrap();
     // The bundled plan writes its other outputs beside the schedule.
-    for ext in ["json", "3mf", "gcode", "html", "order.svg"] {
-        let _ = std::fs::remove_file(out.with_extension(ext));
+    for f in crate::common::plan_outputs(&out) {
+        let _ = std::fs::remove_file(f);
     }
     assert_valid(&text);
     let val = validator();
