@@ -162,26 +162,30 @@ impl NodeSets<'_> {
     /// Removes an arc (v, ·) with orientation set `set` from G' when the node keeps an
     /// open orientation from some end (the redundancy test of section 4.3); says whether
     /// it did.
+    ///
+    /// Pruning only ever removes arcs, and an orientation a removed arc closes stays
+    /// closed, so this keeps the zero set and the open counts and leaves the counters
+    /// as they were: after it, [`NodeSets::add_arc`] must not be called on the node.
     pub fn remove_arc_if_redundant(&mut self, set: ArcSet<'_>) -> bool {
         let lost = self.would_close(set);
         let [o1, o2] = *self.open;
         let redundant = o1 > lost[0] || o2 > lost[1];
         if redundant {
-            self.take_out(set, lost);
+            self.close(set, lost);
         }
         redundant
     }
 
-    /// Removes an arc (v, ·) with orientation set `set` from G'.
+    /// Removes an arc (v, ·) with orientation set `set` from G', counters too.
     #[cfg(test)]
     pub fn remove_arc(&mut self, set: ArcSet<'_>) {
         let lost = self.would_close(set);
-        self.take_out(set, lost);
+        increment(self.counts, self.zero.len(), set);
+        self.close(set, lost);
     }
 
-    /// Removes an arc whose removal closes `lost` open orientations per end.
-    fn take_out(&mut self, set: ArcSet<'_>, lost: [u32; 2]) {
-        increment(self.counts, self.zero.len(), set);
+    /// Closes the orientations of `set`, which closes `lost` open ones per end.
+    fn close(&mut self, set: ArcSet<'_>, lost: [u32; 2]) {
         for (z, s) in self.zero[set.first..].iter_mut().zip(set.words) {
             *z &= !s;
         }
@@ -209,7 +213,8 @@ pub(crate) struct Peeled {
     pub remaining: Vec<EdgeId>,
     /// Per arc: whether it is in G'.
     pub kept: Vec<bool>,
-    /// Bookkeeping after peeling, for pruning.
+    /// Bookkeeping after peeling, for pruning (which keeps its zero sets and open counts
+    /// up to date, not its counters).
     pub open: OpenSets,
 }
 
