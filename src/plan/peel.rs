@@ -141,15 +141,17 @@ impl NodeSets<'_> {
     pub fn add_arc(&mut self, set: ArcSet<'_>) {
         let w = self.zero.len();
         let mut gained = [0u32; 2];
-        for (i, s) in set.iter() {
-            // Mostly no counter reaches zero: nothing opens.
-            let newly = decrement_word(self.counts, w, i, s);
-            if newly != 0 {
-                self.zero[i] |= newly;
-                gained[0] += (newly & !self.closed[i]).count_ones();
-                gained[1] += (newly & !self.closed[w + i]).count_ones();
+        for_chunks(set, |at, chunk| {
+            let newly = decrement_chunk(self.counts, w, at, chunk);
+            for (i, newly) in (at..).zip(newly) {
+                // Mostly no counter reaches zero: nothing opens.
+                if newly != 0 {
+                    self.zero[i] |= newly;
+                    gained[0] += (newly & !self.closed[i]).count_ones();
+                    gained[1] += (newly & !self.closed[w + i]).count_ones();
+                }
             }
-        }
+        });
         self.open[0] += gained[0];
         self.open[1] += gained[1];
     }
@@ -316,55 +318,93 @@ fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<
     Peeled { levels, level_of, remaining, kept, open }
 }
 
+/// Words of a set the counter kernels take at once: a set's span is cut into chunks of
+/// at most this many, each handled by a kernel of its exact length, which the compiler
+/// unrolls and vectorises with no branch inside. (Stopping at the last plane a carry
+/// reaches saves little and costs a mispredicted branch per word.)
+const CHUNK: usize = 4;
+
+/// Calls `f(first word, chunk)` for the chunks of `set`'s span, in order.
+#[inline]
+fn for_chunks(set: ArcSet<'_>, mut f: impl FnMut(usize, &[u64])) {
+    for (c, chunk) in set.words.chunks(CHUNK).enumerate() {
+        f(set.first + c * CHUNK, chunk);
+    }
+}
+
 /// Adds one to the bit-sliced counters (`planes × words`) of the orientations in `set`.
 /// The planes are enough for every count, so no carry leaves the last one.
 fn increment(planes: &mut [u64], words: usize, set: ArcSet<'_>) {
-    for (i, s) in set.iter() {
-        let mut carry = s;
-        for plane in planes.chunks_exact_mut(words) {
-            if carry == 0 {
-                break;
-            }
-            let word = &mut plane[i];
-            let next = *word & carry;
-            *word ^= carry;
-            carry = next;
+    for_chunks(set, |at, chunk| match *chunk {
+        [a] => increment_n(planes, words, at, [a]),
+        [a, b] => increment_n(planes, words, at, [a, b]),
+        [a, b, c] => increment_n(planes, words, at, [a, b, c]),
+        [a, b, c, d] => increment_n(planes, words, at, [a, b, c, d]),
+        _ => unreachable!("chunks of 1 to {CHUNK} words"),
+    });
+}
+
+/// [`increment`] of the `L` words from word `at`: a ripple carry through every plane.
+#[inline(always)]
+fn increment_n<const L: usize>(planes: &mut [u64], words: usize, at: usize, set: [u64; L]) {
+    let mut carry = set;
+    for plane in planes.chunks_exact_mut(words) {
+        let word: &mut [u64; L] = (&mut plane[at..at + L]).try_into().expect("a chunk of L words");
+        for j in 0..L {
+            let next = word[j] & carry[j];
+            word[j] ^= carry[j];
+            carry[j] = next;
         }
-        debug_assert_eq!(carry, 0, "counter overflow");
     }
+    debug_assert!(carry.iter().all(|c| *c == 0), "counter overflow");
 }
 
 /// Subtracts one from the bit-sliced counters of the orientations in `set` (each at least
 /// one) and marks in `newly` (one word per word of the set's span) those that reached zero.
 #[cfg(test)]
 fn decrement(planes: &mut [u64], words: usize, set: ArcSet<'_>, newly: &mut [u64]) {
-    for ((i, s), slot) in set.iter().zip(newly.iter_mut()) {
-        *slot = decrement_word(planes, words, i, s);
-    }
+    for_chunks(set, |at, chunk| {
+        for (slot, z) in newly[at - set.first..].iter_mut().zip(decrement_chunk(planes, words, at, chunk)) {
+            *slot = z;
+        }
+    });
 }
 
-/// Subtracts one from the bit-sliced counters of word `i`'s orientations in `s` (each at
-/// least one); returns those that reached zero.
+/// Subtracts one from the counters of the orientations in `chunk` (words `at..`, each
+/// counter at least one); returns, per word of the chunk, those that reached zero.
 #[inline]
-fn decrement_word(planes: &mut [u64], words: usize, i: usize, s: u64) -> u64 {
-    let mut borrow = s;
-    for plane in planes.chunks_exact_mut(words) {
-        if borrow == 0 {
-            break;
-        }
-        let word = &mut plane[i];
-        let next = !*word & borrow;
-        *word ^= borrow;
-        borrow = next;
+fn decrement_chunk(planes: &mut [u64], words: usize, at: usize, chunk: &[u64]) -> impl Iterator<Item = u64> {
+    let mut out = [0u64; CHUNK];
+    let len = chunk.len();
+    match *chunk {
+        [a] => out[..1].copy_from_slice(&decrement_n(planes, words, at, [a])),
+        [a, b] => out[..2].copy_from_slice(&decrement_n(planes, words, at, [a, b])),
+        [a, b, c] => out[..3].copy_from_slice(&decrement_n(planes, words, at, [a, b, c])),
+        [a, b, c, d] => out = decrement_n(planes, words, at, [a, b, c, d]),
+        _ => unreachable!("chunks of 1 to {CHUNK} words"),
     }
-    debug_assert_eq!(borrow, 0, "counter underflow");
-    // Zero now where no plane holds a bit.
-    let mut zero = s;
-    for plane in planes.chunks_exact(words) {
-        zero &= !plane[i];
-        if zero == 0 {
-            break;
+    out.into_iter().take(len)
+}
+
+/// The `L` words' part of [`decrement_chunk`]: a ripple borrow through every plane, and
+/// the union of the planes after it (a counter is zero where no plane holds its bit).
+#[inline(always)]
+fn decrement_n<const L: usize>(planes: &mut [u64], words: usize, at: usize, set: [u64; L]) -> [u64; L] {
+    let mut borrow = set;
+    let mut any = [0u64; L];
+    for plane in planes.chunks_exact_mut(words) {
+        let word: &mut [u64; L] = (&mut plane[at..at + L]).try_into().expect("a chunk of L words");
+        for j in 0..L {
+            let next = !word[j] & borrow[j];
+            word[j] ^= borrow[j];
+            borrow[j] = next;
+            any[j] |= word[j];
         }
+    }
+    debug_assert!(borrow.iter().all(|b| *b == 0), "counter underflow");
+    let mut zero = set;
+    for j in 0..L {
+        zero[j] &= !any[j];
     }
     zero
 }
