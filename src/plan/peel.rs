@@ -279,12 +279,18 @@ fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<
         let incoming: usize = level.iter().map(|&u| in_degree[u]).sum();
         if incoming.saturating_mul(scan_ratio) >= unpeeled_out {
             let (level_id, at) = (i as u32, &at);
+            // Targets ascend in each node's out-arcs, so only those between the level's
+            // least and greatest ids are read (a level is often a band of nearby ids).
+            let lo = level.iter().min().map_or(0, |&u| u as u32);
+            let hi = level.iter().max().map_or(0, |&u| u as u32);
             open.par_nodes().enumerate().for_each_init(Vec::new, |matched, (x, mut node)| {
                 if active[x] && at[x] == UNPEELED {
                     // The arcs into the level first, then their sets, read ahead.
                     matched.clear();
-                    let first = g.out_arc_ids(x).start;
-                    for (k, &b) in g.out_targets(x).iter().enumerate() {
+                    let targets = g.out_targets(x);
+                    let from = targets.partition_point(|&b| b < lo);
+                    let first = g.out_arc_ids(x).start + from;
+                    for (k, &b) in targets[from..].iter().take_while(|&&b| b <= hi).enumerate() {
                         if at[b as usize] == level_id {
                             matched.push(first + k);
                         }
