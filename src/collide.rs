@@ -300,6 +300,90 @@ fn source_from(out_start: &[u32], from: usize, k: usize) -> usize {
     lo + out_start[lo + 1..hi].partition_point(|&x| x as usize <= k)
 }
 
+/// One node's out-arcs and sets, as a worker of [`collide`] builds them.
+struct NodeOut {
+    /// Arc targets, ascending, and their R_c spans back to back (no allocation per
+    /// arc): the first non-zero word's index and the span's length per arc.
+    targets: Vec<u32>,
+    first: Vec<u8>,
+    len: Vec<u8>,
+    bits: Vec<u64>,
+    self_bits: Vec<u64>,
+    platform: Vec<u64>,
+    pairs: u64,
+    tests: u64,
+    kernels: u64,
+    /// Orientations over all arcs (for the mean), counted here, in parallel.
+    bits_set: u64,
+}
+
+impl NodeOut {
+    /// Tests a far pair over its cap and keeps the arc when it has orientations.
+    fn far_arc(&mut self, b: usize, far: &geom::FarHead, index: &DirIndex, bits: &mut [u64]) {
+        let (axis, cos_limit, sin_limit) = far.cap();
+        let (tests, hit) = far.mark_hits(&index.cap(axis, cos_limit, sin_limit), bits);
+        self.tests += tests;
+        if hit {
+            self.push_arc(b, bits);
+        }
+    }
+
+    fn push_arc(&mut self, b: usize, bits: &[u64]) {
+        let span = ArcSet::spanning(bits);
+        self.targets.push(b as u32);
+        // D has at most 4096 orientations (the profile's limit): 64 words.
+        self.first.push(span.first as u8);
+        self.len.push(span.words.len() as u8);
+        self.bits.extend_from_slice(span.words);
+        self.bits_set += bits.iter().map(|w| w.count_ones() as u64).sum::<u64>();
+    }
+}
+
+/// The graph's flat arrays as the blocks of nodes are appended, in node order.
+#[derive(Default)]
+struct Flat {
+    out_start: Vec<u32>,
+    arc_target: Vec<u32>,
+    arc_first: Vec<u8>,
+    arc_span: Vec<u32>,
+    arc_words: Vec<u64>,
+    self_bits: Vec<u64>,
+    platform_bits: Vec<u64>,
+    pairs: u64,
+    tests: u64,
+    kernels: u64,
+    total_bits: u64,
+}
+
+impl Flat {
+    /// Appends the nodes of `outs`, the next ones in node order.
+    fn append(&mut self, outs: Vec<NodeOut>) {
+        let arcs_here: usize = outs.iter().map(|o| o.targets.len()).sum();
+        self.arc_target.reserve(arcs_here);
+        self.arc_first.reserve(arcs_here);
+        self.arc_span.reserve(arcs_here);
+        self.arc_words.reserve(outs.iter().map(|o| o.bits.len()).sum());
+        for o in outs {
+            self.arc_target.extend_from_slice(&o.targets);
+            self.arc_first.extend_from_slice(&o.first);
+            for &l in &o.len {
+                let at = self.arc_span.last().copied().unwrap_or(0) as usize + l as usize;
+                // u32 like the arc ids: a graph of 2^32 words (32 GiB) is beyond any
+                // machine this runs on long before.
+                self.arc_span.push(at as u32);
+            }
+            self.arc_words.extend_from_slice(&o.bits);
+            self.out_start.push(self.arc_target.len() as u32);
+            self.self_bits.extend_from_slice(&o.self_bits);
+            self.platform_bits.extend_from_slice(&o.platform);
+            self.pairs += o.pairs;
+            self.tests += o.tests;
+            self.kernels += o.kernels;
+            self.total_bits += o.bits_set;
+        }
+    }
+}
+
 /// Builds the collision graph of `mesh` (already placed) for `printer`'s nozzle over `dirs`.
 ///
 /// # Errors
@@ -345,44 +429,6 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     let done = AtomicUsize::new(0);
     let step = (n / 100).max(1);
     let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-
-    struct NodeOut {
-        /// Arc targets, ascending, and their R_c spans back to back (no allocation per
-        /// arc): the first non-zero word's index and the span's length per arc.
-        targets: Vec<u32>,
-        first: Vec<u8>,
-        len: Vec<u8>,
-        bits: Vec<u64>,
-        self_bits: Vec<u64>,
-        platform: Vec<u64>,
-        pairs: u64,
-        tests: u64,
-        kernels: u64,
-        /// Orientations over all arcs (for the mean), counted here, in parallel.
-        bits_set: u64,
-    }
-
-    impl NodeOut {
-        /// Tests a far pair over its cap and keeps the arc when it has orientations.
-        fn far_arc(&mut self, b: usize, far: &geom::FarHead, index: &DirIndex, bits: &mut [u64]) {
-            let (axis, cos_limit, sin_limit) = far.cap();
-            let (tests, hit) = far.mark_hits(&index.cap(axis, cos_limit, sin_limit), bits);
-            self.tests += tests;
-            if hit {
-                self.push_arc(b, bits);
-            }
-        }
-
-        fn push_arc(&mut self, b: usize, bits: &[u64]) {
-            let span = ArcSet::spanning(bits);
-            self.targets.push(b as u32);
-            // D has at most 4096 orientations (the profile's limit): 64 words.
-            self.first.push(span.first as u8);
-            self.len.push(span.words.len() as u8);
-            self.bits.extend_from_slice(span.words);
-            self.bits_set += bits.iter().map(|w| w.count_ones() as u64).sum::<u64>();
-        }
-    }
 
     let node_out = |a: usize| -> Option<NodeOut> {
             if cancelled() {
@@ -561,46 +607,27 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     };
 
     // Nodes run in parallel blocks; each block's arcs go straight into the flat arrays,
-    // so only one block's buffers exist beside the graph (peak memory ≈ the graph).
-    let mut out_start = Vec::with_capacity(n + 1);
-    let mut arc_target: Vec<u32> = Vec::new();
-    let mut arc_first: Vec<u8> = Vec::new();
-    let mut arc_span: Vec<u32> = vec![0];
-    let mut arc_words: Vec<u64> = Vec::new();
-    let mut self_bits = Vec::with_capacity(2 * n * words);
-    let mut platform_bits = Vec::with_capacity(n * words);
-    let (mut pairs, mut tests, mut kernels, mut total_bits) = (0u64, 0u64, 0u64, 0u64);
-    out_start.push(0u32);
+    // so only two blocks' buffers exist beside the graph (peak memory ≈ the graph). A
+    // block is appended while the next one is computed: appending is a serial copy into
+    // memory touched for the first time (a big graph's arcs are hundreds of MB), which
+    // would otherwise leave the other core idle.
+    let mut flat = Flat { out_start: vec![0u32], arc_span: vec![0], ..Flat::default() };
+    flat.self_bits.reserve(2 * n * words);
+    flat.platform_bits.reserve(n * words);
     let block = 256;
+    let mut pending: Vec<NodeOut> = Vec::new();
     for start in (0..n).step_by(block) {
-        let outs: Vec<Option<NodeOut>> = (start..(start + block).min(n)).into_par_iter().map(node_out).collect();
-        if cancelled() || outs.iter().any(Option::is_none) {
-            return Err(CollideError::Interrupted);
-        }
-        let arcs_here: usize = outs.iter().flatten().map(|o| o.targets.len()).sum();
-        arc_target.reserve(arcs_here);
-        arc_first.reserve(arcs_here);
-        arc_span.reserve(arcs_here);
-        arc_words.reserve(outs.iter().flatten().map(|o| o.bits.len()).sum());
-        for o in outs.into_iter().flatten() {
-            arc_target.extend_from_slice(&o.targets);
-            arc_first.extend_from_slice(&o.first);
-            for &l in &o.len {
-                let at = arc_span.last().copied().unwrap_or(0) as usize + l as usize;
-                // u32 like the arc ids: a graph of 2^32 words (32 GiB) is beyond any
-                // machine this runs on long before.
-                arc_span.push(at as u32);
-            }
-            arc_words.extend_from_slice(&o.bits);
-            out_start.push(arc_target.len() as u32);
-            self_bits.extend_from_slice(&o.self_bits);
-            platform_bits.extend_from_slice(&o.platform);
-            pairs += o.pairs;
-            tests += o.tests;
-            kernels += o.kernels;
-            total_bits += o.bits_set;
+        let (outs, ()) = rayon::join(
+            || (start..(start + block).min(n)).into_par_iter().map(node_out).collect::<Option<Vec<NodeOut>>>(),
+            || flat.append(std::mem::take(&mut pending)),
+        );
+        match outs {
+            Some(outs) if !cancelled() => pending = outs,
+            _ => return Err(CollideError::Interrupted),
         }
     }
+    flat.append(pending);
+    let Flat { out_start, arc_target, arc_first, arc_span, arc_words, self_bits, platform_bits, pairs, tests, kernels, total_bits } = flat;
     let total_arcs = arc_target.len();
     // Incoming arcs, grouped by target, sources ascending (arc ids ascend with source).
     let mut in_count = vec![0u32; n + 1];
