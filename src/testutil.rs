@@ -1,8 +1,20 @@
 //! Helpers shared by the unit tests: [`Lcg`], the one deterministic random generator of
-//! the randomised comparisons. Compiled for `cargo test` only; the integration tests in
+//! the randomised comparisons, and [`placed`], a generated mesh put on the platform.
+//! Compiled for `cargo test` only; the integration tests in
 //! `tests/` cannot see it.
 
 use glam::DVec3;
+
+use crate::mesh::WireMesh;
+use crate::place::{place, PlaceOptions, UpAxis};
+use crate::RawMesh;
+
+/// `raw` (+z up, mm) validated and placed on the platform at its own size.
+pub(crate) fn placed(raw: RawMesh) -> WireMesh {
+    let (m, _) = WireMesh::try_new(raw).expect("a valid generated mesh");
+    let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: glam::DMat3::IDENTITY, unit_mm: 1.0, height_mm: None };
+    place(&m, &opts).expect("a placeable mesh").0
+}
 
 /// A 64-bit linear congruential generator (Knuth's MMIX multiplier) whose floats come from
 /// the state's high 53 bits: small, deterministic and the same on every platform, so a

@@ -188,14 +188,8 @@ mod tests {
     use super::*;
     use crate::collide::{collide, CollideOptions};
     use crate::generate;
-    use crate::place::{place, PlaceOptions, UpAxis};
-    use crate::RawMesh;
 
-    pub(crate) fn placed(raw: RawMesh) -> WireMesh {
-        let (m, _) = WireMesh::try_new(raw).unwrap();
-        let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: glam::DMat3::IDENTITY, unit_mm: 1.0, height_mm: None };
-        place(&m, &opts).unwrap().0
-    }
+    pub(crate) use crate::testutil::placed;
 
     #[test]
     fn executor_defers_once_then_drops_unsupported_and_passes_check() {

@@ -389,7 +389,7 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
     let peel_ms = t_peel.elapsed().as_secs_f64() * 1e3;
     let t_prune = Instant::now();
     let removed = match opts.constraints {
-        Constraints::Paper | Constraints::FineLevels => prune::prune(graph, &mut peeled, |a| height[graph.arc_target(a)]),
+        Constraints::Paper | Constraints::FineLevels => prune::prune_by_target(graph, &mut peeled, &height),
         Constraints::TraversalFirst => prune::prune(graph, &mut peeled, |a| {
             let (v, u) = graph.arc_ends(a);
             // Most contradicting first, then the paper's order.

@@ -503,6 +503,25 @@ mod tests {
     }
 
     #[test]
+    fn pruning_by_end_node_rank_equals_pruning_by_arc_key() {
+        // A sphere on the platform, peeled by height: pruning keeps some arcs there.
+        let mesh = crate::testutil::placed(crate::generate::quad_sphere(6, 20.0));
+        let p = Printer::default();
+        let g = collide(&mesh, &p, &p.orientations(), &CollideOptions::default()).unwrap();
+        let label: Vec<u64> = (0..g.nodes()).map(|e| (mesh.segment(e).0.z + mesh.segment(e).1.z) as u64).collect();
+        let active = vec![true; g.nodes()];
+        // Many ties, broken by arc id either way.
+        let key: Vec<f64> = (0..g.nodes()).map(|u| ((u * 13) % 17) as f64).collect();
+        let mut by_arc = peel(&g, &label, &active, None);
+        let mut by_end = by_arc.clone();
+        let removed = super::super::prune::prune(&g, &mut by_arc, |a| key[g.arc_target(a)]);
+        assert_eq!(super::super::prune::prune_by_target(&g, &mut by_end, &key), removed);
+        assert!(removed > 0 && by_arc.kept.iter().any(|k| *k), "pruned {removed}");
+        assert_eq!(by_arc.kept, by_end.kept);
+        assert_eq!(by_arc.open.open, by_end.open.open);
+    }
+
+    #[test]
     fn pruning_node_by_node_equals_the_single_pass() {
         let (g, label) = graph();
         let active = vec![true; g.nodes()];

@@ -9,10 +9,41 @@ use super::peel::Peeled;
 use crate::collide::CollisionGraph;
 use rayon::prelude::*;
 
-/// Removes redundant arcs from `p.kept` in place, trying arcs in ascending `key(arc)`
-/// (the paper: the height of the arc's end node), ties by arc id. Returns the number of
-/// arcs removed.
+/// Removes redundant arcs from `p.kept` in place, trying arcs in ascending `key(arc)`,
+/// ties by arc id. Returns the number of arcs removed.
 pub(crate) fn prune(g: &CollisionGraph, p: &mut Peeled, key: impl Fn(usize) -> f64 + Sync) -> usize {
+    prune_in(g, p, |v, kept, order| {
+        let base = g.out_arc_ids(v).start;
+        let mut keyed: Vec<(f64, usize)> = g.out_arcs(v).filter(|&(a, _)| kept[a - base]).map(|(a, _)| (key(a), a)).collect();
+        keyed.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        order.extend(keyed.into_iter().map(|(_, a)| a));
+    })
+}
+
+/// [`prune`] with the key of an arc its end node's, `key[u]` (the paper: the height of
+/// the arc's end node). The nodes are ranked once by (key, id); a node's arcs, whose ids
+/// ascend with their end nodes, then sort by their end's rank as plain integers, in the
+/// same order as by (key, arc id).
+pub(crate) fn prune_by_target(g: &CollisionGraph, p: &mut Peeled, key: &[f64]) -> usize {
+    let mut by_key: Vec<u32> = (0..g.nodes() as u32).collect();
+    by_key.sort_unstable_by(|&a, &b| key[a as usize].total_cmp(&key[b as usize]).then(a.cmp(&b)));
+    let mut rank = vec![0u32; g.nodes()];
+    for (r, &u) in by_key.iter().enumerate() {
+        rank[u as usize] = r as u32;
+    }
+    prune_in(g, p, |v, kept, order| {
+        let ids = g.out_arc_ids(v);
+        // (rank of the end node, offset of the arc in the node's run): out-degrees fit in
+        // 32 bits as arc ids do.
+        let mut keyed: Vec<u64> = g.out_targets(v).iter().enumerate().filter(|&(k, _)| kept[k]).map(|(k, &u)| (rank[u as usize] as u64) << 32 | k as u64).collect();
+        keyed.sort_unstable();
+        order.extend(keyed.into_iter().map(|x| ids.start + (x & u32::MAX as u64) as usize));
+    })
+}
+
+/// Prunes each node's kept out-arcs in the order `order_of(v, kept, order)` appends to
+/// `order` (arc ids; `kept` is the node's run of `p.kept`), node by node in parallel.
+fn prune_in(g: &CollisionGraph, p: &mut Peeled, order_of: impl Fn(usize, &[bool], &mut Vec<usize>) + Sync) -> usize {
     // Each node's out-arcs are one run of arc ids, so each node writes its own run of
     // `kept` (no list of removed arcs, which on a big graph is most of its arcs).
     let mut runs: Vec<&mut [bool]> = Vec::with_capacity(g.nodes());
@@ -26,13 +57,13 @@ pub(crate) fn prune(g: &CollisionGraph, p: &mut Peeled, key: impl Fn(usize) -> f
         .par_nodes()
         .zip(runs.into_par_iter())
         .enumerate()
-        .map(|(v, (mut node, kept))| {
+        .map_init(Vec::new, |order, (v, (mut node, kept))| {
             let base = g.out_arc_ids(v).start;
-            let mut order: Vec<(f64, usize)> = g.out_arcs(v).filter(|&(a, _)| kept[a - base]).map(|(a, _)| (key(a), a)).collect();
-            order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+            order.clear();
+            order_of(v, kept, order);
             let mut gone = 0;
             // In order, with the sets read ahead (they lie sparsely in the arrays).
-            g.for_each_arc_set(&order, |&(_, arc)| arc, |&(_, arc), set| {
+            g.for_each_arc_set(order, |&arc| arc, |&arc, set| {
                 if node.remove_arc_if_redundant(set) {
                     kept[arc - base] = false;
                     gone += 1;
