@@ -629,21 +629,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     flat.append(pending);
     let Flat { out_start, arc_target, arc_first, arc_span, arc_words, self_bits, platform_bits, pairs, tests, kernels, total_bits } = flat;
     let total_arcs = arc_target.len();
-    // Incoming arcs, grouped by target, sources ascending (arc ids ascend with source).
-    let mut in_count = vec![0u32; n + 1];
-    for &b in &arc_target {
-        in_count[b as usize + 1] += 1;
-    }
-    for i in 0..n {
-        in_count[i + 1] += in_count[i];
-    }
-    let in_start = in_count.clone();
-    let mut fill = in_count;
-    let mut in_arcs = vec![0u32; total_arcs];
-    for (k, &b) in arc_target.iter().enumerate() {
-        in_arcs[fill[b as usize] as usize] = k as u32;
-        fill[b as usize] += 1;
-    }
+    let (in_start, in_arcs) = incoming(n, &arc_target);
 
     let full = full_set(nd);
     let mut closed = 0;
@@ -676,6 +662,60 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         graph_bytes,
     };
     Ok(CollisionGraph { dirs: nd, words, out_start, arc_target, arc_span, arc_first, arc_words, in_start, in_arcs, self_bits, platform_bits, stats })
+}
+
+/// Incoming arcs grouped by target, sources ascending (arc ids ascend with source): the
+/// start of each target's run (`n + 1` entries) and the runs.
+///
+/// In parallel: the counts by chunks of arcs, then the runs by one band of targets per
+/// thread, the bands holding about as many arcs each and every band writing only its own
+/// part of the runs (each band reads all the targets, which streams; the writes are what
+/// is scattered). The result does not depend on the number of threads.
+fn incoming(n: usize, arc_target: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let count = || vec![0u32; n + 1];
+    let mut in_start = arc_target
+        .par_chunks(1 << 20)
+        .fold(count, |mut c, chunk| {
+            for &b in chunk {
+                c[b as usize + 1] += 1;
+            }
+            c
+        })
+        .reduce(count, |mut a, b| {
+            a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+            a
+        });
+    for i in 0..n {
+        in_start[i + 1] += in_start[i];
+    }
+    let total = arc_target.len();
+    let bands = rayon::current_num_threads();
+    // Band j: the targets from `edges[j]` on, the arcs into them `in_start[edges[j]]..`.
+    let mut edges: Vec<usize> = (0..bands).map(|j| in_start.partition_point(|&s| (s as usize) * bands < total * j).saturating_sub(1).min(n)).collect();
+    edges[0] = 0;
+    edges.push(n);
+    edges.dedup();
+    let mut in_arcs = vec![0u32; total];
+    let mut parts: Vec<(usize, usize, &mut [u32])> = Vec::with_capacity(edges.len());
+    let mut rest = &mut in_arcs[..];
+    for w in edges.windows(2) {
+        let (part, tail) = rest.split_at_mut((in_start[w[1]] - in_start[w[0]]) as usize);
+        parts.push((w[0], w[1], part));
+        rest = tail;
+    }
+    parts.into_par_iter().for_each(|(lo, hi, part)| {
+        let base = in_start[lo];
+        let mut fill: Vec<u32> = in_start[lo..hi].iter().map(|&s| s - base).collect();
+        for (k, &b) in arc_target.iter().enumerate() {
+            let b = b as usize;
+            if (lo..hi).contains(&b) {
+                let at = &mut fill[b - lo];
+                part[*at as usize] = k as u32;
+                *at += 1;
+            }
+        }
+    });
+    (in_start, in_arcs)
 }
 
 /// The bitset with every one of `n` orientations set.
@@ -873,6 +913,25 @@ pub(crate) mod tests {
             for from in (0..=v).filter(|&f| out_start[f] as usize <= k) {
                 assert_eq!(source_from(&out_start, from, k), v, "arc {k} from node {from}");
             }
+        }
+    }
+
+    #[test]
+    fn incoming_runs_are_the_arcs_by_target_on_any_number_of_threads() {
+        let mut rng = crate::testutil::Lcg::new(61);
+        // Targets skewed towards low ids, some nodes with no in-arcs at all.
+        let n = 40;
+        let targets: Vec<u32> = (0..3000).map(|_| ((rng.next_u64() % 40) * (rng.next_u64() % 40) / 39) as u32).collect();
+        let mut start = vec![0u32; n + 1];
+        let mut runs = Vec::new();
+        for b in 0..n {
+            runs.extend((0..targets.len() as u32).filter(|&k| targets[k as usize] as usize == b));
+            start[b + 1] = runs.len() as u32;
+        }
+        assert!(start.windows(2).any(|w| w[0] == w[1]), "a node without in-arcs");
+        for threads in [1, 2, 3, 7] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            assert_eq!(pool.install(|| incoming(n, &targets)), (start.clone(), runs.clone()), "{threads} threads");
         }
     }
 
