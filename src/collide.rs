@@ -614,7 +614,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
     let mut flat = Flat { out_start: vec![0u32], arc_span: vec![0], ..Flat::default() };
     flat.self_bits.reserve(2 * n * words);
     flat.platform_bits.reserve(n * words);
-    let block = 256;
+    let block = 128;
     let mut pending: Vec<NodeOut> = Vec::new();
     for start in (0..n).step_by(block) {
         let (outs, ()) = rayon::join(
