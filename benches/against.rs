@@ -1,0 +1,112 @@
+//! This build's `wireplan plan` beside another binary's (issue 17 asks for the figures
+//! "side by side with the previous commit's binary"): the two run alternately on each case
+//! (old, new, old, new, …), so a busy host slows both alike, and the table gives medians of
+//! wall and CPU time with their ratio, and whether the two plans are byte-identical.
+//!
+//! `cargo bench --bench against -- --old PATH [--runs N] [--sphere]`
+//!
+//! Cases: the bundled bunny (`wireplan plan` with no input, its five outputs written), then
+//! fandisk, bunny_tri_iso and the icosphere from `tests/data/meshes` at 80 mm; `--sphere`
+//! adds the generated 6,348-edge quad sphere (`quad_sphere(23, 40 mm)`, +z up, 80 mm), the
+//! size of the issue's third target. 5 runs per binary by default (3 for the sphere).
+//! Measures only; asserts nothing but that both binaries plan.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+/// CPU seconds of the children waited for so far (user + system, all their threads),
+/// from /proc/self/stat (cutime, cstime); 0 where there is none.
+fn children_cpu_seconds() -> f64 {
+    let Ok(text) = std::fs::read_to_string("/proc/self/stat") else { return 0.0 };
+    let Some(after) = text.rfind(')').map(|i| &text[i + 2..]) else { return 0.0 };
+    let f: Vec<&str> = after.split_whitespace().collect();
+    // Fields 16 and 17 of stat(5), counted from the state field (3) here.
+    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (ticks(13) + ticks(14)) / 100.0
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// One case: its name and the arguments of `plan` after the binary (the output path is
+/// appended).
+struct Case {
+    name: String,
+    args: Vec<String>,
+    runs: usize,
+}
+
+/// Runs `bin plan args -o out`; wall and CPU seconds.
+fn run(bin: &Path, args: &[String], out: &Path) -> (f64, f64) {
+    let cpu0 = children_cpu_seconds();
+    let t = Instant::now();
+    let o = Command::new(bin).arg("plan").args(args).arg("-q").arg("-o").arg(out).output().unwrap_or_else(|e| panic!("{}: {e}", bin.display()));
+    let wall = t.elapsed().as_secs_f64();
+    assert!(o.status.success(), "{} plan {args:?}: {}", bin.display(), String::from_utf8_lossy(&o.stderr));
+    (wall, children_cpu_seconds() - cpu0)
+}
+
+fn write_obj(raw: &wireplan::RawMesh, path: &Path) {
+    let mut s = String::new();
+    for p in &raw.positions {
+        s.push_str(&format!("v {} {} {}\n", p.x, p.y, p.z));
+    }
+    for f in &raw.faces {
+        s.push('f');
+        for v in f {
+            s.push_str(&format!(" {}", v + 1));
+        }
+        s.push('\n');
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
+    let Some(old) = value("--old").map(PathBuf::from) else {
+        println!("against: give the other binary with --old PATH (for instance a build of the previous commit); nothing measured");
+        return;
+    };
+    let runs: Option<usize> = value("--runs").and_then(|r| r.parse().ok());
+    let new = PathBuf::from(env!("CARGO_BIN_EXE_wireplan"));
+    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/meshes");
+    let tmp = std::env::temp_dir().join(format!("wireplan-against-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+
+    let mut cases = vec![Case { name: "bundled bunny_quad_im60 (468 edges, outputs written)".into(), args: Vec::new(), runs: runs.unwrap_or(5) }];
+    for m in ["fandisk_quad_im100", "bunny_tri_iso", "icosphere_642v"] {
+        let file = data.join(format!("{m}.obj")).display().to_string();
+        cases.push(Case { name: m.into(), args: vec![file, "--height".into(), "80".into()], runs: runs.unwrap_or(5) });
+    }
+    if args.iter().any(|a| a == "--sphere") {
+        let file = tmp.join("quad-sphere-23.obj");
+        write_obj(&wireplan::generate::quad_sphere(23, 40.0), &file);
+        let args = vec![file.display().to_string(), "--up".into(), "+z".into(), "--height".into(), "80".into()];
+        cases.push(Case { name: "quad sphere n=23 (6,348 edges)".into(), args, runs: runs.unwrap_or(3) });
+    }
+
+    println!("`{}` (old) beside `{}` (new), alternately, medians:", old.display(), new.display());
+    println!();
+    println!("| case | old wall (s) | new wall (s) | old / new | old CPU (s) | new CPU (s) | plans byte-identical |");
+    println!("|---|---|---|---|---|---|---|");
+    for case in &cases {
+        let (mut walls, mut cpus) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
+        let outs = [tmp.join("old.plan.json"), tmp.join("new.plan.json")];
+        for _ in 0..case.runs {
+            for (i, bin) in [&old, &new].into_iter().enumerate() {
+                let (w, c) = run(bin, &case.args, &outs[i]);
+                walls[i].push(w);
+                cpus[i].push(c);
+            }
+        }
+        let same = std::fs::read(&outs[0]).unwrap() == std::fs::read(&outs[1]).unwrap();
+        let [wo, wn] = walls.map(median);
+        let [co, cn] = cpus.map(median);
+        println!("| {} | {wo:.2} | {wn:.2} | {:.2}x | {co:.2} | {cn:.2} | {} |", case.name, wo / wn, if same { "yes" } else { "**no**" });
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}
