@@ -11,23 +11,11 @@ use std::process::Command;
 
 use serde_json::Value;
 
+mod measure;
+use measure::write_obj;
+
 fn wireplan() -> Command {
     Command::new(env!("CARGO_BIN_EXE_wireplan"))
-}
-
-fn write_obj(raw: &wireplan::RawMesh, path: &Path) {
-    let mut s = String::new();
-    for p in &raw.positions {
-        s.push_str(&format!("v {} {} {}\n", p.x, p.y, p.z));
-    }
-    for f in &raw.faces {
-        s.push('f');
-        for v in f {
-            s.push_str(&format!(" {}", v + 1));
-        }
-        s.push('\n');
-    }
-    std::fs::write(path, s).unwrap();
 }
 
 fn collide(file: &Path, up: &str, method: &str, extra: &[&str]) -> Value {

@@ -21,6 +21,9 @@ use std::process::Command;
 
 use serde_json::Value;
 
+mod measure;
+use measure::{children_cpu_seconds, median};
+
 const THREADS: &str = "2";
 
 /// Writes `raw` welded (the C sampler reads the OBJ's faces as they are, wireplan welds
@@ -39,17 +42,6 @@ fn write_obj(raw: wireplan::RawMesh, path: &Path) {
         s.push('\n');
     }
     std::fs::write(path, s).unwrap();
-}
-
-/// CPU seconds of the children waited for so far (user + system, all their threads),
-/// from /proc/self/stat (cutime, cstime); 0 where there is none.
-fn children_cpu_seconds() -> f64 {
-    let Ok(text) = std::fs::read_to_string("/proc/self/stat") else { return 0.0 };
-    let Some(after) = text.rfind(')').map(|i| &text[i + 2..]) else { return 0.0 };
-    let f: Vec<&str> = after.split_whitespace().collect();
-    // Fields 16 and 17 of stat(5), counted from the state field (3) here.
-    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
-    (ticks(13) + ticks(14)) / 100.0
 }
 
 /// One measurement: the tool's own graph time, the process's CPU time, edges and arcs.
@@ -142,11 +134,6 @@ fn c_sampler_copy(python: &str) -> Result<PathBuf, String> {
         return Err(format!("the C sampler did not run: {}", String::from_utf8_lossy(&out.stderr)));
     }
     Ok(script)
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }
 
 /// Least-squares slope of ln y against ln x.
