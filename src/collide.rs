@@ -752,9 +752,7 @@ pub(crate) mod tests {
                 faces.push(vec![v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1)]);
             }
         }
-        let (m, _) = WireMesh::try_new(RawMesh { positions, faces, ..RawMesh::default() }).unwrap();
-        let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: glam::DMat3::IDENTITY, unit_mm: 1.0, height_mm: None };
-        place(&m, &opts).unwrap().0
+        crate::testutil::placed(RawMesh { positions, faces, ..RawMesh::default() })
     }
 
     #[test]

@@ -189,7 +189,7 @@ mod tests {
     use crate::collide::{collide, CollideOptions};
     use crate::generate;
 
-    pub(crate) use crate::testutil::placed;
+    use crate::testutil::placed;
 
     #[test]
     fn executor_defers_once_then_drops_unsupported_and_passes_check() {

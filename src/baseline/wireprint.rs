@@ -503,7 +503,7 @@ mod tests {
     use crate::generate;
 
     fn cube() -> WireMesh {
-        super::super::tests::placed(generate::cube_with_blind_hole(2, 0, 0, 10.0))
+        crate::testutil::placed(generate::cube_with_blind_hole(2, 0, 0, 10.0))
     }
 
     #[test]
@@ -538,7 +538,7 @@ mod tests {
     fn a_sphere_on_its_pole_is_bridged_from_the_footprint() {
         // The slice just above the pole is a point; the ring above it is far wider than a
         // zigzag reaches, so only a bridge lets the rest be supported.
-        let m = super::super::tests::placed(generate::quad_sphere(6, 20.0));
+        let m = crate::testutil::placed(generate::quad_sphere(6, 20.0));
         let wf = wireframe(&m, 0.1, &WireprintOptions::with_layer(2.5)).unwrap();
         let p = vertical_printer(&Printer::default());
         let d = p.orientations();
