@@ -208,10 +208,19 @@ impl CollisionGraph {
     }
     /// Incoming arcs of `b` as (arc, a). Sorted by a.
     pub fn in_arcs(&self, b: EdgeId) -> impl Iterator<Item = (ArcId, EdgeId)> + '_ {
+        self.in_arcs_from(b, 0)
+    }
+    /// [`CollisionGraph::in_arcs`] of `b` from the `from`-th on (fewer than
+    /// [`CollisionGraph::in_degree`]: none).
+    pub fn in_arcs_from(&self, b: EdgeId, from: usize) -> impl Iterator<Item = (ArcId, EdgeId)> + '_ {
         let (s, e) = (self.in_start[b] as usize, self.in_start[b + 1] as usize);
+        let s = (s + from).min(e);
         // The sources ascend with the arc ids: each is searched for from the last one on
-        // (no source per arc is stored).
-        let mut src = 0;
+        // (no source per arc is stored), the first one from the node before its own.
+        let mut src = match from {
+            0 => 0,
+            _ => self.in_arcs.get(s).map_or(0, |&k| self.out_start.partition_point(|&x| x <= k) - 1),
+        };
         self.in_arcs[s..e].iter().map(move |&k| {
             src = source_from(&self.out_start, src, k as usize);
             (k as usize, src)
@@ -799,10 +808,15 @@ pub(crate) mod tests {
         }
         assert_eq!(arcs, g.arcs());
         assert!(g.arcs() > 0);
-        // In-arcs mirror out-arcs.
+        // In-arcs mirror out-arcs, and a run read from any point on is its tail.
         for b in 0..n {
-            for (arc, a) in g.in_arcs(b) {
+            let run: Vec<(ArcId, EdgeId)> = g.in_arcs(b).collect();
+            assert_eq!(run.len(), g.in_degree(b));
+            for &(arc, a) in &run {
                 assert_eq!(g.arc_ends(arc), (a, b));
+            }
+            for from in 0..=run.len() + 1 {
+                assert_eq!(g.in_arcs_from(b, from).collect::<Vec<_>>(), run[from.min(run.len())..], "node {b} from {from}");
             }
         }
     }

@@ -245,6 +245,10 @@ pub(crate) struct Traverser<'a> {
     counts: Counters,
     /// What [`Traverser::open_now`] keeps between calls.
     blocked: std::cell::RefCell<strips::BlockedSets>,
+    /// Where each search of [`Traverser::closes_for_others`] for (f, k) stopped: the
+    /// position, among f's in-arcs, of the one that closes k for an unprinted edge, or
+    /// f's in-degree when none does.
+    closing: std::cell::RefCell<std::collections::HashMap<(EdgeId, u16), u32>>,
 }
 
 impl<'a> Traverser<'a> {
@@ -258,7 +262,7 @@ impl<'a> Traverser<'a> {
             last_dir: 0,
         };
         let blocked = std::cell::RefCell::new(strips::BlockedSets::new(input.mesh.edges().len(), input.graph.words()));
-        Traverser { input, rules, long, progress, steps: Vec::new(), counts: Counters::default(), blocked }
+        Traverser { input, rules, long, progress, steps: Vec::new(), counts: Counters::default(), blocked, closing: Default::default() }
     }
 }
 

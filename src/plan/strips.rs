@@ -301,9 +301,30 @@ impl Traverser<'_> {
 
     /// Whether printing `f` now would close orientation `k` for an unprinted edge of the
     /// traversal (`k` in some R_c(g, f) with g unprinted).
+    ///
+    /// Each (f, k) asked keeps where its last search ended ([`Traverser::closing`]): the
+    /// in-arc found then, or the end. The in-arcs before it could not close k then, and
+    /// printed edges stay printed, so they cannot now: a search resumes there, and all the
+    /// searches of one (f, k) read f's in-arcs once in all.
     fn closes_for_others(&self, f: EdgeId, k: u16) -> bool {
         let g = self.input.graph;
-        g.in_arcs(f).any(|(arc, e)| self.rules.active[e] && !self.progress.printed[e] && g.arc_set(arc).contains(k as usize))
+        let mut closing = self.closing.borrow_mut();
+        let at = closing.entry((f, k)).or_insert(0);
+        let closes = |(arc, e): (usize, EdgeId)| self.rules.active[e] && !self.progress.printed[e] && g.arc_set(arc).contains(k as usize);
+        let answer = match g.in_arcs_from(f, *at as usize).position(closes) {
+            Some(i) => {
+                *at += i as u32;
+                true
+            }
+            None => {
+                *at = g.in_degree(f) as u32;
+                false
+            }
+        };
+        // The unit tests' plans check every answer against the search from the start.
+        #[cfg(test)]
+        assert_eq!(answer, g.in_arcs(f).any(closes), "closes_for_others({f}, {k}) resumed");
+        answer
     }
 
     /// The angle between orientations `a` and `b`, radians.
