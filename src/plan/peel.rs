@@ -44,33 +44,24 @@ pub(crate) struct NodeSets<'a> {
 }
 
 impl OpenSets {
-    /// Every arc absent (the empty graph G'_1), arcs to inactive nodes ignored.
-    pub fn empty_graph(g: &CollisionGraph, active: &[bool]) -> OpenSets {
-        use rayon::prelude::*;
+    /// Every counter zero, for nodes whose out-arcs number at most `degree` (so many
+    /// arcs absent at once never overflow the planes): each node's zero set the whole of
+    /// D and its open orientations those outside its closed sets, until
+    /// [`NodeSets::count_absent`] counts its arcs.
+    pub fn zeroed(g: &CollisionGraph, degree: usize) -> OpenSets {
         let n = g.nodes();
         let nd = g.dirs();
         let words = g.words();
-        // Planes enough for the largest count: a node's number of active out-arcs.
-        let degree = (0..n).filter(|&v| active[v]).map(|v| g.out_arcs(v).filter(|&(_, b)| active[b]).count()).max().unwrap_or(0);
         let planes = (usize::BITS - degree.leading_zeros()).max(1) as usize;
-        let mut counts = vec![0u64; n * planes * words];
-        counts.par_chunks_mut((planes * words).max(1)).enumerate().for_each(|(v, node)| {
-            if active[v] {
-                for (arc, b) in g.out_arcs(v) {
-                    if active[b] {
-                        increment(node, words, g.arc_set(arc));
-                    }
-                }
-            }
-        });
-        let mut zero = vec![0u64; n * words];
-        let mut closed = vec![0u64; 2 * n * words];
         let last = if nd % 64 == 0 { u64::MAX } else { (1u64 << (nd % 64)) - 1 };
+        let mut zero = vec![u64::MAX; n * words];
         for v in 0..n {
-            for i in 0..words {
-                let any = (0..planes).fold(0, |acc, p| acc | counts[(v * planes + p) * words + i]);
-                zero[v * words + i] = !any & if i + 1 == words { last } else { u64::MAX };
+            if let Some(w) = zero.get_mut((v + 1) * words - 1) {
+                *w = last;
             }
+        }
+        let mut closed = vec![0u64; 2 * n * words];
+        for v in 0..n {
             for end in 0..2 {
                 let at = (2 * v + end) * words;
                 for (i, (s, p)) in g.self_set(v, end).iter().zip(g.platform_set(v)).enumerate() {
@@ -78,7 +69,7 @@ impl OpenSets {
                 }
             }
         }
-        let mut o = OpenSets { words, counts, planes, zero, closed, open: vec![[0, 0]; n] };
+        let mut o = OpenSets { words, counts: vec![0u64; n * planes * words], planes, zero, closed, open: vec![[0, 0]; n] };
         for v in 0..n {
             let node = o.node(v);
             let open = node.lost_if_cleared(None);
@@ -135,6 +126,21 @@ impl NodeSets<'_> {
     #[cfg(test)]
     pub fn open(&self) -> [u32; 2] {
         *self.open
+    }
+
+    /// Counts the sets of `absent`, arcs (v, ·) not in G', into counters that are all
+    /// zero (as [`OpenSets::zeroed`] left them), and sets the zero set and the open counts
+    /// to match.
+    pub fn count_absent<'s>(&mut self, absent: impl Iterator<Item = ArcSet<'s>>) {
+        let w = self.zero.len();
+        for set in absent {
+            increment(self.counts, w, set);
+        }
+        // The zero set was the whole of D: what stays of it is where no plane holds a bit.
+        for i in 0..w {
+            self.zero[i] &= !self.counts.chunks_exact(w).fold(0, |acc, plane| acc | plane[i]);
+        }
+        *self.open = self.lost_if_cleared(None);
     }
 
     /// Adds an arc (v, ·) with orientation set `set` back into G'.
@@ -234,32 +240,52 @@ pub(crate) fn peel(g: &CollisionGraph, label: &[u64], active: &[bool], single: O
 fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<&[u64]>, scan_ratio: usize) -> Peeled {
     use rayon::prelude::*;
     let n = g.nodes();
-    let mut open = OpenSets::empty_graph(g, active);
+    // Planes enough for the largest count: a node's number of active out-arcs.
+    let degree = (0..n).into_par_iter().filter(|&v| active[v]).map(|v| g.out_targets(v).iter().filter(|&&b| active[b as usize]).count()).max().unwrap_or(0);
+    let mut open = OpenSets::zeroed(g, degree);
     let mut level_of: Vec<Option<usize>> = vec![None; n];
     // The same as `level_of`, compact for the scans below.
     let mut at: Vec<u32> = vec![UNPEELED; n];
     let mut levels: Vec<Vec<EdgeId>> = Vec::new();
-    // Degrees, from one pass over the out-arcs (in-arcs are scattered).
-    let mut out_degree = vec![0usize; n];
-    let mut in_degree = vec![0usize; n];
-    for (x, d) in out_degree.iter_mut().enumerate() {
-        for (_, b) in g.out_arcs(x) {
-            *d += 1;
-            in_degree[b] += 1;
-        }
-    }
-    // Out-arcs of the active nodes not yet peeled: what a scan reads.
-    let mut unpeeled_out: usize = (0..n).filter(|&v| active[v]).map(|v| out_degree[v]).sum();
+    // Only nodes that could be peeled next need their counters: the active nodes join, a
+    // label at a time from the highest, when no node that has joined is open (a node that
+    // has not joined has a lower label than every one that has, so it cannot be in the
+    // level then). A node joins with the arcs to nodes not peeled yet counted, which is
+    // what adding back those to the peeled ones would have left; from then on the levels
+    // add its arcs back as they are peeled. By the end every active node has joined.
+    let mut by_label: Vec<EdgeId> = (0..n).filter(|&v| active[v]).collect();
+    by_label.sort_by_key(|&v| std::cmp::Reverse(label[v]));
+    let mut joined_upto = 0;
+    let mut joined = vec![false; n];
+    let mut joining = vec![false; n];
+    // Out-arcs of the joined nodes not yet peeled: what a scan reads.
+    let mut unpeeled_out: usize = 0;
     loop {
-        // S^i: open, unpeeled nodes of maximum label.
-        let mut best: Option<u64> = None;
-        for v in 0..n {
-            if active[v] && level_of[v].is_none() && open.is_open(v) {
-                best = Some(best.map_or(label[v], |b| b.max(label[v])));
+        // S^i: open, unpeeled nodes of maximum label, among those that have joined.
+        let best = loop {
+            let best = by_label[..joined_upto].iter().filter(|&&v| level_of[v].is_none() && open.is_open(v)).map(|&v| label[v]).max();
+            if best.is_some() || joined_upto == by_label.len() {
+                break best;
             }
-        }
+            let l = label[by_label[joined_upto]];
+            let end = joined_upto + by_label[joined_upto..].partition_point(|&v| label[v] == l);
+            for &v in &by_label[joined_upto..end] {
+                joining[v] = true;
+                unpeeled_out += g.out_arc_ids(v).len();
+            }
+            let (joining_now, at) = (&joining, &at);
+            open.par_nodes().enumerate().filter(|(x, _)| joining_now[*x]).for_each(|(x, mut node)| {
+                let absent = g.out_arcs(x).filter(|&(_, b)| active[b] && at[b] == UNPEELED).map(|(arc, _)| g.arc_set(arc));
+                node.count_absent(absent);
+            });
+            for &v in &by_label[joined_upto..end] {
+                joining[v] = false;
+                joined[v] = true;
+            }
+            joined_upto = end;
+        };
         let Some(best) = best else { break };
-        let candidates = (0..n).filter(|&v| active[v] && level_of[v].is_none() && open.is_open(v) && label[v] == best);
+        let candidates = (0..n).filter(|&v| joined[v] && level_of[v].is_none() && open.is_open(v) && label[v] == best);
         let level: Vec<EdgeId> = match single {
             None => candidates.collect(),
             Some(tie) => candidates.max_by_key(|&v| (tie[v], v)).into_iter().collect(),
@@ -268,23 +294,23 @@ fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<
         for &u in &level {
             level_of[u] = Some(i);
             at[u] = i as u32;
-            unpeeled_out -= out_degree[u];
+            unpeeled_out -= g.out_arc_ids(u).len();
         }
-        // Add back arcs (x, u) into the level from nodes not yet peeled. Each arc is met
-        // here once, when its end node is peeled, so none is added twice, and the order
-        // of additions does not matter (counters are sums). Two ways to find them, with
-        // the same result: a big level's in-arcs lie all over the arc arrays, so every
-        // unpeeled node scans its own out-arcs instead (contiguous, in parallel); a small
+        // Add back arcs (x, u) into the level from joined nodes not yet peeled. Each arc is
+        // met here once, when its end node is peeled, so none is added twice, and the
+        // order of additions does not matter (counters are sums). Two ways to find them,
+        // with the same result: a big level's in-arcs lie all over the arc arrays, so every
+        // such node scans its own out-arcs instead (contiguous, in parallel); a small
         // level's in-arcs are followed one by one.
-        let incoming: usize = level.iter().map(|&u| in_degree[u]).sum();
+        let incoming: usize = level.iter().map(|&u| g.in_degree(u)).sum();
         if incoming.saturating_mul(scan_ratio) >= unpeeled_out {
-            let (level_id, at) = (i as u32, &at);
+            let (level_id, at, joined) = (i as u32, &at, &joined);
             // Targets ascend in each node's out-arcs, so only those between the level's
             // least and greatest ids are read (a level is often a band of nearby ids).
             let lo = level.iter().min().map_or(0, |&u| u as u32);
             let hi = level.iter().max().map_or(0, |&u| u as u32);
             open.par_nodes().enumerate().for_each_init(Vec::new, |matched, (x, mut node)| {
-                if active[x] && at[x] == UNPEELED {
+                if joined[x] && at[x] == UNPEELED {
                     // The arcs into the level first, then their sets, read ahead.
                     matched.clear();
                     let targets = g.out_targets(x);
@@ -301,7 +327,7 @@ fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<
         } else {
             // By source, so that one node's arcs are added together, and their sets read
             // ahead.
-            let mut incoming: Vec<(EdgeId, usize)> = level.iter().flat_map(|&u| g.in_arcs(u)).filter(|&(_, x)| active[x] && level_of[x].is_none()).map(|(arc, x)| (x, arc)).collect();
+            let mut incoming: Vec<(EdgeId, usize)> = level.iter().flat_map(|&u| g.in_arcs(u)).filter(|&(_, x)| joined[x] && level_of[x].is_none()).map(|(arc, x)| (x, arc)).collect();
             incoming.sort_unstable();
             g.for_each_arc_set(&incoming, |&(_, arc)| arc, |&(x, _), set| open.node(x).add_arc(set));
         }
@@ -499,6 +525,81 @@ mod tests {
             assert_eq!(follow.open.open, scan.open.open);
             assert_eq!(follow.open.counts, scan.open.counts);
             assert!(follow.kept.iter().any(|k| *k));
+        }
+    }
+
+    /// Algorithm 1 as written: every node's plain counters set up front from all its
+    /// arcs, every open node looked at each level, the arcs into a level added back from
+    /// every unpeeled node.
+    fn peel_plainly(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<&[u64]>) -> (Vec<Vec<EdgeId>>, Vec<Vec<u32>>) {
+        let (n, nd) = (g.nodes(), g.dirs());
+        let mut count = vec![vec![0u32; nd]; n];
+        for v in (0..n).filter(|&v| active[v]) {
+            for (arc, b) in g.out_arcs(v) {
+                if active[b] {
+                    (0..nd).filter(|&k| g.arc_set(arc).contains(k)).for_each(|k| count[v][k] += 1);
+                }
+            }
+        }
+        let open = |count: &[u32], v: EdgeId| (0..2).any(|end| (0..nd).any(|k| count[k] == 0 && !bit(g.self_set(v, end), k) && !bit(g.platform_set(v), k)));
+        let mut peeled = vec![false; n];
+        let mut levels = Vec::new();
+        loop {
+            let ready: Vec<EdgeId> = (0..n).filter(|&v| active[v] && !peeled[v] && open(&count[v], v)).collect();
+            let Some(best) = ready.iter().map(|&v| label[v]).max() else { break };
+            let candidates = ready.into_iter().filter(|&v| label[v] == best);
+            let level: Vec<EdgeId> = match single {
+                None => candidates.collect(),
+                Some(tie) => candidates.max_by_key(|&v| (tie[v], v)).into_iter().collect(),
+            };
+            for &u in &level {
+                peeled[u] = true;
+            }
+            for x in (0..n).filter(|&x| active[x] && !peeled[x]) {
+                for (arc, b) in g.out_arcs(x) {
+                    if level.contains(&b) {
+                        (0..nd).filter(|&k| g.arc_set(arc).contains(k)).for_each(|k| count[x][k] -= 1);
+                    }
+                }
+            }
+            levels.push(level);
+        }
+        (levels, count)
+    }
+
+    /// Nodes joining a label at a time peel as Algorithm 1 does, and leave every active
+    /// node's counters, zero set and open counts as it does (pruning reads them): on the
+    /// grid with labels in many classes, with and without single levels and inactive
+    /// nodes, and on a sphere peeled by height (the plan's labels).
+    #[test]
+    fn joining_by_label_peels_as_algorithm_1() {
+        let (g, label) = graph();
+        let sphere = crate::testutil::placed(crate::generate::quad_sphere(5, 20.0));
+        let p = Printer::default();
+        let gs = collide(&sphere, &p, &p.orientations(), &CollideOptions::default()).unwrap();
+        let height: Vec<u64> = (0..gs.nodes()).map(|e| (sphere.segment(e).0.z + sphere.segment(e).1.z) as u64).collect();
+        let mut partly = vec![true; g.nodes()];
+        partly[3] = false;
+        partly[17] = false;
+        let tie: Vec<u64> = (0..g.nodes() as u64).map(|v| v * 37 % 11).collect();
+        let cases = [(&g, &label, vec![true; g.nodes()], None), (&g, &label, partly.clone(), None), (&g, &label, partly, Some(&tie[..])), (&gs, &height, vec![true; gs.nodes()], None)];
+        for (case, (g, label, active, single)) in cases.into_iter().enumerate() {
+            let (levels, count) = peel_plainly(g, label, &active, single);
+            let mut peeled = peel(g, label, &active, single);
+            assert!(levels.len() > 3, "case {case}: too few levels to test: {}", levels.len());
+            assert_eq!(peeled.levels, levels, "case {case}");
+            for v in (0..g.nodes()).filter(|&v| active[v]) {
+                let node = peeled.open.node(v);
+                let w = g.words();
+                let planes = node.counts.len() / w;
+                for k in 0..g.dirs() {
+                    let sliced: u32 = (0..planes).map(|p| (bit(&node.counts[p * w..(p + 1) * w], k) as u32) << p).sum();
+                    assert_eq!(sliced, count[v][k], "case {case}: node {v}, orientation {k}");
+                    assert_eq!(bit(node.zero, k), count[v][k] == 0, "case {case}: node {v}, orientation {k}");
+                }
+                let open: Vec<u32> = (0..2).map(|end| (0..g.dirs()).filter(|&k| count[v][k] == 0 && !bit(g.self_set(v, end), k) && !bit(g.platform_set(v), k)).count() as u32).collect();
+                assert_eq!(node.open[..], open[..], "case {case}: node {v}");
+            }
         }
     }
 
