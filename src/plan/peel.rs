@@ -5,7 +5,9 @@
 //! Bookkeeping is incremental, as the paper suggests: per node and orientation a counter
 //! of the *absent* outgoing arcs whose R_c holds that orientation; an orientation is open
 //! for a node when its counter is zero and it is outside the node's self and platform
-//! sets. Adding an arc back decrements counters; each arc is added at most once.
+//! sets. Adding an arc back decrements counters; each arc is added at most once. A node
+//! gets its counters only when its label's turn may come (`peel_with` says when), so a
+//! peeling from the top never counts the arcs between nodes far below it.
 //!
 //! The counters are bit-sliced: plane p of a node holds bit p of all its counters, one
 //! bit per orientation, so adding or removing an arc is a ripple-carry add of its set,
