@@ -616,12 +616,16 @@ mod tests {
         // Many ties, broken by arc id either way.
         let key: Vec<f64> = (0..g.nodes()).map(|u| ((u * 13) % 17) as f64).collect();
         let mut by_arc = peel(&g, &label, &active, None);
-        let mut by_end = by_arc.clone();
+        let (mut by_slots, mut by_sort) = (by_arc.clone(), by_arc.clone());
         let removed = super::super::prune::prune(&g, &mut by_arc, |a| key[g.arc_target(a)]);
-        assert_eq!(super::super::prune::prune_by_target(&g, &mut by_end, &key), removed);
+        // Every node's arcs put in rank slots, and every node's sorted.
+        assert_eq!(super::super::prune::prune_by_target_with(&g, &mut by_slots, &key, usize::MAX), removed);
+        assert_eq!(super::super::prune::prune_by_target_with(&g, &mut by_sort, &key, 0), removed);
         assert!(removed > 0 && by_arc.kept.iter().any(|k| *k), "pruned {removed}");
-        assert_eq!(by_arc.kept, by_end.kept);
-        assert_eq!(by_arc.open.open, by_end.open.open);
+        for by_end in [by_slots, by_sort] {
+            assert_eq!(by_arc.kept, by_end.kept);
+            assert_eq!(by_arc.open.open, by_end.open.open);
+        }
     }
 
     #[test]
