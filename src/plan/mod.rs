@@ -459,7 +459,14 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         // strips, and that is complete where the paper's is (or prints as much). The
         // paper's run goes in the same parallel batch as the long ones.
         use rayon::prelude::*;
-        let mut runs: Vec<Run> = std::iter::once(None).chain(LongStrips::FAMILY.iter().map(|&w| Some(w))).collect::<Vec<_>>().into_par_iter().map(traverse).collect();
+        // One job per traversal, the guarded ways (the slowest, a few times the others)
+        // started first so that the two cores finish together; back in order after.
+        let ways: Vec<Option<LongStrips>> = std::iter::once(None).chain(LongStrips::FAMILY.iter().map(|&w| Some(w))).collect();
+        let mut jobs: Vec<usize> = (0..ways.len()).collect();
+        jobs.sort_by_key(|&i| !ways[i].is_some_and(|w| w.guard));
+        let mut done: Vec<(usize, Run)> = jobs.into_par_iter().with_max_len(1).map(|i| (i, traverse(ways[i]))).collect();
+        done.sort_by_key(|(i, _)| *i);
+        let mut runs: Vec<Run> = done.into_iter().map(|(_, r)| r).collect();
         let mut paper = runs.remove(0);
         let fits = |r: &Run, paper: &Run, budget: f64| {
             let done = matches!(r.outcome, Traversal::Done) || (!matches!(paper.outcome, Traversal::Done) && r.steps.len() >= paper.steps.len());
