@@ -142,9 +142,11 @@ pub(crate) struct BlockedSets {
     seen: Vec<u32>,
 }
 
-/// A binary search for one arc against reading one out-arc, in the choice between
-/// bringing a kept set up to date and building it again.
-const SEARCH_STEPS: usize = 16;
+/// A binary search for one arc (and a read of its set, far from the last one) against
+/// reading one out-arc in a stream, in the choice between bringing a kept set up to date
+/// and building it again. Measured: the traversals of the 6,348-edge sphere took 2.0 s in
+/// all with 16, 1.8 s with 64, 2.5 s building every set again.
+const SEARCH_STEPS: usize = 64;
 
 impl BlockedSets {
     pub(crate) fn new(nodes: usize, words: usize) -> BlockedSets {
