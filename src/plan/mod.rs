@@ -314,18 +314,17 @@ fn take_two(runs: &mut [Run], i: usize, j: usize) -> (&mut Run, &mut Run) {
 }
 
 /// The least (starts, index) over the ways that fit, visiting as few ways as it can:
-/// `bounds[i]` is at most way i's starts; `visit` orients a batch of ways (the first
-/// alone, then two at a time, for two threads) and says, per way, its starts when it
-/// fits. Ways are visited in ascending (bound, index); once the next one's comes after
+/// `bounds[i]` is at most way i's starts; `visit` orients a batch of ways (two at a
+/// time, for two threads) and says, per way, its starts when it fits. Ways are visited in ascending (bound, index); once the next one's comes after
 /// the best found, no way left can be less, and the search stops (`every`: it never
 /// stops early).
 fn least_fitting(bounds: &[usize], every: bool, mut visit: impl FnMut(&[usize]) -> Vec<Option<usize>>) -> Option<(usize, usize)> {
     let mut queue: Vec<usize> = (0..bounds.len()).collect();
     queue.sort_by_key(|&i| (bounds[i], i));
-    let (mut best, mut next, mut batch): (Option<(usize, usize)>, usize, usize) = (None, 0, 1);
+    let (mut best, mut next): (Option<(usize, usize)>, usize) = (None, 0);
     loop {
         let may_win = |i: &usize| every || best.is_none_or(|b| (bounds[*i], *i) < b);
-        let take: Vec<usize> = queue[next..].iter().copied().take(batch).take_while(may_win).collect();
+        let take: Vec<usize> = queue[next..].iter().copied().take(2).take_while(may_win).collect();
         if take.is_empty() {
             return best;
         }
@@ -335,7 +334,6 @@ fn least_fitting(bounds: &[usize], every: bool, mut visit: impl FnMut(&[usize]) 
                 best = Some(best.map_or((s, i), |b| b.min((s, i))));
             }
         }
-        batch = 2;
     }
 }
 
@@ -459,29 +457,36 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
         // strips, and that is complete where the paper's is (or prints as much). The
         // paper's run goes in the same parallel batch as the long ones.
         use rayon::prelude::*;
-        // One job per traversal, the guarded ways (the slowest, a few times the others)
-        // started first so that the two cores finish together; back in order after.
+        // One job per traversal, the slowest started first so that the two cores finish
+        // together (the guarded ways take a few times the others, and the paper's job
+        // orients its strips too: their rotation sets the budget the long ways are held
+        // to); back in order after.
         let ways: Vec<Option<LongStrips>> = std::iter::once(None).chain(LongStrips::FAMILY.iter().map(|&w| Some(w))).collect();
         let mut jobs: Vec<usize> = (0..ways.len()).collect();
-        jobs.sort_by_key(|&i| !ways[i].is_some_and(|w| w.guard));
-        let mut done: Vec<(usize, Run)> = jobs.into_par_iter().with_max_len(1).map(|i| (i, traverse(ways[i]))).collect();
+        jobs.sort_by_key(|&i| (!ways[i].is_some_and(|w| w.guard), ways[i].is_some()));
+        let mut done: Vec<(usize, Run)> = jobs
+            .into_par_iter()
+            .with_max_len(1)
+            .map(|i| {
+                let mut run = traverse(ways[i]);
+                if ways[i].is_none() {
+                    orient(&mut run, None);
+                }
+                (i, run)
+            })
+            .collect();
         done.sort_by_key(|(i, _)| *i);
         let mut runs: Vec<Run> = done.into_iter().map(|(_, r)| r).collect();
-        let mut paper = runs.remove(0);
+        let paper = runs.remove(0);
         let fits = |r: &Run, paper: &Run, budget: f64| {
             let done = matches!(r.outcome, Traversal::Done) || (!matches!(paper.outcome, Traversal::Done) && r.steps.len() >= paper.steps.len());
             done && rotation_deg(&r.chosen, dirs.dirs()) <= budget + 1e-9
         };
-        // The first way is oriented beside the paper's strips, whose rotation sets the
-        // budget; then the ways two at a time, skipping those that cannot win.
+        // The ways two at a time, skipping those that cannot win.
         let bounds: Vec<usize> = runs.iter().map(Run::starts_bound).collect();
-        let (mut budget, mut paper_oriented) = (0.0, false);
+        let budget = STRIP_ROTATION_BUDGET * rotation_deg(&paper.chosen, dirs.dirs());
         let best = least_fitting(&bounds, every_way(), |batch| {
             match *batch {
-                [i] if !paper_oriented => {
-                    let ri = &mut runs[i];
-                    rayon::join(|| orient(&mut paper, None), || orient(ri, Some(LongStrips::FAMILY[i])));
-                }
                 [i] => orient(&mut runs[i], Some(LongStrips::FAMILY[i])),
                 [i, j] => {
                     let (ri, rj) = take_two(&mut runs, i, j);
@@ -489,17 +494,10 @@ pub fn plan(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, graph: &Col
                 }
                 _ => unreachable!("batches of one or two ways"),
             }
-            if !paper_oriented {
-                budget = STRIP_ROTATION_BUDGET * rotation_deg(&paper.chosen, dirs.dirs());
-                paper_oriented = true;
-            }
             #[cfg(test)]
             tests::ORIENTED.with(|c| c.set(c.get() + batch.len()));
             batch.iter().map(|&k| fits(&runs[k], &paper, budget).then(|| runs[k].starts())).collect()
         });
-        if !paper_oriented {
-            orient(&mut paper, None);
-        }
         let (order, orient) = runs.iter().fold((paper.order_ms, paper.orient_ms), |(a, b), r| (a + r.order_ms, b + r.orient_ms));
         match best {
             Some((starts, i)) if starts <= paper.starts() => {
@@ -763,7 +761,7 @@ mod tests {
             for every in [false, true] {
                 let mut visited = Vec::new();
                 let got = least_fitting(&bounds, every, |batch| {
-                    assert!(if visited.is_empty() { batch.len() == 1 } else { batch.len() <= 2 }, "batch {batch:?}");
+                    assert!((1..=2).contains(&batch.len()), "batch {batch:?}");
                     visited.extend_from_slice(batch);
                     batch.iter().map(|&k| fit[k].then_some(starts[k])).collect()
                 });
