@@ -594,10 +594,10 @@ mod tests {
                 let node = peeled.open.node(v);
                 let w = g.words();
                 let planes = node.counts.len() / w;
-                for k in 0..g.dirs() {
+                for (k, &plain) in count[v].iter().enumerate() {
                     let sliced: u32 = (0..planes).map(|p| (bit(&node.counts[p * w..(p + 1) * w], k) as u32) << p).sum();
-                    assert_eq!(sliced, count[v][k], "case {case}: node {v}, orientation {k}");
-                    assert_eq!(bit(node.zero, k), count[v][k] == 0, "case {case}: node {v}, orientation {k}");
+                    assert_eq!(sliced, plain, "case {case}: node {v}, orientation {k}");
+                    assert_eq!(bit(node.zero, k), plain == 0, "case {case}: node {v}, orientation {k}");
                 }
                 let open: Vec<u32> = (0..2).map(|end| (0..g.dirs()).filter(|&k| count[v][k] == 0 && !bit(g.self_set(v, end), k) && !bit(g.platform_set(v), k)).count() as u32).collect();
                 assert_eq!(node.open[..], open[..], "case {case}: node {v}");
