@@ -314,10 +314,10 @@ fn take_two(runs: &mut [Run], i: usize, j: usize) -> (&mut Run, &mut Run) {
 }
 
 /// The least (starts, index) over the ways that fit, visiting as few ways as it can:
-/// `bounds[i]` is at most way i's starts; `visit` orients a batch of ways (two at a
-/// time, for two threads) and says, per way, its starts when it fits. Ways are visited in ascending (bound, index); once the next one's comes after
-/// the best found, no way left can be less, and the search stops (`every`: it never
-/// stops early).
+/// `bounds[i]` is at most way i's starts; `visit` orients a batch of ways (two at a time,
+/// for two threads) and says, per way, its starts when it fits. Ways are visited in
+/// ascending (bound, index); once the next one's comes after the best found, no way left
+/// can be less, and the search stops (`every`: it never stops early).
 fn least_fitting(bounds: &[usize], every: bool, mut visit: impl FnMut(&[usize]) -> Vec<Option<usize>>) -> Option<(usize, usize)> {
     let mut queue: Vec<usize> = (0..bounds.len()).collect();
     queue.sort_by_key(|&i| (bounds[i], i));
