@@ -3,12 +3,16 @@
 //! (old, new, old, new, …), so a busy host slows both alike, and the table gives medians of
 //! wall and CPU time with their ratio, and whether the two plans are byte-identical.
 //!
-//! `cargo bench --bench against -- --old PATH [--runs N] [--sphere]`
+//! `cargo bench --bench against -- --old PATH [--runs N] [--sphere] [--sampler]`
 //!
 //! Cases: the bundled bunny (`wireplan plan` with no input, its five outputs written), then
 //! fandisk, bunny_tri_iso and the icosphere from `tests/data/meshes` at 80 mm; `--sphere`
 //! adds the generated 6,348-edge quad sphere (`quad_sphere(23, 40 mm)`, +z up, 80 mm), the
 //! size of the third target. 5 runs per binary by default (3 for the sphere).
+//! `--sampler` puts the plain C sampler of `../shared/refsampler` in the same alternation
+//! on the four meshes (not the sphere, where one of its runs takes about a minute): its
+//! graph time beside this build's exact graph (`wireplan collide`), in a second table
+//! (`WIREPLAN_PYTHON` names the Python that runs it; python3 by default).
 //! Measures only; asserts nothing but that both binaries plan.
 
 use std::path::{Path, PathBuf};
@@ -16,14 +20,22 @@ use std::process::Command;
 use std::time::Instant;
 
 mod measure;
-use measure::{children_cpu_seconds, median, write_obj};
+use measure::{c_sampler, c_sampler_copy, children_cpu_seconds, median, timed, write_obj, THREADS};
 
 /// One case: its name and the arguments of `plan` after the binary (the output path is
-/// appended).
+/// appended), and the mesh file with its up axis for the C sampler (`None`: not run).
 struct Case {
     name: String,
     args: Vec<String>,
     runs: usize,
+    graph: Option<(PathBuf, &'static str)>,
+}
+
+/// This build's exact collision graph of `file` (+y up, 80 mm): its time as it reports it.
+fn exact_graph(file: &Path) -> f64 {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_wireplan"));
+    cmd.env("RAYON_NUM_THREADS", THREADS).args(["collide", "--json", "-q", "--height", "80", "--up", "+y"]).arg(file);
+    timed(cmd).0["millis"].as_f64().unwrap() / 1000.0
 }
 
 /// Runs `bin plan args -o out`; wall and CPU seconds.
@@ -49,24 +61,39 @@ fn main() {
     let tmp = std::env::temp_dir().join(format!("wireplan-against-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).unwrap();
 
-    let mut cases = vec![Case { name: "bundled bunny_quad_im60 (468 edges, outputs written)".into(), args: Vec::new(), runs: runs.unwrap_or(5) }];
+    let mut cases = vec![Case { name: "bundled bunny_quad_im60 (468 edges, outputs written)".into(), args: Vec::new(), runs: runs.unwrap_or(5), graph: Some((data.join("bunny_quad_im60.obj"), "y")) }];
     for m in ["fandisk_quad_im100", "bunny_tri_iso", "icosphere_642v"] {
-        let file = data.join(format!("{m}.obj")).display().to_string();
-        cases.push(Case { name: m.into(), args: vec![file, "--height".into(), "80".into()], runs: runs.unwrap_or(5) });
+        let file = data.join(format!("{m}.obj"));
+        cases.push(Case { name: m.into(), args: vec![file.display().to_string(), "--height".into(), "80".into()], runs: runs.unwrap_or(5), graph: Some((file, "y")) });
     }
+    let sampler = if args.iter().any(|a| a == "--sampler") {
+        let python = std::env::var("WIREPLAN_PYTHON").unwrap_or_else(|_| "python3".into());
+        match c_sampler_copy(&python) {
+            Ok(script) => Some((python, script)),
+            Err(why) => {
+                println!("C sampler skipped: {why}");
+                None
+            }
+        }
+    } else {
+        None
+    };
     if args.iter().any(|a| a == "--sphere") {
         let file = tmp.join("quad-sphere-23.obj");
         write_obj(&wireplan::generate::quad_sphere(23, 40.0), &file);
         let args = vec![file.display().to_string(), "--up".into(), "+z".into(), "--height".into(), "80".into()];
-        cases.push(Case { name: "quad sphere n=23 (6,348 edges)".into(), args, runs: runs.unwrap_or(3) });
+        cases.push(Case { name: "quad sphere n=23 (6,348 edges)".into(), args, runs: runs.unwrap_or(3), graph: None });
     }
 
     println!("`{}` (old) beside `{}` (new), alternately, medians:", old.display(), new.display());
     println!();
     println!("| case | old wall (s) | new wall (s) | old / new | old CPU (s) | new CPU (s) | plans byte-identical |");
     println!("|---|---|---|---|---|---|---|");
+    // Per case with the C sampler: its graph time and the exact graph's, medians.
+    let mut graphs: Vec<(&str, f64, f64)> = Vec::new();
     for case in &cases {
         let (mut walls, mut cpus) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
+        let (mut c_graph, mut exact) = (Vec::new(), Vec::new());
         let outs = [tmp.join("old.plan.json"), tmp.join("new.plan.json")];
         for _ in 0..case.runs {
             for (i, bin) in [&old, &new].into_iter().enumerate() {
@@ -74,11 +101,28 @@ fn main() {
                 walls[i].push(w);
                 cpus[i].push(c);
             }
+            if let (Some((python, script)), Some((file, up))) = (&sampler, &case.graph) {
+                c_graph.push(c_sampler(python, script, file, up, 80.0).graph_s);
+                exact.push(exact_graph(file));
+            }
         }
         let same = std::fs::read(&outs[0]).unwrap() == std::fs::read(&outs[1]).unwrap();
         let [wo, wn] = walls.map(median);
         let [co, cn] = cpus.map(median);
         println!("| {} | {wo:.2} | {wn:.2} | {:.2}x | {co:.2} | {cn:.2} | {} |", case.name, wo / wn, if same { "yes" } else { "**no**" });
+        if !exact.is_empty() {
+            graphs.push((&case.name, median(c_graph), median(exact)));
+        }
+    }
+    if !graphs.is_empty() {
+        println!();
+        println!("The C sampler's collision graph and this build's exact graph, in the same alternation ({THREADS} threads each; graph time as each tool reports it):");
+        println!();
+        println!("| case | C sampler graph (s) | exact graph (s) | C / exact |");
+        println!("|---|---|---|---|");
+        for (name, c, x) in graphs {
+            println!("| {name} | {c:.3} | {x:.3} | {:.1}x |", c / x);
+        }
     }
     let _ = std::fs::remove_dir_all(&tmp);
 }
