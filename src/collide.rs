@@ -219,7 +219,7 @@ impl CollisionGraph {
         // (no source per arc is stored), the first one from the node before its own.
         let mut src = match from {
             0 => 0,
-            _ => self.in_arcs.get(s).map_or(0, |&k| self.out_start.partition_point(|&x| x <= k) - 1),
+            _ => self.in_arcs.get(s).map_or(0, |&k| self.arc_ends(k as usize).0),
         };
         self.in_arcs[s..e].iter().map(move |&k| {
             src = source_from(&self.out_start, src, k as usize);

@@ -57,10 +57,8 @@ impl OpenSets {
         let planes = (usize::BITS - degree.leading_zeros()).max(1) as usize;
         let last = if nd % 64 == 0 { u64::MAX } else { (1u64 << (nd % 64)) - 1 };
         let mut zero = vec![u64::MAX; n * words];
-        for v in 0..n {
-            if let Some(w) = zero.get_mut((v + 1) * words - 1) {
-                *w = last;
-            }
+        for node in zero.chunks_exact_mut(words) {
+            node[words - 1] = last;
         }
         let mut closed = vec![0u64; 2 * n * words];
         for v in 0..n {
@@ -259,7 +257,6 @@ fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<
     by_label.sort_by_key(|&v| std::cmp::Reverse(label[v]));
     let mut joined_upto = 0;
     let mut joined = vec![false; n];
-    let mut joining = vec![false; n];
     // Out-arcs of the joined nodes not yet peeled: what a scan reads.
     let mut unpeeled_out: usize = 0;
     loop {
@@ -269,20 +266,17 @@ fn peel_with(g: &CollisionGraph, label: &[u64], active: &[bool], single: Option<
             if best.is_some() || joined_upto == by_label.len() {
                 break best;
             }
+            // The next label's nodes: every active node with it, none joined yet.
             let l = label[by_label[joined_upto]];
             let end = joined_upto + by_label[joined_upto..].partition_point(|&v| label[v] == l);
-            for &v in &by_label[joined_upto..end] {
-                joining[v] = true;
-                unpeeled_out += g.out_arc_ids(v).len();
-            }
-            let (joining_now, at) = (&joining, &at);
-            open.par_nodes().enumerate().filter(|(x, _)| joining_now[*x]).for_each(|(x, mut node)| {
+            let (joined_now, at) = (&joined, &at);
+            open.par_nodes().enumerate().filter(|&(x, _)| active[x] && !joined_now[x] && label[x] == l).for_each(|(x, mut node)| {
                 let absent = g.out_arcs(x).filter(|&(_, b)| active[b] && at[b] == UNPEELED).map(|(arc, _)| g.arc_set(arc));
                 node.count_absent(absent);
             });
             for &v in &by_label[joined_upto..end] {
-                joining[v] = false;
                 joined[v] = true;
+                unpeeled_out += g.out_arc_ids(v).len();
             }
             joined_upto = end;
         };

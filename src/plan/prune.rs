@@ -72,8 +72,9 @@ pub(crate) fn prune_by_target_with(g: &CollisionGraph, p: &mut Peeled, key: &[f6
     })
 }
 
-/// Prunes each node's kept out-arcs in the order `order_of(v, kept, order, scratch)` appends to
-/// `order` (arc ids; `kept` is the node's run of `p.kept`), node by node in parallel.
+/// Prunes each node's kept out-arcs in the order `order_of(v, kept, order, scratch)`
+/// appends to `order` (arc ids; `kept` is the node's run of `p.kept`; `scratch` is the
+/// thread's to reuse), node by node in parallel.
 fn prune_in(g: &CollisionGraph, p: &mut Peeled, order_of: impl Fn(usize, &[bool], &mut Vec<usize>, &mut Vec<u32>) + Sync) -> usize {
     // Each node's out-arcs are one run of arc ids, so each node writes its own run of
     // `kept` (no list of removed arcs, which on a big graph is most of its arcs).
