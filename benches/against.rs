@@ -20,7 +20,7 @@ use std::process::Command;
 use std::time::Instant;
 
 mod measure;
-use measure::{c_sampler, c_sampler_copy, children_cpu_seconds, median, timed, write_obj, THREADS};
+use measure::{c_sampler, c_sampler_copy, children_cpu_seconds, median, wireplan_graph, write_obj, THREADS};
 
 /// One case: its name and the arguments of `plan` after the binary (the output path is
 /// appended), and the mesh file with its up axis for the C sampler (`None`: not run).
@@ -29,13 +29,6 @@ struct Case {
     args: Vec<String>,
     runs: usize,
     graph: Option<(PathBuf, &'static str)>,
-}
-
-/// This build's exact collision graph of `file` (+y up, 80 mm): its time as it reports it.
-fn exact_graph(file: &Path) -> f64 {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_wireplan"));
-    cmd.env("RAYON_NUM_THREADS", THREADS).args(["collide", "--json", "-q", "--height", "80", "--up", "+y"]).arg(file);
-    timed(cmd).0["millis"].as_f64().unwrap() / 1000.0
 }
 
 /// Runs `bin plan args -o out`; wall and CPU seconds.
@@ -103,7 +96,7 @@ fn main() {
             }
             if let (Some((python, script)), Some((file, up))) = (&sampler, &case.graph) {
                 c_graph.push(c_sampler(python, script, file, up, 80.0).graph_s);
-                exact.push(exact_graph(file));
+                exact.push(wireplan_graph(file, "+y", 80.0, "exact").graph_s);
             }
         }
         let same = std::fs::read(&outs[0]).unwrap() == std::fs::read(&outs[1]).unwrap();

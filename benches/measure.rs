@@ -42,24 +42,15 @@ pub fn write_obj(raw: &wireplan::RawMesh, path: &Path) {
     std::fs::write(path, s).unwrap();
 }
 
+/// Threads each tool runs with (`RAYON_NUM_THREADS`, `OMP_NUM_THREADS`): the machine's
+/// 2 cores.
 pub const THREADS: &str = "2";
 
 /// Writes `raw` welded (the C sampler reads the OBJ's faces as they are, wireplan welds
 /// them: both must see the same edges).
 pub fn write_welded_obj(raw: wireplan::RawMesh, path: &Path) {
     let (mesh, _) = wireplan::WireMesh::try_new(raw).unwrap();
-    let mut s = String::new();
-    for p in mesh.vertices() {
-        s.push_str(&format!("v {} {} {}\n", p.x, p.y, p.z));
-    }
-    for f in mesh.faces() {
-        s.push('f');
-        for v in f {
-            s.push_str(&format!(" {}", v + 1));
-        }
-        s.push('\n');
-    }
-    std::fs::write(path, s).unwrap();
+    write_obj(&wireplan::RawMesh { positions: mesh.vertices().to_vec(), faces: mesh.faces().to_vec(), ..wireplan::RawMesh::default() }, path);
 }
 
 /// One measurement: the tool's own graph time, the process's CPU time, edges and arcs.
@@ -81,6 +72,20 @@ pub fn timed(mut cmd: Command) -> (Value, f64) {
     let last = text.lines().last().unwrap_or("");
     let v = serde_json::from_str(&text).or_else(|_| serde_json::from_str(last)).unwrap_or_else(|e| panic!("no JSON in {text:?}: {e}"));
     (v, cpu)
+}
+
+/// This build's collision graph of `file` (`wireplan collide`, `method` exact or sampled
+/// with 3 samples), the model `up` and `height` mm tall.
+pub fn wireplan_graph(file: &Path, up: &str, height: f64, method: &str) -> Run {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_wireplan"));
+    let height = format!("{height}");
+    cmd.env("RAYON_NUM_THREADS", THREADS).args(["collide", "--json", "-q", "--height", &height, "--up", up, "--method", method]);
+    if method == "sampled" {
+        cmd.args(["--samples", "3"]);
+    }
+    cmd.arg(file);
+    let (v, cpu_s) = timed(cmd);
+    Run { graph_s: v["millis"].as_f64().unwrap() / 1000.0, cpu_s, edges: v["nodes"].as_u64().unwrap(), arcs: v["arcs"].as_u64().unwrap() }
 }
 
 /// The C sampler as its `time_graph.py` runs it, the model scaled to `height` mm: at 80 mm

@@ -17,22 +17,9 @@
 //! benches/README.md keeps the figures measured on the project's machine.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 mod measure;
-use measure::{c_sampler, c_sampler_copy, median, timed, write_welded_obj, Run, THREADS};
-
-fn wireplan(file: &Path, up: &str, height: f64, method: &str) -> Run {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_wireplan"));
-    let height = format!("{height}");
-    cmd.env("RAYON_NUM_THREADS", THREADS).args(["collide", "--json", "-q", "--height", &height, "--up", up, "--method", method]);
-    if method == "sampled" {
-        cmd.args(["--samples", "3"]);
-    }
-    cmd.arg(file);
-    let (v, cpu_s) = timed(cmd);
-    Run { graph_s: v["millis"].as_f64().unwrap() / 1000.0, cpu_s, edges: v["nodes"].as_u64().unwrap(), arcs: v["arcs"].as_u64().unwrap() }
-}
+use measure::{c_sampler, c_sampler_copy, median, wireplan_graph, write_welded_obj, Run, THREADS};
 
 /// Least-squares slope of ln y against ln x.
 fn log_log_slope(points: &[(f64, f64)]) -> f64 {
@@ -57,8 +44,8 @@ struct Row {
 fn measure(runs: usize, python: &str, c: &Result<PathBuf, String>, file: &Path, up: &str, c_up: &str, height: f64) -> Row {
     let (mut exact, mut sampled, mut reference) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..runs {
-        exact.push(wireplan(file, up, height, "exact"));
-        sampled.push(wireplan(file, up, height, "sampled"));
+        exact.push(wireplan_graph(file, up, height, "exact"));
+        sampled.push(wireplan_graph(file, up, height, "sampled"));
         if let Ok(script) = c {
             reference.push(c_sampler(python, script, file, c_up, height));
         }
