@@ -26,6 +26,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::geom::{self, DirFrame, DirIndex, DirectionCone, NozzleShape};
+
+mod cache;
+pub use cache::GraphCache;
 use crate::mesh::{EdgeId, WireMesh};
 use crate::printer::{Orientations, Printer};
 
@@ -74,6 +77,8 @@ pub struct CollideOptions<'a> {
     pub progress: Option<&'a (dyn Fn(usize, usize) + Sync)>,
     /// Set to stop early with [`CollideError::Interrupted`].
     pub cancel: Option<&'a AtomicBool>,
+    /// Where graphs built before are read from, and this one is kept for later runs.
+    pub cache: Option<&'a GraphCache>,
 }
 
 /// Why the graph was not built.
@@ -86,7 +91,7 @@ pub enum CollideError {
 }
 
 /// Figures about a build, as `wireplan collide --json` prints them.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct CollideStats {
     /// `exact` or `sampled-N`.
     pub method: String,
@@ -113,6 +118,10 @@ pub struct CollideStats {
     pub millis: f64,
     /// Bytes held by the graph's arrays.
     pub graph_bytes: usize,
+    /// Read from a [`GraphCache`] rather than built (the other figures are the build's;
+    /// `millis` is the read). Written only when true.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub from_cache: bool,
 }
 
 /// The collision graph. Node ids are [`EdgeId`]s; arc ids index the arc arrays.
@@ -400,6 +409,24 @@ impl Flat {
 pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &CollideOptions<'_>) -> Result<CollisionGraph, CollideError> {
     let start = Instant::now();
     let method = opts.method.unwrap_or(Method::Exact);
+    let Some(cache) = opts.cache else { return build(mesh, printer, dirs, method, opts) };
+    let key = GraphCache::key(mesh, printer, dirs, method);
+    let n = mesh.edges().len();
+    if let Some(mut g) = cache.load(&key, n, dirs.len()) {
+        g.stats.millis = start.elapsed().as_secs_f64() * 1000.0;
+        if let Some(p) = opts.progress {
+            p(n, n);
+        }
+        return Ok(g);
+    }
+    let g = build(mesh, printer, dirs, method, opts)?;
+    cache.store(&key, &g);
+    Ok(g)
+}
+
+/// [`collide`] without the cache.
+fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method, opts: &CollideOptions<'_>) -> Result<CollisionGraph, CollideError> {
+    let start = Instant::now();
     let shape = NozzleShape::planning(&printer.nozzle);
     let nd = dirs.len();
     let words = nd.div_ceil(64);
@@ -669,6 +696,7 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         closed_in_empty_graph: closed,
         millis: start.elapsed().as_secs_f64() * 1000.0,
         graph_bytes,
+        from_cache: false,
     };
     Ok(CollisionGraph { dirs: nd, words, out_start, arc_target, arc_span, arc_first, arc_words, in_start, in_arcs, self_bits, platform_bits, stats })
 }

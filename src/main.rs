@@ -156,10 +156,12 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, pop
     }
     let progress = Progress::new("collision graph", input.quiet, input.progress);
     let update = |d: usize, t: usize| progress.update(d, t);
-    let copts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: Some(&INTERRUPTED) };
+    let cache = method.graph_cache();
+    let copts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: Some(&INTERRUPTED), cache: cache.as_ref() };
     let ropts = wireplan::recover::RecoverOptions { enabled: !recovery.no_recovery, orient_auto: recovery.orient == "auto", ..Default::default() };
     let rec = pipeline::plan(&l, &popts, &ropts, &copts);
     progress.finish();
+    cache_notes(cache.as_ref(), input.quiet);
     let mut sched = rec?.schedule;
     // Interrupted after the last check inside planning: write nothing.
     if INTERRUPTED.load(Ordering::SeqCst) {
@@ -220,9 +222,11 @@ fn collide_cmd(input: &InputArgs, method: &MethodArgs, json: bool) -> Result<Exi
     let dirs = l.printer.orientations();
     let progress = Progress::new("collision graph", input.quiet, input.progress);
     let update = |d: usize, t: usize| progress.update(d, t);
-    let opts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: Some(&INTERRUPTED) };
+    let cache = method.graph_cache();
+    let opts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: Some(&INTERRUPTED), cache: cache.as_ref() };
     let g = wireplan::collide::collide(&l.mesh, &l.printer, &dirs, &opts);
     progress.finish();
+    cache_notes(cache.as_ref(), input.quiet);
     let g = g?;
     let r = CollideReport { file: &l.name, stats: g.stats(), peak_memory_bytes: peak_memory_bytes() };
     if json {
@@ -231,6 +235,13 @@ fn collide_cmd(input: &InputArgs, method: &MethodArgs, json: bool) -> Result<Exi
         print!("{r}");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// What the graph cache did, on stderr unless quiet.
+fn cache_notes(cache: Option<&wireplan::collide::GraphCache>, quiet: bool) {
+    if let (Some(c), false) = (cache, quiet) {
+        c.notes().iter().for_each(|n| eprintln!("wireplan: {n}"));
+    }
 }
 
 fn write_gcode_file(s: &Schedule, path: &Path) -> Result<()> {

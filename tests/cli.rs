@@ -123,3 +123,56 @@ fn progress_json_reports_the_collision_graph_on_stderr() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("xml"));
 }
+
+// Issue 17: a re-plan with other planning options reads the collision graph it cached,
+// and the plan is byte for byte the one made without the cache.
+#[test]
+fn a_cached_graph_gives_the_same_plan_and_a_damaged_one_is_rebuilt() {
+    let dir = std::env::temp_dir().join(format!("wp-graph-cache-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let cache = dir.join("graphs");
+    let mesh = data("meshes/fandisk_quad_im100.obj");
+    let plan = |name: &str, extra: &[&str], cached: bool| {
+        let out_json = dir.join(name);
+        let mut cmd = wireplan();
+        cmd.args(["plan", "--height", "60"]).args(extra).arg("-o").arg(&out_json).arg(&mesh);
+        if cached {
+            cmd.arg("--graph-cache").arg(&cache);
+        }
+        let out = cmd.output().unwrap();
+        assert!(matches!(out.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&out.stderr));
+        (std::fs::read(&out_json).unwrap(), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    std::fs::create_dir_all(&dir).unwrap();
+    let (plain, _) = plan("plain.json", &[], false);
+    let (paper, _) = plan("paper.json", &["--strips", "paper"], false);
+    let (first, err) = plan("first.json", &[], true);
+    assert!(err.contains("collision graph cached in"), "{err}");
+    assert_eq!(first, plain);
+    // Another strip rule: the graph is read, the plan is that rule's.
+    let (second, err) = plan("second.json", &["--strips", "paper"], true);
+    assert!(err.contains("collision graph read from"), "{err}");
+    assert_eq!(second, paper);
+    // `collide` reads it too, and says so in its figures.
+    let out = wireplan().args(["collide", "--json", "--height", "60", "--graph-cache"]).arg(&cache).arg(&mesh).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["from_cache"], true, "{v}");
+    // Damage the file: noted, rebuilt, the same plan.
+    let files: Vec<_> = std::fs::read_dir(&cache).unwrap().flatten().map(|e| e.path()).collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let mut bytes = std::fs::read(&files[0]).unwrap();
+    let at = bytes.len() / 2;
+    bytes[at] ^= 0x40;
+    std::fs::write(&files[0], &bytes).unwrap();
+    let (third, err) = plan("third.json", &[], true);
+    assert!(err.contains("is unusable (checksum does not match); building it again"), "{err}");
+    assert!(err.contains("collision graph cached in"), "{err}");
+    assert_eq!(third, plain);
+    // A cache folder that cannot be made costs only the speed.
+    std::fs::write(dir.join("a-file"), b"").unwrap();
+    let out = wireplan().args(["plan", "--height", "60", "--graph-cache"]).arg(dir.join("a-file/graphs")).arg("-o").arg(dir.join("fourth.json")).arg(&mesh).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("collision graph not cached in"), "{err}");
+    assert_eq!(std::fs::read(dir.join("fourth.json")).unwrap(), plain);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -93,6 +93,18 @@ def test_capabilities_read_from_the_help(cli, tmp_path):
     assert not caps.progress
     caps = cli.capabilities(fake_cli(tmp_path, "      --progress <MODE>\n          `bar` or `json`\n", compare_ok=True))
     assert caps.progress
+    assert not caps.graph_cache
+    # Only the folder flag counts, not its size limit alone.
+    assert not cli.capabilities(fake_cli(tmp_path, "      --graph-cache-mb <MIB>\n", compare_ok=True)).graph_cache
+    assert cli.capabilities(fake_cli(tmp_path, "      --graph-cache <DIR>\n      --graph-cache-mb <MIB>\n", compare_ok=True)).graph_cache
+
+
+def test_plan_args_pass_the_graph_cache_only_when_given(cli):
+    args, _ = cli.plan_args("wp", "m.obj", "p.json")
+    assert not any(a.startswith("--graph-cache") for a in args)
+    args, _ = cli.plan_args("wp", "m.obj", "p.json", graph_cache="/c/graphs", graph_cache_mb=512)
+    assert args[args.index("--graph-cache") + 1] == "/c/graphs"
+    assert args[args.index("--graph-cache-mb") + 1] == "512"
 
 
 def test_find_executable(cli, tmp_path, wireplan, monkeypatch):

@@ -831,3 +831,37 @@ def test_the_clis_input_warnings_are_reported_without_indices(scene, tmp_path):
     assert any(re.sub(r"\b(vertex|vertices|edges?) \d+", "", welded[0]["message"])[:20] in m for m in msgs), (msgs, welded)
     assert not any(re.search(r"\b(edges?|vertex|vertices) \d", m) for m in msgs), msgs
     assert "wireplan: 2 duplicate vertices welded by position (in Edit Mode, Mesh ▸ Clean Up ▸ Merge by Distance merges them in the object)" in msgs, msgs
+
+
+def test_planning_again_reads_the_kept_collision_graph(scene, prefs, stub, tmp_path):
+    """Issue 17: a re-plan with another strip rule reads the graph the first plan kept
+    (the CLI touches the file it reads and writes no other), and the preference turns
+    the cache off."""
+    wpmesh.cube("cube", cuts=1)
+    folder = tmp_path / "graphs"
+    prefs.graph_folder = str(folder)
+    try:
+        assert plan(height=40.0) == {"FINISHED"}, reports()
+        (args,) = calls(stub, "plan")
+        assert args[args.index("--graph-cache") + 1] == str(folder)
+        (kept,) = list(folder.glob("*.wpgraph"))
+        before = kept.read_bytes()
+        past = kept.stat().st_mtime_ns - 10**9
+        os.utime(kept, ns=(past, past))
+        stub.write_text("")
+        assert plan(height=40.0, strips="paper") == {"FINISHED"}, reports()
+        assert list(folder.glob("*.wpgraph")) == [kept]
+        assert kept.stat().st_mtime_ns > past, "the second plan did not read the kept graph"
+        assert kept.read_bytes() == before
+        # Another height is another graph.
+        assert plan(height=30.0) == {"FINISHED"}, reports()
+        assert len(list(folder.glob("*.wpgraph"))) == 2
+
+        prefs.keep_graphs = False
+        stub.write_text("")
+        assert plan(height=40.0) == {"FINISHED"}, reports()
+        (args,) = calls(stub, "plan")
+        assert "--graph-cache" not in args
+    finally:
+        prefs.keep_graphs = True
+        prefs.graph_folder = ""

@@ -41,6 +41,8 @@ class Capabilities:
     compare: bool = False
     #: `--progress json`: the CLI reports its progress as JSON lines on stderr.
     progress: bool = False
+    #: `plan --graph-cache DIR`: the CLI keeps collision graphs for later runs.
+    graph_cache: bool = False
 
 
 @dataclass
@@ -102,6 +104,7 @@ def capabilities(exe):
     caps.gcode = re.search(r"--gcode(?![\w-])", text) is not None
     caps.threemf = re.search(r"--3mf(?![\w-])", text) is not None
     caps.progress = re.search(r"--progress(?![\w-])", text) is not None and "json" in text
+    caps.graph_cache = re.search(r"--graph-cache(?![\w-])", text) is not None
     cmp_help = _run([exe, "compare", "--help"], timeout=60)
     caps.compare = cmp_help.returncode == 0 and "--json" in cmp_help.stdout
     return caps
@@ -125,14 +128,18 @@ def input_args(mesh_path, height_mm=None, up="+z", printer=None, cut_base_mm=Non
 
 
 def plan_args(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, gcode=None, threemf=None,
-              orient="keep", field="height", cut_base_mm=None, flatten_base_mm=None, progress=False, strips="long"):
+              orient="keep", field="height", cut_base_mm=None, flatten_base_mm=None, progress=False, strips="long",
+              graph_cache=None, graph_cache_mb=None):
     """The command line of `wireplan plan` and the outputs it will write: (args, written).
 
     `orient` is `--orient` (`auto`: try the stable resting orientations), `field` is
     `--field` (the field that guides the contours), `strips` is `--strips` (`long`, or
     `paper`: the paper's strips inside each edge set); each is passed only when not the
     CLI's default. `gcode` and `threemf` are output paths passed as `--gcode` / `--3mf`;
-    the caller checks `capabilities` first, as for `progress` (`--progress json`).
+    the caller checks `capabilities` first, as for `progress` (`--progress json`) and
+    `graph_cache` (`--graph-cache`: the folder where the CLI keeps collision graphs, so
+    that planning the same mesh again with other strips, field or outputs skips the
+    graph; `graph_cache_mb` its size limit).
     """
     if orient not in ORIENTS:
         raise CliError(f"unknown orientation mode {orient!r}")
@@ -156,6 +163,10 @@ def plan_args(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, g
         written["3mf"] = threemf
     if progress:
         args += ["--progress", "json"]
+    if graph_cache:
+        args += ["--graph-cache", graph_cache]
+        if graph_cache_mb:
+            args += ["--graph-cache-mb", str(int(graph_cache_mb))]
     return args, written
 
 

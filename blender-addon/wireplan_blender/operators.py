@@ -52,6 +52,27 @@ def configured_executable(context):
     return prefs.executable if prefs else ""
 
 
+#: Most disk the kept collision graphs may take, MiB (`plan --graph-cache-mb`).
+GRAPH_CACHE_MB = 1024
+
+
+def graph_cache_dir(context):
+    """Where `plan --graph-cache` keeps collision graphs, or None when the preferences turn
+    it off: the preferences' folder, else the extension's user folder (kept across
+    sessions and updates), else a folder in the system's temporary directory."""
+    prefs = addon_preferences(context)
+    if prefs is not None and not prefs.keep_graphs:
+        return None
+    folder = prefs.graph_folder.strip() if prefs is not None else ""
+    if folder:
+        return os.path.abspath(bpy.path.abspath(folder))
+    try:
+        return bpy.utils.extension_path_user(__package__, path="graphs", create=True)
+    except (ValueError, AttributeError, OSError):
+        # Enabled as a legacy add-on (no extension folder), or Blender before 4.2.
+        return os.path.join(tempfile.gettempdir(), "wireplan-graphs")
+
+
 def file_name(name):
     """`name` as a file name that keeps it as it is where the filesystem allows: the CLI
     names its input file in the G-code header and the schedule's `source`."""
@@ -674,6 +695,8 @@ class PlanRun:
             cut_base_mm=o.cut_base or None,
             flatten_base_mm=o.flatten_base or None,
             progress=caps.progress,
+            graph_cache=graph_cache_dir(context) if caps.graph_cache else None,
+            graph_cache_mb=GRAPH_CACHE_MB,
         )
         self.job = cli.CliJob(args, cwd=tmp, log_dir=tmp).start()
         self.state = "running"

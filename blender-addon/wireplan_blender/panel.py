@@ -5,7 +5,7 @@ and the preferences. Draws only; the work is in operators.py.
 import shutil
 
 import bpy
-from bpy.props import StringProperty
+from bpy.props import BoolProperty, StringProperty
 
 from . import operators
 
@@ -19,10 +19,26 @@ class WireplanPreferences(bpy.types.AddonPreferences):
         subtype="FILE_PATH",
         default="",
     )
+    keep_graphs: BoolProperty(
+        name="Keep collision graphs",
+        description="Keep each model's collision graph so that planning it again with other strips, field or outputs "
+        "skips the slowest stage (needs a wireplan with --graph-cache)",
+        default=True,
+    )
+    graph_folder: StringProperty(
+        name="Graph folder",
+        description="Where the collision graphs are kept; empty for the add-on's own user folder",
+        subtype="DIR_PATH",
+        default="",
+    )
 
     def draw(self, context):
         layout = self.layout
         layout.prop(self, "executable")
+        layout.prop(self, "keep_graphs")
+        row = layout.row()
+        row.active = self.keep_graphs
+        row.prop(self, "graph_folder")
         if not self.executable.strip():
             found = shutil.which("wireplan")
             if found:

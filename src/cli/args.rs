@@ -8,7 +8,7 @@ use anyhow::Result;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
 
-use wireplan::collide::Method;
+use wireplan::collide::{GraphCache, Method};
 use wireplan::generate::Example;
 use wireplan::io::{self, ReadLimits};
 use wireplan::pipeline::{self, Input, LoadOptions, Loaded};
@@ -34,6 +34,8 @@ Typical use:
   wireplan check plan.json                     re-simulate a plan independently
   wireplan printer --default > my.toml         a profile to edit, then --printer my.toml";
 
+// Parsed once per run: the size of the largest variant (`plan`'s many flags) costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 pub enum Command {
     /// Print what was read from a mesh file: counts, faces by arity, components, size.
@@ -377,11 +379,26 @@ pub struct MethodArgs {
     /// Tip samples per edge for `--method sampled`.
     #[arg(long, value_name = "N", default_value_t = 3)]
     pub samples: usize,
+    /// Keep collision graphs in this folder and reuse them: planning the same placed mesh
+    /// again with the same printer nozzle and orientations (whatever the strips, field,
+    /// stiffness or output options) reads its graph instead of building it. The plan is
+    /// the same either way. Off by default; the Blender add-on uses it.
+    #[arg(long, value_name = "DIR")]
+    pub graph_cache: Option<PathBuf>,
+    /// Keep the --graph-cache folder under this size, removing the least recently used
+    /// graphs first; a larger graph is not cached, MiB.
+    #[arg(long, value_name = "MIB", default_value_t = 2048, requires = "graph_cache")]
+    pub graph_cache_mb: u64,
 }
 
 impl MethodArgs {
     pub fn method(&self) -> Method {
         self.method.with_samples(self.samples)
+    }
+
+    /// The graph cache asked for, if any.
+    pub fn graph_cache(&self) -> Option<GraphCache> {
+        self.graph_cache.as_ref().map(|d| GraphCache::new(d, self.graph_cache_mb.saturating_mul(1 << 20)))
     }
 }
 
