@@ -3,7 +3,7 @@
 //! (old, new, old, new, …), so a busy host slows both alike, and the table gives medians of
 //! wall and CPU time with their ratio, and whether the two plans are byte-identical.
 //!
-//! `cargo bench --bench against -- --old PATH [--runs N] [--sphere] [--sampler]`
+//! `cargo bench --bench against -- --old PATH [--runs N] [--sphere] [--sampler] [--cache]`
 //!
 //! Cases: the bundled bunny (`wireplan plan` with no input, its five outputs written), then
 //! fandisk, bunny_tri_iso and the icosphere from `tests/data/meshes` at 80 mm; `--sphere`
@@ -13,6 +13,10 @@
 //! on the four meshes (not the sphere, where one of its runs takes about a minute): its
 //! graph time beside this build's exact graph (`wireplan collide`), in a second table
 //! (`WIREPLAN_PYTHON` names the Python that runs it; python3 by default).
+//! `--cache` then times this build's re-plans with `--graph-cache` (a third table): the
+//! first plan, which builds and writes the graph, and re-plans with the paper's strip rule,
+//! which read it (the add-on's re-plan after an option change), each plan compared byte for
+//! byte with the same rule's plan made without the cache.
 //! Measures only; asserts nothing but that both binaries plan.
 
 use std::path::{Path, PathBuf};
@@ -84,6 +88,7 @@ fn main() {
     println!("|---|---|---|---|---|---|---|");
     // Per case with the C sampler: its graph time and the exact graph's, medians.
     let mut graphs: Vec<(&str, f64, f64)> = Vec::new();
+    let mut cold: Vec<f64> = Vec::new();
     for case in &cases {
         let (mut walls, mut cpus) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
         let (mut c_graph, mut exact) = (Vec::new(), Vec::new());
@@ -103,6 +108,7 @@ fn main() {
         let [wo, wn] = walls.map(median);
         let [co, cn] = cpus.map(median);
         println!("| {} | {wo:.2} | {wn:.2} | {:.2}x | {co:.2} | {cn:.2} | {} |", case.name, wo / wn, if same { "yes" } else { "**no**" });
+        cold.push(wn);
         if !exact.is_empty() {
             graphs.push((&case.name, median(c_graph), median(exact)));
         }
@@ -115,6 +121,34 @@ fn main() {
         println!("|---|---|---|---|");
         for (name, c, x) in graphs {
             println!("| {name} | {c:.3} | {x:.3} | {:.1}x |", c / x);
+        }
+    }
+    if args.iter().any(|a| a == "--cache") {
+        println!();
+        println!("This build with `--graph-cache`: the first plan (builds and writes the graph), then re-plans with `--strips paper` (read it), medians:");
+        println!();
+        println!("| case | plan without the cache (s, above) | first plan, graph written (s) | re-plan, graph read (s) | plans as without the cache |");
+        println!("|---|---|---|---|---|");
+        for (case, cold) in cases.iter().zip(cold) {
+            let plain = tmp.join("plain.plan.json");
+            let with = |extra: &[&str]| -> Vec<String> { case.args.iter().cloned().chain(extra.iter().map(|s| s.to_string())).collect() };
+            run(&new, &with(&["--strips", "paper"]), &plain);
+            let paper = std::fs::read(&plain).unwrap();
+            run(&new, &case.args, &plain);
+            let long = std::fs::read(&plain).unwrap();
+            let (mut first, mut again) = (Vec::new(), Vec::new());
+            let mut same = true;
+            let out = tmp.join("cached.plan.json");
+            for r in 0..case.runs {
+                let cache = tmp.join(format!("graphs-{r}"));
+                let cache = cache.display().to_string();
+                first.push(run(&new, &with(&["--graph-cache", &cache]), &out).0);
+                same &= std::fs::read(&out).unwrap() == long;
+                again.push(run(&new, &with(&["--graph-cache", &cache, "--strips", "paper"]), &out).0);
+                same &= std::fs::read(&out).unwrap() == paper;
+                let _ = std::fs::remove_dir_all(&cache);
+            }
+            println!("| {} | {cold:.2} | {:.2} | {:.2} | {} |", case.name, median(first), median(again), if same { "yes" } else { "**no**" });
         }
     }
     let _ = std::fs::remove_dir_all(&tmp);
