@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use crate::baseline::{self, wireprint};
 use crate::check::check_schedule;
-use crate::collide::{collide, CollideError, CollideOptions};
+use crate::collide::{collide, CollideError, CollideOptions, GraphCache};
 use crate::depict::{self, DepictOptions, Depiction};
 use crate::io::gcode_read::GcodeWires;
 use crate::mesh::WireMesh;
@@ -30,8 +30,8 @@ pub enum WireprintLayer {
 }
 
 /// Options for [`compare`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct CompareOptions {
+#[derive(Debug, Clone)]
+pub struct CompareOptions<'a> {
     /// WirePrint-style layer height.
     pub wireprint_layer: WireprintLayer,
     /// Band height of the fixed-order baseline (`None`: its default).
@@ -40,11 +40,14 @@ pub struct CompareOptions {
     pub depict: DepictOptions,
     /// Options of wireplan's planner.
     pub plan: PlanOptions,
+    /// Where the collision graphs (the mesh's and the WirePrint-style wireframe's) are read
+    /// from and kept ([`crate::collide::GraphCache`]).
+    pub graph_cache: Option<&'a GraphCache>,
 }
 
-impl Default for CompareOptions {
-    fn default() -> CompareOptions {
-        CompareOptions { wireprint_layer: WireprintLayer::MatchWireplan, fixed_band_mm: None, depict: DepictOptions::default(), plan: PlanOptions::default() }
+impl Default for CompareOptions<'_> {
+    fn default() -> Self {
+        CompareOptions { wireprint_layer: WireprintLayer::MatchWireplan, fixed_band_mm: None, depict: DepictOptions::default(), plan: PlanOptions::default(), graph_cache: None }
     }
 }
 
@@ -154,9 +157,10 @@ fn schedule_time_s(s: &Schedule, wires: &[[glam::DVec3; 2]]) -> f64 {
 /// # Errors
 /// A collision graph that could not be built, or a WirePrint-style slicing that failed
 /// (for example a mesh without faces).
-pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, opts: &CompareOptions) -> Result<Comparison, CompareError> {
+pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, opts: &CompareOptions<'_>) -> Result<Comparison, CompareError> {
     let dirs = printer.orientations();
-    let graph = collide(mesh, printer, &dirs, &CollideOptions::default())?;
+    let copts = CollideOptions { cache: opts.graph_cache, ..CollideOptions::default() };
+    let graph = collide(mesh, printer, &dirs, &copts)?;
     let surface: Vec<glam::DVec3> = mesh.vertices().to_vec();
     let faces = mesh.faces();
     let row = |method: &str, description: &str, s: Schedule| -> Row {
@@ -223,7 +227,7 @@ pub fn compare(mesh: &WireMesh, printer: &Printer, cura: Option<&GcodeWires>, op
     };
     let vertical = wireprint::vertical_printer(printer);
     let vdirs = vertical.orientations();
-    let vgraph = collide(&wf.mesh, &vertical, &vdirs, &CollideOptions::default())?;
+    let vgraph = collide(&wf.mesh, &vertical, &vdirs, &copts)?;
     let layer = wf.options.layer_mm;
     // Its own vertices and edges; depicted against the input surface like every row.
     rows.push(row(

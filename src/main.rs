@@ -89,15 +89,19 @@ fn run(cli: Cli) -> Result<ExitCode> {
             io::write_atomic(&output, text.as_bytes())?;
             Ok(ExitCode::SUCCESS)
         }
-        Command::Compare { input, json, csv, wireprint_gcode, wireprint_layer, band, samples, write_stl } => {
+        Command::Compare { input, json, csv, wireprint_gcode, wireprint_layer, band, samples, write_stl, cache } => {
             let layer = wireprint_layer.map_or(wireplan::compare::WireprintLayer::MatchWireplan, wireplan::compare::WireprintLayer::Fixed);
+            let graphs = cache.graph_cache();
             let opts = wireplan::compare::CompareOptions {
                 wireprint_layer: layer,
                 fixed_band_mm: band,
                 depict: wireplan::depict::DepictOptions { surface_samples: samples.max(1), wire_samples: samples.max(1) },
+                graph_cache: graphs.as_ref(),
                 ..Default::default()
             };
-            compare_cmd(&input, json, csv, wireprint_gcode.as_deref(), &opts, write_stl.as_deref())
+            let done = compare_cmd(&input, json, csv, wireprint_gcode.as_deref(), &opts, write_stl.as_deref());
+            cache_notes(graphs.as_ref(), input.quiet);
+            done
         }
         Command::Printer { default: _, check, list, show } => {
             // `--default`, `--check`, `--list` and `--show` are one required choice: with
@@ -156,7 +160,7 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, pop
     }
     let progress = Progress::new("collision graph", input.quiet, input.progress);
     let update = |d: usize, t: usize| progress.update(d, t);
-    let cache = method.graph_cache();
+    let cache = method.cache.graph_cache();
     let copts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: Some(&INTERRUPTED), cache: cache.as_ref() };
     let ropts = wireplan::recover::RecoverOptions { enabled: !recovery.no_recovery, orient_auto: recovery.orient == "auto", ..Default::default() };
     let rec = pipeline::plan(&l, &popts, &ropts, &copts);
@@ -222,7 +226,7 @@ fn collide_cmd(input: &InputArgs, method: &MethodArgs, json: bool) -> Result<Exi
     let dirs = l.printer.orientations();
     let progress = Progress::new("collision graph", input.quiet, input.progress);
     let update = |d: usize, t: usize| progress.update(d, t);
-    let cache = method.graph_cache();
+    let cache = method.cache.graph_cache();
     let opts = wireplan::collide::CollideOptions { method: Some(method.method()), progress: Some(&update), cancel: Some(&INTERRUPTED), cache: cache.as_ref() };
     let g = wireplan::collide::collide(&l.mesh, &l.printer, &dirs, &opts);
     progress.finish();
@@ -292,7 +296,7 @@ fn render_cmd(s: &Schedule, plan: &Path, output: Option<&Path>, colouring: wirep
 }
 
 /// `wireplan compare`: the comparison table (or JSON/CSV) on stdout.
-fn compare_cmd(input: &InputArgs, as_json: bool, as_csv: bool, gcode: Option<&Path>, opts: &wireplan::compare::CompareOptions, write_stl: Option<&Path>) -> Result<ExitCode> {
+fn compare_cmd(input: &InputArgs, as_json: bool, as_csv: bool, gcode: Option<&Path>, opts: &wireplan::compare::CompareOptions<'_>, write_stl: Option<&Path>) -> Result<ExitCode> {
     use wireplan::compare;
     let l = input.load()?;
     if let Some(path) = write_stl {

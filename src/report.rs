@@ -173,7 +173,7 @@ impl fmt::Display for CollideReport<'_> {
         writeln!(f, "  arcs                      {}", st.arcs)?;
         writeln!(f, "  mean orientations / arc   {:.1}", st.mean_orientations_per_arc)?;
         writeln!(f, "  closed in empty graph     {}", st.closed_in_empty_graph)?;
-        writeln!(f, "  time                      {:.1} ms", st.millis)?;
+        writeln!(f, "  time                      {:.1} ms{}", st.millis, if st.from_cache { " (read from the graph cache)" } else { "" })?;
         if let Some(p) = self.peak_memory_bytes {
             writeln!(f, "  peak memory               {:.1} MiB", p as f64 / (1 << 20) as f64)?;
         }

@@ -157,9 +157,29 @@ fn a_cached_graph_gives_the_same_plan_and_a_damaged_one_is_rebuilt() {
     let out = wireplan().args(["collide", "--json", "--height", "60", "--graph-cache"]).arg(&cache).arg(&mesh).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["from_cache"], true, "{v}");
-    // Damage the file: noted, rebuilt, the same plan.
+    let out = wireplan().args(["collide", "--height", "60", "--graph-cache"]).arg(&cache).arg(&mesh).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains(" ms (read from the graph cache)"), "{text}");
     let files: Vec<_> = std::fs::read_dir(&cache).unwrap().flatten().map(|e| e.path()).collect();
     assert_eq!(files.len(), 1, "{files:?}");
+    // `compare` reads the plan's graph (and keeps the WirePrint-style wireframe's), and
+    // compares the same.
+    let compare = |cached: bool| {
+        let mut cmd = wireplan();
+        cmd.args(["compare", "--json", "--samples", "500", "--height", "60"]).arg(&mesh);
+        if cached {
+            cmd.arg("--graph-cache").arg(&cache);
+        }
+        let out = cmd.output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        (out.stdout, String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    let (plain_cmp, _) = compare(false);
+    let (cached_cmp, err) = compare(true);
+    assert!(err.contains("collision graph read from") && err.contains("collision graph cached in"), "{err}");
+    assert_eq!(cached_cmp, plain_cmp);
+    assert_eq!(std::fs::read_dir(&cache).unwrap().count(), 2);
+    // Damage the plan's graph: noted, rebuilt, the same plan.
     let mut bytes = std::fs::read(&files[0]).unwrap();
     let at = bytes.len() / 2;
     bytes[at] ^= 0x40;

@@ -29,7 +29,7 @@ fn shared(name: &str) -> WireMesh {
     placed(raw, UpAxis::PosY, Some(80.0))
 }
 
-fn options() -> CompareOptions {
+fn options() -> CompareOptions<'static> {
     CompareOptions { depict: DepictOptions { surface_samples: 4000, wire_samples: 4000 }, ..CompareOptions::default() }
 }
 

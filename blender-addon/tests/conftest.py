@@ -54,12 +54,20 @@ def addon(wireplan):
     addon_utils.disable(MODULE, default_set=True)
 
 
+@pytest.fixture(scope="session")
+def graph_folder(tmp_path_factory):
+    """Where the tests' plans keep their collision graphs (not the user's folders)."""
+    return str(tmp_path_factory.mktemp("graphs"))
+
+
 @pytest.fixture
-def prefs(addon, wireplan):
+def prefs(addon, wireplan, graph_folder):
     p = bpy.context.preferences.addons[MODULE].preferences
     p.executable = wireplan
+    p.graph_folder, p.keep_graphs = graph_folder, True
     yield p
     p.executable = wireplan
+    p.graph_folder, p.keep_graphs = graph_folder, True
 
 
 @pytest.fixture

@@ -105,6 +105,9 @@ def test_plan_args_pass_the_graph_cache_only_when_given(cli):
     args, _ = cli.plan_args("wp", "m.obj", "p.json", graph_cache="/c/graphs", graph_cache_mb=512)
     assert args[args.index("--graph-cache") + 1] == "/c/graphs"
     assert args[args.index("--graph-cache-mb") + 1] == "512"
+    assert "--graph-cache" not in cli.compare_args("wp", "m.obj")
+    args = cli.compare_args("wp", "m.obj", graph_cache="/c/graphs")
+    assert args[args.index("--graph-cache") + 1] == "/c/graphs" and "--graph-cache-mb" not in args
 
 
 def test_find_executable(cli, tmp_path, wireplan, monkeypatch):

@@ -379,10 +379,14 @@ def test_wireprint_comparison_with_the_installed_cli(scene, prefs, wireplan, tmp
     tee.write_text(TEE.format(python=sys.executable, real=wireplan, keep=str(keep)))
     tee.chmod(tee.stat().st_mode | stat.S_IXUSR)
     prefs.executable = str(tee)
+    prefs.graph_folder = str(tmp_path / "graphs")
     wpmesh.cube("cube")
     assert plan(height=40.0, compare_wireprint=True) == {"FINISHED"}
     assert "cube.wireplan" in bpy.data.objects
     assert not [m for k, m in reports() if k == "WARNING"], reports()
+    # The comparison read the plan's graph and kept the WirePrint-style wireframe's.
+    assert mod("cli").capabilities(wireplan).compare_graph_cache
+    assert len(list((tmp_path / "graphs").glob("*.wpgraph"))) == 2
     assert "cube.wireprint" in bpy.data.objects, reports()
     wp = bpy.data.objects["cube.wireprint"]
     assert wp["wireplan_role"] == "wireprint" and "wireplan reveal" in wp.modifiers
@@ -495,6 +499,8 @@ def test_outputs_and_comparison_are_passed_through(scene, stub, tmp_path):
     assert read_plan(out, "cube")["status"] == "complete"
     (cmp_args,) = calls(stub, "compare")
     assert "--json" in cmp_args and cmp_args[1].endswith("cube.obj")
+    # This stub's `compare --help` names no --graph-cache: none is passed to it.
+    assert "--graph-cache" in args and "--graph-cache" not in cmp_args
     assert not [m for k, m in reports() if k == "WARNING"], reports()
 
     res, wp = bpy.data.objects["cube.wireplan"], bpy.data.objects["cube.wireprint"]
@@ -864,4 +870,15 @@ def test_planning_again_reads_the_kept_collision_graph(scene, prefs, stub, tmp_p
         assert "--graph-cache" not in args
     finally:
         prefs.keep_graphs = True
-        prefs.graph_folder = ""
+
+
+def test_graphs_are_kept_in_a_folder_of_the_users_own_by_default(scene, prefs, tmp_path):
+    prefs.graph_folder = ""
+    folder = mod("operators").graph_cache_dir(bpy.context)
+    # Enabled as a legacy add-on here: the system's temporary folder; as an extension,
+    # the extension's user folder.
+    assert folder in (os.path.join(tempfile.gettempdir(), "wireplan-graphs"),) or "extensions" in folder, folder
+    prefs.graph_folder = str(tmp_path / "mine")
+    assert mod("operators").graph_cache_dir(bpy.context) == str(tmp_path / "mine")
+    prefs.keep_graphs = False
+    assert mod("operators").graph_cache_dir(bpy.context) is None

@@ -43,6 +43,8 @@ class Capabilities:
     progress: bool = False
     #: `plan --graph-cache DIR`: the CLI keeps collision graphs for later runs.
     graph_cache: bool = False
+    #: `compare --graph-cache DIR`, likewise.
+    compare_graph_cache: bool = False
 
 
 @dataclass
@@ -107,6 +109,7 @@ def capabilities(exe):
     caps.graph_cache = re.search(r"--graph-cache(?![\w-])", text) is not None
     cmp_help = _run([exe, "compare", "--help"], timeout=60)
     caps.compare = cmp_help.returncode == 0 and "--json" in cmp_help.stdout
+    caps.compare_graph_cache = caps.compare and re.search(r"--graph-cache(?![\w-])", cmp_help.stdout) is not None
     return caps
 
 
@@ -163,11 +166,14 @@ def plan_args(exe, mesh_path, out_json, height_mm=None, up="+z", printer=None, g
         written["3mf"] = threemf
     if progress:
         args += ["--progress", "json"]
-    if graph_cache:
-        args += ["--graph-cache", graph_cache]
-        if graph_cache_mb:
-            args += ["--graph-cache-mb", str(int(graph_cache_mb))]
-    return args, written
+    return args + graph_cache_args(graph_cache, graph_cache_mb), written
+
+
+def graph_cache_args(graph_cache=None, graph_cache_mb=None):
+    """`--graph-cache DIR` (and `--graph-cache-mb`) when a folder is given, else nothing."""
+    if not graph_cache:
+        return []
+    return ["--graph-cache", graph_cache] + (["--graph-cache-mb", str(int(graph_cache_mb))] if graph_cache_mb else [])
 
 
 def plan_result(args, returncode, stderr, written, stdout=""):
@@ -352,9 +358,10 @@ def run_compare(exe, mesh_path, height_mm=None, up="+z", printer=None, timeout=N
     return compare_result(args, proc.returncode, proc.stdout, proc.stderr)
 
 
-def compare_args(exe, mesh_path, height_mm=None, up="+z", printer=None, cut_base_mm=None, flatten_base_mm=None):
-    """The command line of `wireplan compare FILE --json`."""
-    return [exe, "compare", *input_args(mesh_path, height_mm, up, printer, cut_base_mm, flatten_base_mm), "--json"]
+def compare_args(exe, mesh_path, height_mm=None, up="+z", printer=None, cut_base_mm=None, flatten_base_mm=None, graph_cache=None, graph_cache_mb=None):
+    """The command line of `wireplan compare FILE --json` (with `--graph-cache` as in
+    `plan_args`: the caller checks `capabilities().compare_graph_cache`)."""
+    return [exe, "compare", *input_args(mesh_path, height_mm, up, printer, cut_base_mm, flatten_base_mm), "--json", *graph_cache_args(graph_cache, graph_cache_mb)]
 
 
 def compare_result(args, returncode, stdout, stderr):

@@ -529,7 +529,7 @@ class PlanRun:
         self.opts = options
         self.report = report
         self.reports = []
-        self.temp_dir = self.object_name = self.mesh_name = None
+        self.temp_dir = self.object_name = self.mesh_name = self.graph_cache = None
         self.job = self.compare_job = None
         self.compare_error = None
         self.caps = None
@@ -576,7 +576,9 @@ class PlanRun:
             return False
         if self.want_compare and self.compare_job is None and self.compare_error is None and self.job.returncode in (cli.EXIT_COMPLETE, cli.EXIT_INCOMPLETE):
             try:
-                args = cli.compare_args(self.exe, self.mesh_name, self.height, self.opts.up_axis, self.printer, self.opts.cut_base or None, self.opts.flatten_base or None)
+                cache = self.graph_cache if self.caps.compare_graph_cache else None
+                args = cli.compare_args(self.exe, self.mesh_name, self.height, self.opts.up_axis, self.printer, self.opts.cut_base or None, self.opts.flatten_base or None,
+                                        graph_cache=cache, graph_cache_mb=GRAPH_CACHE_MB)
                 self.compare_job = cli.CliJob(args, cwd=self.temp_dir, log_dir=self.temp_dir).start()
             except cli.CliError as e:
                 self.compare_error = e
@@ -667,6 +669,7 @@ class PlanRun:
         self.base = base = safe_name(src.name)
         self.height = self.preflight(context, src, height)
         self.temp_dir = tmp = tempfile.mkdtemp(prefix="wireplan-")
+        self.graph_cache = graph_cache_dir(context)
         self.object_name = src.name
         # Named after the object: the CLI names its input file in the outputs (the
         # G-code's `; source:` line, the schedule's `source`).
@@ -695,7 +698,7 @@ class PlanRun:
             cut_base_mm=o.cut_base or None,
             flatten_base_mm=o.flatten_base or None,
             progress=caps.progress,
-            graph_cache=graph_cache_dir(context) if caps.graph_cache else None,
+            graph_cache=self.graph_cache if caps.graph_cache else None,
             graph_cache_mb=GRAPH_CACHE_MB,
         )
         self.job = cli.CliJob(args, cwd=tmp, log_dir=tmp).start()

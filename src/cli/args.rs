@@ -211,6 +211,8 @@ pub enum Command {
         /// Also write the placed mesh as binary STL (for CuraEngine), then compare.
         #[arg(long, value_name = "FILE")]
         write_stl: Option<PathBuf>,
+        #[command(flatten)]
+        cache: GraphCacheArgs,
     },
     /// Print a printer profile (TOML): the built-in default, a bundled preset, or a file
     /// validated; or list the presets. Any of them can be given to `--printer` by name.
@@ -379,6 +381,12 @@ pub struct MethodArgs {
     /// Tip samples per edge for `--method sampled`.
     #[arg(long, value_name = "N", default_value_t = 3)]
     pub samples: usize,
+    #[command(flatten)]
+    pub cache: GraphCacheArgs,
+}
+
+#[derive(Args, Clone)]
+pub struct GraphCacheArgs {
     /// Keep collision graphs in this folder and reuse them: planning the same placed mesh
     /// again with the same printer nozzle and orientations (whatever the strips, field,
     /// stiffness or output options) reads its graph instead of building it. The plan is
@@ -391,14 +399,16 @@ pub struct MethodArgs {
     pub graph_cache_mb: u64,
 }
 
-impl MethodArgs {
-    pub fn method(&self) -> Method {
-        self.method.with_samples(self.samples)
-    }
-
+impl GraphCacheArgs {
     /// The graph cache asked for, if any.
     pub fn graph_cache(&self) -> Option<GraphCache> {
         self.graph_cache.as_ref().map(|d| GraphCache::new(d, self.graph_cache_mb.saturating_mul(1 << 20)))
+    }
+}
+
+impl MethodArgs {
+    pub fn method(&self) -> Method {
+        self.method.with_samples(self.samples)
     }
 }
 
