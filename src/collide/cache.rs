@@ -475,6 +475,35 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
     }
 
+    /// Random damage (flipped bits, bytes overwritten, the file cut short or grown) is
+    /// refused, never a panic and never a different graph.
+    #[test]
+    fn random_damage_is_refused() {
+        let mesh = grid_mesh(3, 2, 20.0, 2.0);
+        let p = Printer::default();
+        let dirs = p.orientations();
+        let g = collide(&mesh, &p, &dirs, &CollideOptions::default()).unwrap();
+        let key = GraphCache::key(&mesh, &p, &dirs, Method::Exact);
+        let mut good = Vec::new();
+        write_graph(&mut good, &g, &key).unwrap();
+        let n = mesh.edges().len();
+        let mut rng = crate::testutil::Lcg::new(17);
+        for case in 0..400 {
+            let mut bad = good.clone();
+            let at = (rng.next_u64() % bad.len() as u64) as usize;
+            match case % 4 {
+                0 => bad[at] ^= 1 << (rng.next_u64() % 8),
+                1 => bad[at..(at + 8).min(good.len())].iter_mut().for_each(|b| *b = rng.next_u64() as u8),
+                2 => bad.truncate(at),
+                _ => bad.extend((0..1 + at % 9).map(|i| i as u8)),
+            }
+            if bad == good {
+                continue;
+            }
+            assert!(read_graph(&bad[..], bad.len() as u64, &key, n, dirs.len()).is_err(), "case {case} at {at}");
+        }
+    }
+
     #[test]
     fn the_key_follows_every_input_the_graph_is_built_from() {
         let mesh = grid_mesh(3, 3, 20.0, 2.0);
