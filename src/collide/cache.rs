@@ -10,7 +10,8 @@
 //! that is short, fails its checksum or does not fit the mesh is set aside with a note
 //! and the graph is built again; a cache that cannot be written only costs the speed.
 //! Files are written under a temporary name and renamed, so a reader never sees half a
-//! file; the folder is kept under its size limit by removing the least recently used.
+//! file (one left by a run killed while writing goes an hour later); the folder is kept
+//! under its size limit by removing the least recently used.
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -149,17 +150,21 @@ impl GraphCache {
     }
 
     /// Removes the least recently used graphs (never `keep`) until the folder's graphs
-    /// fit the limit.
+    /// fit the limit, and the half-written files of runs killed while writing (older than
+    /// [`STALE_WRITE`]).
     fn trim(&self, keep: &Path) {
         let Ok(entries) = std::fs::read_dir(&self.dir) else { return };
-        let mut files: Vec<(SystemTime, u64, PathBuf)> = entries
-            .flatten()
-            .filter(|e| e.path().extension().is_some_and(|x| x == EXTENSION))
-            .filter_map(|e| {
-                let m = e.metadata().ok()?;
-                Some((m.modified().unwrap_or(SystemTime::UNIX_EPOCH), m.len(), e.path()))
-            })
-            .collect();
+        let now = SystemTime::now();
+        let mut files: Vec<(SystemTime, u64, PathBuf)> = Vec::new();
+        for e in entries.flatten() {
+            let (path, Ok(m)) = (e.path(), e.metadata()) else { continue };
+            let modified = m.modified().unwrap_or(SystemTime::UNIX_EPOCH);
+            if path.extension().is_some_and(|x| x == EXTENSION) {
+                files.push((modified, m.len(), path));
+            } else if is_partial(&path) && now.duration_since(modified).is_ok_and(|age| age > STALE_WRITE) {
+                let _ = std::fs::remove_file(&path);
+            }
+        }
         let mut total: u64 = files.iter().map(|f| f.1).sum();
         // Oldest first; ties by name, so the order does not depend on the listing.
         files.sort_by(|a, b| a.0.cmp(&b.0).then_with(|| a.2.cmp(&b.2)));
@@ -172,6 +177,16 @@ impl GraphCache {
             }
         }
     }
+}
+
+/// A file being written is renamed into place within seconds: one this much older was
+/// left by a run that was killed while writing it.
+const STALE_WRITE: std::time::Duration = std::time::Duration::from_secs(3600);
+
+/// Whether `path` is a cache file being written (`.KEY.wpgraph.tmp-PID`, see
+/// [`GraphCache::store`]).
+fn is_partial(path: &Path) -> bool {
+    path.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('.') && n.contains(&format!(".{EXTENSION}.tmp-")))
 }
 
 /// The bytes of `g`'s cache file but its statistics' few hundred.
@@ -548,6 +563,20 @@ mod tests {
         collide(&meshes[2], &p, &dirs, &opts).unwrap();
         assert!(path(&meshes[0]).exists() && path(&meshes[2]).exists());
         assert!(!path(&meshes[1]).exists());
+
+        // A half-written file of a killed run goes once it is old, not while it may be
+        // another run's write in progress; other files are never touched.
+        let stale = dir.join(format!(".{}.tmp-1", path(&meshes[0]).file_name().unwrap().to_str().unwrap()));
+        let fresh = dir.join(".0123.wpgraph.tmp-2");
+        let other = dir.join("notes.txt");
+        for f in [&stale, &fresh, &other] {
+            std::fs::write(f, b"partial").unwrap();
+        }
+        let old = SystemTime::now() - 2 * STALE_WRITE;
+        std::fs::File::options().append(true).open(&stale).unwrap().set_modified(old).unwrap();
+        std::fs::File::options().append(true).open(&other).unwrap().set_modified(old).unwrap();
+        collide(&meshes[1], &p, &dirs, &opts).unwrap();
+        assert!(!stale.exists() && fresh.exists() && other.exists());
 
         // A graph over the limit is not written at all, and says so.
         let tiny = GraphCache::new(scratch("tiny"), 100);
