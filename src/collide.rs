@@ -1,6 +1,7 @@
 //! Builds the collision graph of section 4.1: a node per mesh edge, an arc (a, b) with
 //! R_c(a, b) = the orientations in which printing a after b collides, and per node the
-//! self sets S_c^1, S_c^2 and the platform set. Knows no file formats, orders nothing.
+//! self sets S_c^1, S_c^2 and the platform set. Knows no mesh formats, orders nothing;
+//! [`GraphCache`] (`cache`) keeps built graphs on disk for later runs.
 //!
 //! Orientation sets are bitsets over D stored in flat `u64` words (one allocation for
 //! all arcs: a graph can hold millions of arcs, and a `FixedBitSet` per arc would double
@@ -26,11 +27,11 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::geom::{self, DirFrame, DirIndex, DirectionCone, NozzleShape};
+use crate::mesh::{EdgeId, WireMesh};
+use crate::printer::{Orientations, Printer};
 
 mod cache;
 pub use cache::GraphCache;
-use crate::mesh::{EdgeId, WireMesh};
-use crate::printer::{Orientations, Printer};
 
 /// How collisions are detected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -402,7 +403,9 @@ impl Flat {
     }
 }
 
-/// Builds the collision graph of `mesh` (already placed) for `printer`'s nozzle over `dirs`.
+/// Builds the collision graph of `mesh` (already placed) for `printer`'s nozzle over `dirs`,
+/// or reads it from `opts.cache` when that holds the graph of the same inputs (and keeps a
+/// graph it built there).
 ///
 /// # Errors
 /// [`CollideError::Interrupted`] when the cancel flag is raised.
