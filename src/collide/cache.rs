@@ -38,7 +38,7 @@ pub struct GraphCache {
     notes: Mutex<Vec<String>>,
 }
 
-/// What a cache lookup keys on: two independent 64-bit hashes of the graph's inputs.
+/// What a cache lookup keys on: two 64-bit hashes of the graph's inputs, from different seeds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) struct Key([u64; 2]);
 
