@@ -99,9 +99,27 @@ _SETTINGS = """{
             "type": "int",
             "default_value": 600,
             "minimum_value": "1"
+        },
+        "keep_graphs":
+        {
+            "label": "Keep collision graphs",
+            "description": "Keep each model's collision graph, so that slicing the same model again reads it instead of building it (wireplan's slowest stage). Needs a wireplan with --graph-cache; up to 1 GiB.",
+            "type": "bool",
+            "default_value": true
+        },
+        "graph_folder":
+        {
+            "label": "Graph folder (optional)",
+            "description": "Where the collision graphs are kept. Empty: wireplan-graphs in Cura's data folder.",
+            "type": "str",
+            "default_value": "",
+            "enabled": "keep_graphs"
         }
     }
 }"""
+
+#: Most disk the kept collision graphs may take, MiB (`--graph-cache-mb`).
+GRAPH_CACHE_MB = 1024
 
 
 class WireplanError(Exception):
@@ -204,12 +222,36 @@ def _input_args(settings: Dict[str, Any], model: str) -> List[str]:
     return args
 
 
+def _run_keeping_graphs(settings: Dict[str, Any], args: List[str]) -> subprocess.CompletedProcess:
+    """Runs `wireplan ARGS` with `--graph-cache` when the setting is on; a wireplan too old
+    to know the flag refuses it at once (exit 2, naming it), and runs again without."""
+    if not settings["keep_graphs"]:
+        return _run(settings, args)
+    proc = _run(settings, args + ["--graph-cache", _graph_folder(settings), "--graph-cache-mb", str(GRAPH_CACHE_MB)])
+    if proc.returncode == 2 and b"--graph-cache" in (proc.stderr or b""):
+        return _run(settings, args)
+    return proc
+
+
+def _graph_folder(settings: Dict[str, Any]) -> str:
+    """The setting's folder, else wireplan-graphs in Cura's data folder (in the system's
+    temporary folder when Cura's is not known)."""
+    folder = str(settings["graph_folder"]).strip()
+    if folder:
+        return os.path.abspath(os.path.expanduser(folder))
+    try:
+        from UM.Resources import Resources
+        return os.path.join(Resources.getDataStoragePath(), "wireplan-graphs")
+    except Exception:  # Cura's data folder unknown: still a folder that outlives the run.
+        return os.path.join(tempfile.gettempdir(), "wireplan-graphs")
+
+
 def _plan(settings: Dict[str, Any], model: str, tmp: str) -> Tuple[dict, str, int]:
     """Runs `wireplan plan`; returns the schedule JSON, the G-code path and the exit code
     (0 complete, 3 infeasible or stuck)."""
     plan_path = os.path.join(tmp, "plan.json")
     gcode_path = os.path.join(tmp, "plan.gcode")
-    proc = _run(settings, ["plan"] + _input_args(settings, model) + ["-o", plan_path, "--gcode", gcode_path])
+    proc = _run_keeping_graphs(settings, ["plan"] + _input_args(settings, model) + ["-o", plan_path, "--gcode", gcode_path])
     code = proc.returncode
     if code not in (0, 3) or not os.path.isfile(plan_path):
         raise _cli_failed("plan", proc)
@@ -482,11 +524,11 @@ def _append(data: List[str], settings: Dict[str, Any], model: str, described: st
     with open(cura_gcode, "w", encoding="utf-8") as f:
         f.write("".join(data))
     args = ["compare"] + _input_args(settings, model) + ["--json"]
-    proc = _run(settings, args + ["--wireprint-gcode", cura_gcode])
+    proc = _run_keeping_graphs(settings, args + ["--wireprint-gcode", cura_gcode])
     note = None
     if proc.returncode != 0:
         note = "Cura's G-code not measured: " + (_stderr(proc).splitlines() or ["(no message)"])[-1]
-        proc = _run(settings, args)
+        proc = _run_keeping_graphs(settings, args)
         if proc.returncode != 0:
             raise _cli_failed("compare", proc)
     try:

@@ -7,6 +7,7 @@ import json
 import os
 import re
 import struct
+import sys
 import time
 
 import pytest
@@ -184,13 +185,14 @@ def test_cura_loads_the_script_and_its_settings(post_processing):
     definition = ContainerRegistry.getInstance().findDefinitionContainers(id=SCRIPT_KEY)[0]
     keys = [d.key for d in definition.definitions]
     assert keys == ["wireplan_path", "mode", "model_path", "printer_profile", "height_mm",
-                    "up_axis", "allow_incomplete", "timeout_s"]
+                    "up_axis", "allow_incomplete", "timeout_s", "keep_graphs", "graph_folder"]
     stack = ContainerRegistry.getInstance().findContainerStacks(id=post_processing.selectedScriptStackId)[0]
     assert stack.getProperty("wireplan_path", "value") == "wireplan"
     assert stack.getProperty("mode", "value") == "replace"
     assert stack.getProperty("up_axis", "value") == "auto"
     assert set(stack.getProperty("up_axis", "options")) == {"auto", "+x", "-x", "+y", "-y", "+z", "-z"}
     assert set(stack.getProperty("mode", "options")) == {"replace", "append"}
+    assert stack.getProperty("keep_graphs", "value") is True
 
 
 def test_replace_mode_prints_the_plan_between_curas_start_and_end(post_processing, cura_app, box, profile, wireplan, work):
@@ -431,3 +433,52 @@ def test_a_stuck_plan_is_an_error_unless_allowed(post_processing, cura_app, box,
     text = "".join(out)
     assert ";WIREPLAN ERROR" not in text and ";WIREPLAN: WARNING: incomplete plan" in text
     assert len(extruding_moves("".join(out[2:-1]))) == len(plan["steps"]) < len(plan["edges"])
+
+
+def test_slicing_again_reads_the_kept_collision_graph(post_processing, cura_app, box, wireplan, work):
+    """Issue 17: the second slice of the same model reads the graph the first kept (the CLI
+    touches the file it reads and writes no other), and the G-code is the same; with the
+    setting off, nothing is kept."""
+    stl, data = box
+    folder = work / "graphs-kept"
+    first = run_script(post_processing, cura_app, data, wireplan_path=wireplan, model_path=str(stl), graph_folder=str(folder))
+    assert ";WIREPLAN ERROR" not in "".join(first)
+    (kept,) = list(folder.glob("*.wpgraph"))
+    before = kept.read_bytes()
+    past = kept.stat().st_mtime_ns - 10**9
+    os.utime(kept, ns=(past, past))
+    second = run_script(post_processing, cura_app, data, wireplan_path=wireplan, model_path=str(stl), graph_folder=str(folder))
+    assert second == first
+    assert list(folder.glob("*.wpgraph")) == [kept]
+    assert kept.stat().st_mtime_ns > past, "the second slice did not read the kept graph"
+    assert kept.read_bytes() == before
+    off = work / "graphs-off"
+    third = run_script(post_processing, cura_app, data, wireplan_path=wireplan, model_path=str(stl), graph_folder=str(off), keep_graphs=False)
+    assert third == first and not off.exists()
+
+
+def test_a_wireplan_without_the_graph_cache_plans_without_it(post_processing, cura_app, box, wireplan, work):
+    """An older wireplan refuses --graph-cache (as clap does: exit 2, naming it): the script
+    plans again without the flag, and the G-code is the same."""
+    stl, data = box
+    old = work / "old-wireplan"
+    log = work / "old-wireplan.log"
+    old.write_text(OLD_CLI.format(python=sys.executable, real=str(wireplan), log=str(log)))
+    old.chmod(0o755)
+    ours = run_script(post_processing, cura_app, data, wireplan_path=wireplan, model_path=str(stl), keep_graphs=False)
+    out = run_script(post_processing, cura_app, data, wireplan_path=str(old), model_path=str(stl), graph_folder=str(work / "graphs-old"))
+    assert ";WIREPLAN ERROR" not in "".join(out)
+    assert out == ours
+    calls = log.read_text().splitlines()
+    assert len(calls) == 2 and "--graph-cache" in calls[0] and "--graph-cache" not in calls[1], calls
+
+
+OLD_CLI = """#!{python}
+import subprocess, sys
+with open({log!r}, "a") as f:
+    f.write(" ".join(sys.argv[1:]) + "\\n")
+if "--graph-cache" in sys.argv:
+    sys.stderr.write("error: unexpected argument '--graph-cache' found\\n")
+    sys.exit(2)
+sys.exit(subprocess.run([{real!r}] + sys.argv[1:]).returncode)
+"""
