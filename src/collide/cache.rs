@@ -25,6 +25,9 @@ use crate::printer::{Orientations, Printer};
 /// The file format's version (part of the header; a change makes older files misses).
 const FORMAT: u32 = 1;
 const MAGIC: &[u8; 8] = b"WPGRAPH\0";
+/// Bytes of the header: the magic, the format, then the key's two words and the node,
+/// orientation and word counts (`u64` each).
+const HEADER: usize = 8 + 4 + 5 * 8;
 /// Extension of cache files; nothing else in the folder is read or removed.
 const EXTENSION: &str = "wpgraph";
 /// Hash of the sources this build was made from (`build.rs`).
@@ -194,7 +197,7 @@ fn file_size(g: &CollisionGraph) -> u64 {
     let words32 = g.out_start.len() + g.arc_target.len() + g.arc_span.len() + g.in_start.len() + g.in_arcs.len();
     let words64 = g.arc_words.len() + g.self_bits.len() + g.platform_bits.len();
     // The header, ten lengths and the checksum.
-    (52 + 8 * 11 + 4 * words32 + g.arc_first.len() + 8 * words64) as u64
+    (HEADER + 8 * 11 + 4 * words32 + g.arc_first.len() + 8 * words64) as u64
 }
 
 /// A 64-bit hash over words (FxHash's step: rotate, xor, multiply) with a final mix; for
@@ -255,12 +258,12 @@ impl Word for u8 {
 }
 impl Word for u32 {
     fn to_le(self) -> u32 {
-        self.to_le()
+        u32::to_le(self)
     }
 }
 impl Word for u64 {
     fn to_le(self) -> u64 {
-        self.to_le()
+        u64::to_le(self)
     }
 }
 
@@ -295,7 +298,7 @@ impl<W: Write> Writer<W> {
 /// Writes `g` as a cache file: the header, the arrays, the statistics and the checksum.
 fn write_graph(out: impl Write, g: &CollisionGraph, key: &Key) -> std::io::Result<()> {
     let mut w = Writer { out, sum: WordHash::new(FORMAT as u64) };
-    let mut head = Vec::with_capacity(52);
+    let mut head = Vec::with_capacity(HEADER);
     head.extend_from_slice(MAGIC);
     head.extend_from_slice(&FORMAT.to_le_bytes());
     for x in [key.0[0], key.0[1], g.nodes() as u64, g.dirs as u64, g.words as u64] {
@@ -359,7 +362,7 @@ impl<R: Read> Reader<R> {
 /// over `dirs` orientations; why not, when it cannot be used.
 fn read_graph(inp: impl Read, len: u64, key: &Key, nodes: usize, dirs: usize) -> Result<CollisionGraph, String> {
     let mut r = Reader { inp, left: len.checked_sub(8).ok_or("file is short")?, sum: WordHash::new(FORMAT as u64) };
-    let mut head = [0u8; 52];
+    let mut head = [0u8; HEADER];
     r.fill(&mut head)?;
     let word = |i: usize| u64::from_le_bytes(head[12 + 8 * i..20 + 8 * i].try_into().unwrap_or([0; 8]));
     if &head[..8] != MAGIC || head[8..12] != FORMAT.to_le_bytes() {
@@ -475,7 +478,7 @@ mod tests {
         assert!(read(&good, &Key([key.0[0], key.0[1] ^ 1]), n).is_err());
         // A length made huge is refused before anything that size is allocated.
         let mut huge = good.clone();
-        huge[52..60].copy_from_slice(&u64::MAX.to_le_bytes());
+        huge[HEADER..HEADER + 8].copy_from_slice(&u64::MAX.to_le_bytes());
         assert_eq!(read(&huge, &key, n).err().as_deref(), Some("file is short"));
 
         // A damaged file on disk: noted, removed, the graph built again and re-cached.
