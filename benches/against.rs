@@ -88,7 +88,8 @@ fn main() {
     println!("|---|---|---|---|---|---|---|");
     // Per case with the C sampler: its graph time and the exact graph's, medians.
     let mut graphs: Vec<(&str, f64, f64)> = Vec::new();
-    let mut cold: Vec<f64> = Vec::new();
+    // Per case: this build's wall time and plan, for the cache's table.
+    let mut cold: Vec<(f64, Vec<u8>)> = Vec::new();
     for case in &cases {
         let (mut walls, mut cpus) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
         let (mut c_graph, mut exact) = (Vec::new(), Vec::new());
@@ -104,11 +105,12 @@ fn main() {
                 exact.push(wireplan_graph(file, "+y", 80.0, "exact").graph_s);
             }
         }
-        let same = std::fs::read(&outs[0]).unwrap() == std::fs::read(&outs[1]).unwrap();
+        let new_plan = std::fs::read(&outs[1]).unwrap();
+        let same = std::fs::read(&outs[0]).unwrap() == new_plan;
         let [wo, wn] = walls.map(median);
         let [co, cn] = cpus.map(median);
         println!("| {} | {wo:.2} | {wn:.2} | {:.2}x | {co:.2} | {cn:.2} | {} |", case.name, wo / wn, if same { "yes" } else { "**no**" });
-        cold.push(wn);
+        cold.push((wn, new_plan));
         if !exact.is_empty() {
             graphs.push((&case.name, median(c_graph), median(exact)));
         }
@@ -129,13 +131,11 @@ fn main() {
         println!();
         println!("| case | plan without the cache (s, above) | first plan, graph written (s) | re-plan, graph read (s) | plans as without the cache |");
         println!("|---|---|---|---|---|");
-        for (case, cold) in cases.iter().zip(cold) {
+        for (case, (cold, long)) in cases.iter().zip(cold) {
             let plain = tmp.join("plain.plan.json");
             let with = |extra: &[&str]| -> Vec<String> { case.args.iter().cloned().chain(extra.iter().map(|s| s.to_string())).collect() };
             run(&new, &with(&["--strips", "paper"]), &plain);
             let paper = std::fs::read(&plain).unwrap();
-            run(&new, &case.args, &plain);
-            let long = std::fs::read(&plain).unwrap();
             let (mut first, mut again) = (Vec::new(), Vec::new());
             let mut same = true;
             let out = tmp.join("cached.plan.json");
