@@ -579,6 +579,9 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                         let head_by_axis = d_max < shape.head_end;
                         let (head_r2, head_z) = ((shape.head_radius + slack).powi(2), shape.head_start - slack);
                         let unbounded = geom::NearCone::unbounded(&shape, &corners);
+                        // A pair that shares a vertex (P's plane through the tip, so no
+                        // unbounded cone): the sector of P's directions instead.
+                        let sector = if unbounded.is_none() { geom::TipSector::new(&shape, &corners) } else { None };
                         // Near pairs: decided exactly on the sphere of directions.
                         if let Some(near) = geom::NearCone::new(&shape, &corners, d, d_max) {
                             let limit = reach_cone.unwrap_or(0.0) + cone_half;
@@ -611,7 +614,7 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                                 head_hit || {
                                     let head_on = head_on && !head_by_axis;
                                     // The cone without its length limit misses: so does the cone.
-                                    let cone_on = cone_on && unbounded.as_ref().is_none_or(|c| c.hits(w));
+                                    let cone_on = cone_on && unbounded.as_ref().is_none_or(|c| c.hits(w)) && sector.as_ref().is_none_or(|s| s.may_hit(w));
                                     (cone_on || head_on) && {
                                         out.kernels += 1;
                                         geom::collides_swept_nozzle_segment_parts(&shape, &frames[k], (a0, a1), (b0, b1), cone_on, head_on)

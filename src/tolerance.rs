@@ -44,6 +44,16 @@ pub const LANE_BOUND_RELATIVE: f64 = 1e-9;
 /// only sends more orientations to the kernel.
 pub const SAMPLED_BAND_MM: f64 = 1e-6;
 
+/// How far (radians) [`crate::geom::TipSector`] widens the cone's half-angle before it
+/// rejects an orientation for a pair that shares a vertex: far above the kernels' slack
+/// and rounding seen from a point at least [`SECTOR_MIN_CLEARANCE_MM`] from the tip
+/// (1e-7 mm there is 2e-6 rad), so a rejection is one the polygon kernel would make.
+pub const SECTOR_WIDEN_RAD: f64 = 1e-3;
+
+/// The least tip clearance (mm) for which [`crate::geom::TipSector`] rejects: the
+/// kernel's points lie at least this far from the tip, where its slack is a small angle.
+pub const SECTOR_MIN_CLEARANCE_MM: f64 = 0.05;
+
 /// A 2×2 system whose determinant is below this times the product of its diagonal is
 /// treated as singular (the far-pair quadratic then takes its minimum on the edges).
 pub const SINGULAR_RELATIVE: f64 = 1e-12;

@@ -206,31 +206,48 @@ impl FarHead {
 /// Lanes per batch of [`FarHead::mark_hits`].
 const LANES: usize = super::cull::INDEX_LANES;
 
+/// One block's lanes as the corners and tangent planes left them: bit l of each mask is
+/// lane l.
+struct BlockMasks {
+    /// Lanes of the cap (the last block's others are padding or other orientations).
+    valid: u32,
+    /// A corner of P within R of the axis: a hit (unless `side`).
+    corner: u32,
+    /// A tangent plane clears R² with the margin: a miss (unless `side`).
+    miss: u32,
+    /// −ω may be near P's directions: the side must be found (rare).
+    side: u32,
+}
+
 impl FarHead {
-    super::simd::avx2_dispatch! {
-        /// Sets in `bits` the orientations of `cap` in which the head reaches P, and
-        /// returns how many were tested and whether any was hit. Outside P's cap, where −ω
-        /// is not near P's directions either, the head test itself answers no.
-        /// The same arithmetic as [`FarHead::hits`], four orientations at a time (AVX2
-        /// where the CPU has it; no fused multiply-add, so the results are bit-identical).
-        pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool);
-        avx2: mark_hits_avx2, lanes: mark_hits_lanes
+    /// Sets in `bits` the orientations of `cap` in which the head reaches P, and returns
+    /// how many were tested and whether any was hit. Outside P's cap, where −ω is not near
+    /// P's directions either, the head test itself answers no. The same arithmetic as
+    /// [`FarHead::hits`], four orientations at a time: hand-written AVX2 where the CPU
+    /// has it, the plain lanes elsewhere; no fused multiply-add in either, so both give
+    /// the same bits.
+    pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2, checked just above.
+                return unsafe { self.mark_hits_avx2(cap, bits) };
+            }
+        }
+        self.mark_hits_lanes(cap, bits)
     }
 
-    #[inline(always)]
+    /// [`FarHead::mark_hits`] in plain lanes (any CPU).
     fn mark_hits_lanes(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
-        let (mut tests, mut any) = (0u64, false);
         let AxisGram { y0, u, v, g } = self.gram;
         let axis = self.axis;
-        let n = cap.len;
-        let r2 = self.r2;
         // A lower bound must clear R² by this much before it stands for the exact test.
-        let r2_clear = r2 * (1.0 + LANE_BOUND_RELATIVE);
+        let r2_clear = self.r2 * (1.0 + LANE_BOUND_RELATIVE);
+        let (mut tests, mut any) = (0u64, false);
         for (chunk, block) in cap.blocks.iter().enumerate() {
-            let start = chunk * LANES;
             let (wx, wy, wz) = (block.x, block.y, block.z);
             let mut quads = [Quadratic::ZERO; LANES];
-            let (mut corner_mask, mut miss_mask, mut side_mask) = (0u32, 0u32, 0u32);
+            let mut m = BlockMasks { valid: (1u32 << LANES.min(cap.len - chunk * LANES)) - 1, corner: 0, miss: 0, side: 0 };
             // First the corners, which decide nearly every orientation: one of them
             // within R is a hit (the exact test's first clause), and the tangent planes
             // of the convex f at the corners bound it from below over the square, so
@@ -240,36 +257,109 @@ impl FarHead {
                 let c = dot(axis);
                 let q = Quadratic::along(&g, dot(y0), dot(u), dot(v));
                 quads[l] = q;
-                // Where −ω may be near P's directions the side must be found (rare).
-                let side = c <= -self.cos_limit;
-                corner_mask |= ((q.corner_min() <= r2) as u32) << l;
-                miss_mask |= ((q.lower_bound() > r2_clear) as u32) << l;
-                side_mask |= (side as u32) << l;
+                m.corner |= ((q.corner_min() <= self.r2) as u32) << l;
+                m.miss |= ((q.lower_bound() > r2_clear) as u32) << l;
+                m.side |= ((c <= -self.cos_limit) as u32) << l;
             }
-            let valid = (1u32 << LANES.min(n - start)) - 1;
-            let mut hit_mask = corner_mask & !side_mask & valid;
-            if (corner_mask | miss_mask | side_mask) & valid != valid {
-                for (l, q) in quads.iter().enumerate() {
-                    hit_mask |= ((q.reaches(r2) & (side_mask >> l & 1 == 0)) as u32) << l;
-                }
-                hit_mask &= valid;
-            }
-            let mut side_mask = side_mask & valid;
-            while side_mask != 0 {
-                let l = side_mask.trailing_zeros() as usize;
-                let w = DVec3::new(wx[l], wy[l], wz[l]);
-                hit_mask |= (self.hits_given(w, w.dot(axis)) as u32) << l;
-                side_mask &= side_mask - 1;
-            }
-            tests += valid.count_ones() as u64;
-            any |= hit_mask != 0;
-            while hit_mask != 0 {
-                let k = block.ids[hit_mask.trailing_zeros() as usize] as usize;
-                bits[k / 64] |= 1 << (k % 64);
-                hit_mask &= hit_mask - 1;
-            }
+            tests += m.valid.count_ones() as u64;
+            any |= self.settle(block, &m, |l| quads[l], bits);
         }
         (tests, any)
+    }
+
+    /// [`FarHead::mark_hits_lanes`]' corners and tangent planes written in AVX2
+    /// intrinsics, operation for operation (the compiler's own vectorisation of the lanes
+    /// spilled the block and P's constants to the stack).
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn mark_hits_avx2(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
+        use std::arch::x86_64::*;
+        let AxisGram { y0, u, v, g } = self.gram;
+        let splat = |p: DVec3| (_mm256_set1_pd(p.x), _mm256_set1_pd(p.y), _mm256_set1_pd(p.z));
+        let (axis, y0, u, v) = (splat(self.axis), splat(y0), splat(u), splat(v));
+        let g = g.map(|x| _mm256_set1_pd(x));
+        let r2 = _mm256_set1_pd(self.r2);
+        let r2_clear = _mm256_set1_pd(self.r2 * (1.0 + LANE_BOUND_RELATIVE));
+        let neg_cos = _mm256_set1_pd(-self.cos_limit);
+        let (zero, two) = (_mm256_setzero_pd(), _mm256_set1_pd(2.0));
+        let (add, sub, mul) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b));
+        let (min, max) = (|a, b| _mm256_min_pd(a, b), |a, b| _mm256_max_pd(a, b));
+        let (down, up) = (|x| mul(two, min(x, zero)), |x| mul(two, max(x, zero)));
+        let (mut tests, mut any) = (0u64, false);
+        for (chunk, block) in cap.blocks.iter().enumerate() {
+            // SAFETY: each coordinate array holds LANES = 4 f64s.
+            let (wx, wy, wz) = unsafe { (_mm256_loadu_pd(block.x.as_ptr()), _mm256_loadu_pd(block.y.as_ptr()), _mm256_loadu_pd(block.z.as_ptr())) };
+            let dot = |(px, py, pz): (__m256d, __m256d, __m256d)| add(add(mul(px, wx), mul(py, wy)), mul(pz, wz));
+            let (a0, au, av) = (dot(y0), dot(u), dot(v));
+            // Quadratic::along.
+            let c = sub(g[0], mul(a0, a0));
+            let bu = sub(g[1], mul(a0, au));
+            let bv = sub(g[2], mul(a0, av));
+            let quu = max(sub(g[3], mul(au, au)), zero);
+            let quv = sub(g[4], mul(au, av));
+            let qvv = max(sub(g[5], mul(av, av)), zero);
+            // Quadratic::corners and corner_min.
+            let f10 = add(add(c, mul(two, bu)), quu);
+            let f01 = add(add(c, mul(two, bv)), qvv);
+            let f11 = add(add(f10, mul(two, add(bv, quv))), qvv);
+            let corner_min = min(min(min(c, f10), f01), f11);
+            let mask = |x| _mm256_movemask_pd(x) as u32;
+            let mut m = BlockMasks {
+                valid: (1u32 << LANES.min(cap.len - chunk * LANES)) - 1,
+                corner: mask(_mm256_cmp_pd::<_CMP_LE_OQ>(corner_min, r2)),
+                miss: 0,
+                side: mask(_mm256_cmp_pd::<_CMP_LE_OQ>(dot(axis), neg_cos)),
+            };
+            // Quadratic::lower_bound, for a block the corners leave open (the cap's rim).
+            if (m.corner | m.side) & m.valid != m.valid {
+                let at00 = add(add(c, down(bu)), down(bv));
+                let at10 = add(sub(f10, up(add(bu, quu))), down(add(bv, quv)));
+                let at01 = sub(add(f01, down(add(bu, quv))), up(add(bv, qvv)));
+                let at11 = sub(sub(f11, up(add(add(bu, quu), quv))), up(add(add(bv, quv), qvv)));
+                m.miss = mask(_mm256_cmp_pd::<_CMP_GT_OQ>(max(max(max(at00, at10), at01), at11), r2_clear));
+            }
+            tests += m.valid.count_ones() as u64;
+            let lanes = |x: __m256d| {
+                let mut out = [0.0; LANES];
+                // SAFETY: `out` holds LANES = 4 f64s.
+                unsafe { _mm256_storeu_pd(out.as_mut_ptr(), x) };
+                out
+            };
+            let quad = |l: usize| Quadratic { c: lanes(c)[l], bu: lanes(bu)[l], bv: lanes(bv)[l], quu: lanes(quu)[l], quv: lanes(quv)[l], qvv: lanes(qvv)[l] };
+            any |= self.settle(block, &m, quad, bits);
+        }
+        (tests, any)
+    }
+
+    /// Decides the lanes of `block` the masks leave open (`quad(l)`: lane l's quadratic)
+    /// and sets the bits of its hits; whether there was one.
+    #[inline(always)]
+    fn settle(&self, block: &super::DirBlock, m: &BlockMasks, quad: impl Fn(usize) -> Quadratic, bits: &mut [u64]) -> bool {
+        let mut hit_mask = m.corner & !m.side & m.valid;
+        if (m.corner | m.miss | m.side) & m.valid != m.valid {
+            for l in 0..LANES {
+                hit_mask |= ((quad(l).reaches(self.r2) & (m.side >> l & 1 == 0)) as u32) << l;
+            }
+            hit_mask &= m.valid;
+        }
+        let mut side_mask = m.side & m.valid;
+        while side_mask != 0 {
+            let l = side_mask.trailing_zeros() as usize;
+            let w = DVec3::new(block.x[l], block.y[l], block.z[l]);
+            hit_mask |= (self.hits_given(w, w.dot(self.axis)) as u32) << l;
+            side_mask &= side_mask - 1;
+        }
+        let any = hit_mask != 0;
+        while hit_mask != 0 {
+            let k = block.ids[hit_mask.trailing_zeros() as usize] as usize;
+            bits[k / 64] |= 1 << (k % 64);
+            hit_mask &= hit_mask - 1;
+        }
+        any
     }
 }
 

@@ -29,7 +29,7 @@ pub use nozzle::{
     self_collides_nozzle_segment, NozzleShape,
 };
 pub use far_head::{AxisGram, FarHead};
-pub use near_cone::NearCone;
+pub use near_cone::{NearCone, TipSector};
 pub use probe::{ProbeLanes, CONE_ON, HEAD_ON, PROBE_HIT};
 pub use sampled::{SampledCount, SampledNozzle};
 pub use segment::distance_segment_segment;

@@ -2,12 +2,68 @@
 //! directions: when every point of the parallelogram P lies between the clearance and
 //! the head's start from the tip, only the cone can reach it, with no length limit, so
 //! ω collides iff ω is within the half-angle α of P's central projection, a spherical
-//! quadrilateral. Exact, and a few dot products per orientation. Knows nothing else.
+//! quadrilateral. Exact, and a few dot products per orientation. For a pair that shares
+//! a vertex P has a corner at the tip and its projection is an arc ([`TipSector`]), which
+//! rejects for the polygon kernel. Knows nothing else.
 
 use glam::DVec3;
 
 use super::cull::INDEX_LANES;
 use super::{CapSlice, NozzleShape};
+use crate::tolerance::{SECTOR_MIN_CLEARANCE_MM, SECTOR_WIDEN_RAD};
+
+/// P of a pair that shares a vertex: a corner of P is the tip itself, so P is spanned
+/// from the tip by its two sides at that corner, and its directions are the planar
+/// sector between them. The cone along ω can reach P only where ω is within the cone's
+/// half-angle of that sector: where it is not (with a margin, [`SECTOR_WIDEN_RAD`]) the
+/// cone misses, as the polygon kernel would find at length. [`NearCone::unbounded`]
+/// refuses such a P (its plane passes through the tip); this is its test there.
+#[derive(Debug, Clone, Copy)]
+pub struct TipSector {
+    /// The sector's sides, unit.
+    g1: DVec3,
+    g2: DVec3,
+    /// Unit normal of the sector's plane, g1 × g2 normalised.
+    n: DVec3,
+    /// ω's projection lies between the sides where ω · (n × g1) ≥ 0 and ω · (g2 × n) ≥ 0.
+    h1: DVec3,
+    h2: DVec3,
+    cos_a: f64,
+    sin_a: f64,
+}
+
+impl TipSector {
+    /// The sector of P with world corners `corners` (cyclic: b0 − a0, b1 − a0, b1 − a1,
+    /// b0 − a1) when one of them is exactly the tip. `None` otherwise, when the two sides
+    /// there are (nearly) collinear, or when the tip clearance is below
+    /// [`SECTOR_MIN_CLEARANCE_MM`].
+    pub fn new(shape: &NozzleShape, corners: &[DVec3; 4]) -> Option<TipSector> {
+        if shape.clearance < SECTOR_MIN_CLEARANCE_MM {
+            return None;
+        }
+        let k = corners.iter().position(|c| *c == DVec3::ZERO)?;
+        // The sides at corner k run to its neighbours, which are the sides themselves.
+        let (g1, g2) = (corners[(k + 1) % 4].try_normalize()?, corners[(k + 3) % 4].try_normalize()?);
+        let n = g1.cross(g2);
+        if n.length() < 1e-6 {
+            return None;
+        }
+        let n = n.normalize();
+        let a = shape.half_angle + SECTOR_WIDEN_RAD;
+        if a >= std::f64::consts::FRAC_PI_2 {
+            return None;
+        }
+        Some(TipSector { g1, g2, n, h1: n.cross(g1), h2: g2.cross(n), cos_a: a.cos(), sin_a: a.sin() })
+    }
+
+    /// Whether the cone along unit `w` may reach P: false only when `w` is farther than
+    /// the widened half-angle from every direction of P (from both sides, and from the
+    /// plane where `w`'s projection falls between them).
+    #[inline]
+    pub fn may_hit(&self, w: DVec3) -> bool {
+        w.dot(self.g1) >= self.cos_a || w.dot(self.g2) >= self.cos_a || (w.dot(self.n).abs() <= self.sin_a && w.dot(self.h1) >= 0.0 && w.dot(self.h2) >= 0.0)
+    }
+}
 
 /// P's central projection, prepared for per-orientation tests.
 #[derive(Debug, Clone, Copy)]
@@ -171,6 +227,75 @@ mod tests {
             }
         }
         assert!(applied > 500, "applied {applied}");
+    }
+
+    /// For pairs that share a vertex (at either end of either edge, short and long edges,
+    /// nearly collinear and nearly opposite ones) the sector rejects only orientations in
+    /// which the polygon kernel's cone misses, and rejects most of those.
+    #[test]
+    fn tip_sector_rejects_only_what_the_kernel_misses() {
+        use crate::geom::collides_swept_nozzle_segment_parts;
+        let shape = NozzleShape::planning(&Printer::default().nozzle);
+        let dirs = Printer::default().orientations();
+        let frames: Vec<DirFrame> = dirs.dirs().iter().map(|w| DirFrame::new(*w)).collect();
+        let mut rng = Lcg::new(61);
+        let (mut pairs, mut rejected, mut misses, mut hits) = (0, 0, 0, 0);
+        for case in 0..1500 {
+            let v = DVec3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), rng.range(0.0, 10.0));
+            let len = if case % 3 == 0 { rng.range(0.2, 1.5) } else { rng.range(1.0, 12.0) };
+            let da = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize() * len;
+            let db = match case % 5 {
+                0 => da * rng.range(0.3, 2.0) + DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 1e-3, // nearly along a
+                1 => -da * rng.range(0.3, 2.0) + DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)) * 1e-3, // nearly opposite
+                _ => DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize() * rng.range(0.2, 12.0),
+            };
+            // The shared vertex at either end of either edge.
+            let (a0, a1) = if case % 2 == 0 { (v, v + da) } else { (v + da, v) };
+            let (b0, b1) = if case % 4 < 2 { (v, v + db) } else { (v + db, v) };
+            let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
+            let Some(sector) = TipSector::new(&shape, &corners) else { continue };
+            pairs += 1;
+            for (w, f) in dirs.dirs().iter().zip(&frames) {
+                // As the collision graph asks: the cone alone, where the head misses (the
+                // kernel's quick accept of a corner inside takes the head too).
+                if collides_swept_nozzle_segment_parts(&shape, f, (a0, a1), (b0, b1), false, true) {
+                    continue;
+                }
+                let cone = collides_swept_nozzle_segment_parts(&shape, f, (a0, a1), (b0, b1), true, false);
+                if !sector.may_hit(*w) {
+                    assert!(!cone, "rejected a hit: a {a0}..{a1} b {b0}..{b1} w {w}");
+                    rejected += 1;
+                }
+                misses += !cone as usize;
+                hits += cone as usize;
+            }
+        }
+        assert!(pairs > 1000 && hits > 5_000, "{pairs} pairs, {hits} hits");
+        assert!(rejected * 10 > misses * 9, "rejected {rejected} of {misses} misses");
+    }
+
+    /// No sector without a corner at the tip, for collinear sides, or for a nozzle whose
+    /// clearance is too small for the margin.
+    #[test]
+    fn tip_sector_applies_only_to_a_proper_corner_at_the_tip() {
+        let shape = NozzleShape::planning(&Printer::default().nozzle);
+        let x = DVec3::X;
+        // a = 0..a1, b = 0..b1: corners b0 − a0 = 0, b1 − a0 = b1, b1 − a1, b0 − a1 = −a1.
+        let corners = |a1: DVec3, b1: DVec3| [DVec3::ZERO, b1, b1 - a1, -a1];
+        assert!(TipSector::new(&shape, &corners(x, DVec3::Y)).is_some());
+        assert!(TipSector::new(&shape, &corners(x, 2.0 * x)).is_none(), "collinear");
+        assert!(TipSector::new(&shape, &corners(x, -x)).is_none(), "opposite");
+        let off = [DVec3::Z, DVec3::Z + DVec3::Y, DVec3::Y, DVec3::ZERO + DVec3::X * 1e-9];
+        assert!(TipSector::new(&shape, &off).is_none(), "no corner exactly at the tip");
+        let mut tight = Printer::default().nozzle;
+        tight.tip_clearance_mm = 0.0;
+        assert!(TipSector::new(&NozzleShape::new(&tight), &corners(x, DVec3::Y)).is_none(), "no clearance");
+        // Along the sector's bisector the cone hits; straight out of its plane it cannot.
+        let s = TipSector::new(&shape, &corners(x, DVec3::Y)).unwrap();
+        // The sector is between b1 = +y and −a1 = −x.
+        assert!(s.may_hit((DVec3::Y - DVec3::X).normalize()));
+        assert!(!s.may_hit(DVec3::Z));
+        assert!(!s.may_hit((DVec3::X + DVec3::NEG_Y).normalize()), "the opposite quadrant");
     }
 
     /// The lanes mark what [`NearCone::hits`] says, with and without AVX2.
