@@ -1,8 +1,9 @@
-//! The one AVX2 dispatch of the lane kernels (`FarHead::mark_hits`,
-//! `NearCone::mark_hits`, `ProbeLanes::classify`): the same Rust code, compiled once with
+//! The AVX2 dispatch of the lane kernels the compiler vectorises (`NearCone::mark_hits`,
+//! `ProbeLanes::classify`, the sampled mode's): the same Rust code, compiled once with
 //! AVX2 enabled and once without, chosen at run time by the CPU's feature flags. Holds no
 //! intrinsics: the lanes are plain loops the compiler vectorises, without fused
-//! multiply-add, so both builds give bit-identical results.
+//! multiply-add, so both builds give bit-identical results. (`FarHead::mark_hits`, the
+//! hottest, has its AVX2 version written in intrinsics and dispatches itself.)
 
 /// Defines a method that runs a lane method compiled with AVX2 where the CPU has it, and
 /// as ordinary code elsewhere (other CPUs, other architectures):
