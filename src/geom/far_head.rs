@@ -93,6 +93,11 @@ impl AxisDistance {
         if corners.iter().all(|c| c.2 < z_lo) {
             return false;
         }
+        // The square's tangent-plane bound clears R² (with the lanes' margin): so does the
+        // part of it above z_lo.
+        if self.q.lower_bound() > r2 * (1.0 + LANE_BOUND_RELATIVE) {
+            return false;
+        }
         let (inside, ns, nt, det) = self.q.interior();
         if inside && a0 * det + ns * au + nt * av >= z_lo * det {
             return true;
