@@ -577,18 +577,22 @@ mod tests {
         let words = dirs.len().div_ceil(64);
         let mut rng = Lcg::new(37);
         let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
-        let (mut pairs, mut marked) = (0, 0);
-        while pairs < 400 {
+        let (mut pairs, mut marked, mut wide) = (0, 0, 0);
+        while pairs < 1200 {
+            // Every third pair of long edges, whose caps pass 90° and so hold orientations
+            // whose side must be found.
+            let long = if pairs % 3 == 0 { 6.0 } else { 1.0 };
             let a0 = DVec3::new(rnd(-5.0, 5.0), rnd(-5.0, 5.0), rnd(-5.0, 5.0));
-            let a1 = a0 + DVec3::new(rnd(-8.0, 8.0), rnd(-8.0, 8.0), rnd(-8.0, 8.0));
+            let a1 = a0 + DVec3::new(rnd(-8.0, 8.0), rnd(-8.0, 8.0), rnd(-8.0, 8.0)) * long;
             let b0 = DVec3::new(rnd(-50.0, 50.0), rnd(-50.0, 50.0), rnd(-40.0, 60.0));
-            let b1 = b0 + DVec3::new(rnd(-9.0, 9.0), rnd(-9.0, 9.0), rnd(-9.0, 9.0));
+            let b1 = b0 + DVec3::new(rnd(-9.0, 9.0), rnd(-9.0, 9.0), rnd(-9.0, 9.0)) * long;
             let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
             let cone = DirectionCone::of_points(&corners);
             let d_max = corners.iter().map(|c| c.length()).fold(0.0, f64::max);
             let Some(far) = FarHead::new(&shape, &corners, &cone, distance_segment_segment(a0, a1, b0, b1), d_max) else { continue };
             pairs += 1;
             let (axis, c, s) = far.cap();
+            wide += (c < 0.0) as usize;
             let cap = index.cap(axis, c, s);
             let (mut fast, mut plain) = (vec![0u64; words], vec![0u64; words]);
             far.mark_hits(&cap, &mut fast);
@@ -599,7 +603,7 @@ mod tests {
             }
             marked += fast.iter().map(|w| w.count_ones()).sum::<u32>();
         }
-        assert!(marked > 2_000, "{marked}");
+        assert!(marked > 2_000 && wide > 20, "{marked} marked, {wide} caps past 90°");
     }
 
     /// The lanes' shortcuts: the corners' least value is at least the minimum over the
