@@ -267,7 +267,7 @@ impl FarHead {
                 m.side |= ((c <= -self.cos_limit) as u32) << l;
             }
             tests += m.valid.count_ones() as u64;
-            any |= self.settle(block, &m, |l| quads[l], bits);
+            any |= self.settle(block, &m, || quads, bits);
         }
         (tests, any)
     }
@@ -328,26 +328,31 @@ impl FarHead {
                 m.miss = mask(_mm256_cmp_pd::<_CMP_GT_OQ>(max(max(max(at00, at10), at01), at11), r2_clear));
             }
             tests += m.valid.count_ones() as u64;
-            let lanes = |x: __m256d| {
-                let mut out = [0.0; LANES];
-                // SAFETY: `out` holds LANES = 4 f64s.
-                unsafe { _mm256_storeu_pd(out.as_mut_ptr(), x) };
-                out
+            // The lanes' quadratics, stored only for a block the bounds leave open.
+            let quads = || {
+                let lanes = |x: __m256d| {
+                    let mut out = [0.0; LANES];
+                    // SAFETY: `out` holds LANES = 4 f64s.
+                    unsafe { _mm256_storeu_pd(out.as_mut_ptr(), x) };
+                    out
+                };
+                let [c, bu, bv, quu, quv, qvv] = [c, bu, bv, quu, quv, qvv].map(lanes);
+                std::array::from_fn(|l| Quadratic { c: c[l], bu: bu[l], bv: bv[l], quu: quu[l], quv: quv[l], qvv: qvv[l] })
             };
-            let quad = |l: usize| Quadratic { c: lanes(c)[l], bu: lanes(bu)[l], bv: lanes(bv)[l], quu: lanes(quu)[l], quv: lanes(quv)[l], qvv: lanes(qvv)[l] };
-            any |= self.settle(block, &m, quad, bits);
+            any |= self.settle(block, &m, quads, bits);
         }
         (tests, any)
     }
 
-    /// Decides the lanes of `block` the masks leave open (`quad(l)`: lane l's quadratic)
-    /// and sets the bits of its hits; whether there was one.
+    /// Decides the lanes of `block` the masks leave open (`quads()`: the lanes'
+    /// quadratics, asked for only then) and sets the bits of its hits; whether there was
+    /// one.
     #[inline(always)]
-    fn settle(&self, block: &super::DirBlock, m: &BlockMasks, quad: impl Fn(usize) -> Quadratic, bits: &mut [u64]) -> bool {
+    fn settle(&self, block: &super::DirBlock, m: &BlockMasks, quads: impl FnOnce() -> [Quadratic; LANES], bits: &mut [u64]) -> bool {
         let mut hit_mask = m.corner & !m.side & m.valid;
         if (m.corner | m.miss | m.side) & m.valid != m.valid {
-            for l in 0..LANES {
-                hit_mask |= ((quad(l).reaches(self.r2) & (m.side >> l & 1 == 0)) as u32) << l;
+            for (l, q) in quads().iter().enumerate() {
+                hit_mask |= ((q.reaches(self.r2) & (m.side >> l & 1 == 0)) as u32) << l;
             }
             hit_mask &= m.valid;
         }

@@ -45,10 +45,11 @@ impl TipSector {
         // The sides at corner k run to its neighbours, which are the sides themselves.
         let (g1, g2) = (corners[(k + 1) % 4].try_normalize()?, corners[(k + 3) % 4].try_normalize()?);
         let n = g1.cross(g2);
-        if n.length() < 1e-6 {
+        let nl = n.length();
+        if nl < 1e-6 {
             return None;
         }
-        let n = n.normalize();
+        let n = n / nl;
         let a = shape.half_angle + SECTOR_WIDEN_RAD;
         if a >= std::f64::consts::FRAC_PI_2 {
             return None;
@@ -285,7 +286,7 @@ mod tests {
         assert!(TipSector::new(&shape, &corners(x, DVec3::Y)).is_some());
         assert!(TipSector::new(&shape, &corners(x, 2.0 * x)).is_none(), "collinear");
         assert!(TipSector::new(&shape, &corners(x, -x)).is_none(), "opposite");
-        let off = [DVec3::Z, DVec3::Z + DVec3::Y, DVec3::Y, DVec3::ZERO + DVec3::X * 1e-9];
+        let off = [DVec3::Z, DVec3::Z + DVec3::Y, DVec3::Y, DVec3::X * 1e-9];
         assert!(TipSector::new(&shape, &off).is_none(), "no corner exactly at the tip");
         let mut tight = Printer::default().nozzle;
         tight.tip_clearance_mm = 0.0;
