@@ -236,6 +236,48 @@ impl CollisionGraph {
             (k as usize, src)
         })
     }
+    /// The position among `b`'s in-arcs (sorted by source, from the `from`-th on) of the
+    /// first whose source `keep` takes and whose R_c holds orientation `k`, if any.
+    ///
+    /// The same answer as `in_arcs_from(b, from).position(..)`, found faster where few
+    /// sources are taken: the sets of a batch of taken arcs are looked up together, so
+    /// their loads (one set after another far apart in memory) overlap rather than wait
+    /// one by one, and a source `keep` refuses costs no load of its set at all.
+    pub fn first_in_arc_holding(&self, b: EdgeId, from: usize, k: usize, keep: impl Fn(EdgeId) -> bool) -> Option<usize> {
+        const BATCH: usize = 8;
+        let (word, bit) = (k / 64, k % 64);
+        let holds = |arc: usize| {
+            let first = self.arc_first[arc] as usize;
+            let (s, e) = (self.arc_span[arc] as usize, self.arc_span[arc + 1] as usize);
+            word.checked_sub(first).is_some_and(|i| i < e - s && self.arc_words[s + i] >> bit & 1 == 1)
+        };
+        let mut batch = [(0usize, 0usize); BATCH];
+        let mut len = 0;
+        let mut first_batch = true;
+        for (pos, (arc, src)) in self.in_arcs_from(b, from).enumerate() {
+            if !keep(src) {
+                continue;
+            }
+            // The first taken arc alone: a search that ends at once reads no more.
+            if first_batch {
+                first_batch = false;
+                if holds(arc) {
+                    return Some(from + pos);
+                }
+                continue;
+            }
+            batch[len] = (from + pos, arc);
+            len += 1;
+            if len == BATCH {
+                let hit: [bool; BATCH] = std::array::from_fn(|i| holds(batch[i].1));
+                if let Some(i) = hit.iter().position(|h| *h) {
+                    return Some(batch[i].0);
+                }
+                len = 0;
+            }
+        }
+        batch[..len].iter().find(|&&(_, arc)| holds(arc)).map(|&(pos, _)| pos)
+    }
     /// How many arcs come into `b`.
     pub fn in_degree(&self, b: EdgeId) -> usize {
         (self.in_start[b + 1] - self.in_start[b]) as usize
@@ -807,6 +849,34 @@ pub(crate) mod tests {
         for mesh in [grid_mesh(5, 4, 6.0, 1.5), grid_mesh(9, 6, 8.0, 3.0)] {
             unculled_equals_culled(&mesh);
         }
+    }
+
+    #[test]
+    fn first_in_arc_holding_finds_what_the_plain_search_finds() {
+        // Every node, start, orientation and a few filters (all sources, none, about a
+        // third and about seven in eight of them, so searches end in the first arc, in
+        // a full batch, in the last part batch or nowhere).
+        let mesh = grid_mesh(9, 6, 8.0, 3.0);
+        let p = Printer::default();
+        let d = p.orientations();
+        let g = collide(&mesh, &p, &d, &CollideOptions::default()).unwrap();
+        let n = mesh.edges().len();
+        assert!((0..n).any(|b| g.in_degree(b) > 20), "some in-degree spans several batches");
+        let mix = |e: usize, salt: usize| (e.wrapping_mul(2654435761) ^ salt.wrapping_mul(40503)) % 8;
+        let filters: [&dyn Fn(EdgeId) -> bool; 4] = [&|_| true, &|_| false, &|e| mix(e, 1) < 3, &|e| mix(e, 2) < 7];
+        let mut found = 0;
+        for b in 0..n {
+            for from in [0, 1, 5, 9, g.in_degree(b) / 2, g.in_degree(b)] {
+                for k in 0..d.len() {
+                    for keep in filters {
+                        let plain = g.in_arcs_from(b, from).position(|(arc, e)| keep(e) && g.arc_set(arc).contains(k)).map(|i| from.min(g.in_degree(b)) + i);
+                        assert_eq!(g.first_in_arc_holding(b, from, k, keep), plain, "node {b} from {from} orientation {k}");
+                        found += usize::from(plain.is_some());
+                    }
+                }
+            }
+        }
+        assert!(found > 1000, "the searches found arcs ({found})");
     }
 
     fn unculled_equals_culled(mesh: &WireMesh) {

@@ -363,13 +363,13 @@ impl FarHead {
             hit_mask |= (self.hits_given(w, w.dot(self.axis)) as u32) << l;
             side_mask &= side_mask - 1;
         }
-        let any = hit_mask != 0;
-        while hit_mask != 0 {
-            let k = block.ids[hit_mask.trailing_zeros() as usize] as usize;
-            bits[k / 64] |= 1 << (k % 64);
-            hit_mask &= hit_mask - 1;
+        // Every lane's bit ORed in, a miss's as zero: most lanes of a cap hit, in no
+        // pattern a loop over the hits' mask could be predicted by.
+        for (l, &k) in block.ids.iter().enumerate() {
+            let k = k as usize;
+            bits[k / 64] |= u64::from(hit_mask >> l & 1) << (k % 64);
         }
-        any
+        hit_mask != 0
     }
 }
 

@@ -248,7 +248,7 @@ pub(crate) struct Traverser<'a> {
     /// Where each search of [`Traverser::closes_for_others`] for (f, k) stopped: the
     /// position, among f's in-arcs, of the one that closes k for an unprinted edge, or
     /// f's in-degree when none does.
-    closing: std::cell::RefCell<std::collections::HashMap<(EdgeId, u16), u32>>,
+    closing: std::cell::RefCell<std::collections::HashMap<(EdgeId, u16), u32, foldhash::fast::FixedState>>,
 }
 
 impl<'a> Traverser<'a> {

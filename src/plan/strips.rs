@@ -312,10 +312,10 @@ impl Traverser<'_> {
         let g = self.input.graph;
         let mut closing = self.closing.borrow_mut();
         let at = closing.entry((f, k)).or_insert(0);
-        let closes = |(arc, e): (usize, EdgeId)| self.rules.active[e] && !self.progress.printed[e] && g.arc_set(arc).contains(k as usize);
-        let answer = match g.in_arcs_from(f, *at as usize).position(closes) {
+        let unprinted = |e: EdgeId| self.rules.active[e] && !self.progress.printed[e];
+        let answer = match g.first_in_arc_holding(f, *at as usize, k as usize, unprinted) {
             Some(i) => {
-                *at += i as u32;
+                *at = i as u32;
                 true
             }
             None => {
@@ -325,7 +325,7 @@ impl Traverser<'_> {
         };
         // The unit tests' plans check every answer against the search from the start.
         #[cfg(test)]
-        assert_eq!(answer, g.in_arcs(f).any(closes), "closes_for_others({f}, {k}) resumed");
+        assert_eq!(answer, g.in_arcs(f).any(|(arc, e)| unprinted(e) && g.arc_set(arc).contains(k as usize)), "closes_for_others({f}, {k}) resumed");
         answer
     }
 
