@@ -196,6 +196,41 @@ pub struct CapSlice<'a> {
     pub blocks: &'a [DirBlock],
 }
 
+/// A cap as [`DirIndex::cap_run`] gives it: a cell's whole list, sorted by cosine from the
+/// cell centre down through each block, and the cosine `limit` the cap ends at. The cap's
+/// orientations are the lanes with cosine at least `limit`, a prefix of the list: the
+/// same lanes as [`CapRun::slice`] counts.
+#[derive(Debug, Clone, Copy)]
+pub struct CapRun<'a> {
+    /// The cell's blocks (none: the cap is empty).
+    pub blocks: &'a [DirBlock],
+    /// Lanes with `cos >= limit` are in the cap.
+    pub limit: f32,
+}
+
+impl<'a> CapRun<'a> {
+    /// The lanes of `block` in the cap, bit l for lane l: a prefix of the block's lanes.
+    #[inline(always)]
+    pub fn lanes(&self, block: &DirBlock) -> u32 {
+        block.cos.iter().enumerate().fold(0, |m, (l, c)| m | u32::from(*c >= self.limit) << l)
+    }
+
+    /// The cap counted: blocks front to back, a block whose last lane is in holds four,
+    /// the first that is not ends it.
+    pub fn slice(&self) -> CapSlice<'a> {
+        let mut len = 0;
+        for b in self.blocks {
+            if b.cos[INDEX_LANES - 1] >= self.limit {
+                len += INDEX_LANES;
+                continue;
+            }
+            len += b.cos.iter().filter(|c| **c >= self.limit).count();
+            break;
+        }
+        CapSlice { len, blocks: &self.blocks[..len.div_ceil(INDEX_LANES)] }
+    }
+}
+
 impl CapSlice<'_> {
     /// Id of the cap's `i`-th orientation.
     #[inline]
@@ -250,41 +285,34 @@ impl DirIndex {
         index
     }
 
-    /// The blocks of `cell` and how many of their lanes have cosine at least `limit`,
-    /// read front to back.
-    fn prefix(&self, cell: usize, limit: f64) -> CapSlice<'_> {
-        let blocks = &self.blocks[cell * self.per_cell..(cell + 1) * self.per_cell];
-        let limit = limit as f32;
-        let mut len = 0;
-        // The list is sorted by cosine, down through each block: a block whose last lane
-        // is in holds four, the first that is not ends the prefix.
-        for b in blocks {
-            if b.cos[INDEX_LANES - 1] >= limit {
-                len += INDEX_LANES;
-                continue;
-            }
-            len += b.cos.iter().filter(|c| **c >= limit).count();
-            break;
-        }
-        CapSlice { len, blocks: &blocks[..len.div_ceil(INDEX_LANES)] }
-    }
-
     /// The orientations within the angle of cosine `cos`, sine `sin` (≥ 0) of `axis`
     /// with their coordinates, for tests in lanes (cos below −1: every orientation): the
     /// prefix of the axis's cell list down to cos(angle + the cell's radius).
     pub fn cap(&self, axis: DVec3, cos: f64, sin: f64) -> CapSlice<'_> {
+        self.cap_run(axis, cos, sin).slice()
+    }
+
+    /// [`DirIndex::cap`] before its length is counted: the cell's list and the cosine it
+    /// is cut at, for a caller that reads the blocks front to back anyway and can stop at
+    /// the cut itself ([`CapRun`]).
+    pub fn cap_run(&self, axis: DVec3, cos: f64, sin: f64) -> CapRun<'_> {
         // The highest point of the cap, cos(angle(axis, z) − angle), below every indexed
         // orientation (pairs whose P points well down, half of a model's pairs): empty.
         if cos >= -1.0 && axis.z < cos {
             let top = axis.z * cos + (1.0 - axis.z * axis.z).max(0.0).sqrt() * sin;
             if top < self.z_min - COS_SLACK {
-                return CapSlice { len: 0, blocks: &[] };
+                return CapRun { blocks: &[], limit: f32::INFINITY };
             }
         }
         let cell = self.cell_of(axis);
         let (cr, sr) = self.radius[cell];
         let limit = if cos < -1.0 || cos <= -cr { -2.0 } else { cos * cr - sin * sr - COS_SLACK };
-        self.prefix(cell, limit)
+        self.cell_run(cell, limit)
+    }
+
+    /// `cell`'s list cut at cosine `limit`.
+    fn cell_run(&self, cell: usize, limit: f64) -> CapRun<'_> {
+        CapRun { blocks: &self.blocks[cell * self.per_cell..(cell + 1) * self.per_cell], limit: limit as f32 }
     }
 
     /// Orientation ids within `angle` radians of `axis` (a superset: ids up to the cell's
@@ -311,7 +339,7 @@ impl DirIndex {
         let (c, s) = (angle.cos(), angle.sin());
         // cos(angle − radius); nothing when the angle is below the radius.
         let limit = if angle < cr.acos() { 2.0 } else { c * cr + s * sr + COS_SLACK };
-        let cap = self.prefix(cell, limit);
+        let cap = self.cell_run(cell, limit).slice();
         (0..cap.len).map(move |i| cap.id(i))
     }
 

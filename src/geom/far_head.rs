@@ -31,7 +31,7 @@
 
 use glam::DVec3;
 
-use super::{CapSlice, DirectionCone, NozzleShape};
+use super::{CapRun, DirectionCone, NozzleShape};
 use crate::tolerance::{KERNEL_SLACK_MM, LANE_BOUND_RELATIVE, SINGULAR_RELATIVE};
 
 /// The parallelogram P = {y0 + s·u + t·v} prepared for distances from nozzle axes.
@@ -211,6 +211,9 @@ impl FarHead {
 /// Lanes per batch of [`FarHead::mark_hits`].
 const LANES: usize = super::cull::INDEX_LANES;
 
+/// A block's mask with every lane in the cap.
+const FULL: u32 = (1 << LANES) - 1;
+
 /// One block's lanes as the corners and tangent planes left them: bit l of each mask is
 /// lane l.
 struct BlockMasks {
@@ -231,7 +234,10 @@ impl FarHead {
     /// [`FarHead::hits`], four orientations at a time: hand-written AVX2 where the CPU
     /// has it, the plain lanes elsewhere; no fused multiply-add in either, so both give
     /// the same bits.
-    pub fn mark_hits(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
+    ///
+    /// The cap's length is found on the way (a block's lanes below the cut are not in
+    /// it, and the first block not wholly in it is the last): its blocks are read once.
+    pub fn mark_hits(&self, cap: &CapRun<'_>, bits: &mut [u64]) -> (u64, bool) {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") {
@@ -243,16 +249,20 @@ impl FarHead {
     }
 
     /// [`FarHead::mark_hits`] in plain lanes (any CPU).
-    fn mark_hits_lanes(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
+    fn mark_hits_lanes(&self, cap: &CapRun<'_>, bits: &mut [u64]) -> (u64, bool) {
         let AxisGram { y0, u, v, g } = self.gram;
         let axis = self.axis;
         // A lower bound must clear R² by this much before it stands for the exact test.
         let r2_clear = self.r2 * (1.0 + LANE_BOUND_RELATIVE);
         let (mut tests, mut any) = (0u64, false);
-        for (chunk, block) in cap.blocks.iter().enumerate() {
+        for block in cap.blocks {
+            let valid = cap.lanes(block);
+            if valid == 0 {
+                break;
+            }
             let (wx, wy, wz) = (block.x, block.y, block.z);
             let mut quads = [Quadratic::ZERO; LANES];
-            let mut m = BlockMasks { valid: (1u32 << LANES.min(cap.len - chunk * LANES)) - 1, corner: 0, miss: 0, side: 0 };
+            let mut m = BlockMasks { valid, corner: 0, miss: 0, side: 0 };
             // First the corners, which decide nearly every orientation: one of them
             // within R is a hit (the exact test's first clause), and the tangent planes
             // of the convex f at the corners bound it from below over the square, so
@@ -268,6 +278,9 @@ impl FarHead {
             }
             tests += m.valid.count_ones() as u64;
             any |= self.settle(block, &m, || quads, bits);
+            if valid != FULL {
+                break;
+            }
         }
         (tests, any)
     }
@@ -281,7 +294,7 @@ impl FarHead {
     /// The CPU must have AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn mark_hits_avx2(&self, cap: &CapSlice<'_>, bits: &mut [u64]) -> (u64, bool) {
+    unsafe fn mark_hits_avx2(&self, cap: &CapRun<'_>, bits: &mut [u64]) -> (u64, bool) {
         use std::arch::x86_64::*;
         let AxisGram { y0, u, v, g } = self.gram;
         let splat = |p: DVec3| (_mm256_set1_pd(p.x), _mm256_set1_pd(p.y), _mm256_set1_pd(p.z));
@@ -295,7 +308,11 @@ impl FarHead {
         let (min, max) = (|a, b| _mm256_min_pd(a, b), |a, b| _mm256_max_pd(a, b));
         let (down, up) = (|x| mul(two, min(x, zero)), |x| mul(two, max(x, zero)));
         let (mut tests, mut any) = (0u64, false);
-        for (chunk, block) in cap.blocks.iter().enumerate() {
+        for block in cap.blocks {
+            let valid = cap.lanes(block);
+            if valid == 0 {
+                break;
+            }
             // SAFETY: each coordinate array holds LANES = 4 f64s.
             let (wx, wy, wz) = unsafe { (_mm256_loadu_pd(block.x.as_ptr()), _mm256_loadu_pd(block.y.as_ptr()), _mm256_loadu_pd(block.z.as_ptr())) };
             let dot = |(px, py, pz): (__m256d, __m256d, __m256d)| add(add(mul(px, wx), mul(py, wy)), mul(pz, wz));
@@ -314,7 +331,7 @@ impl FarHead {
             let corner_min = min(min(min(c, f10), f01), f11);
             let mask = |x| _mm256_movemask_pd(x) as u32;
             let mut m = BlockMasks {
-                valid: (1u32 << LANES.min(cap.len - chunk * LANES)) - 1,
+                valid,
                 corner: mask(_mm256_cmp_pd::<_CMP_LE_OQ>(corner_min, r2)),
                 miss: 0,
                 side: mask(_mm256_cmp_pd::<_CMP_LE_OQ>(dot(axis), neg_cos)),
@@ -340,6 +357,9 @@ impl FarHead {
                 std::array::from_fn(|l| Quadratic { c: c[l], bu: bu[l], bv: bv[l], quu: quu[l], quv: quv[l], qvv: qvv[l] })
             };
             any |= self.settle(block, &m, quads, bits);
+            if valid != FULL {
+                break;
+            }
         }
         (tests, any)
     }
@@ -598,11 +618,13 @@ mod tests {
             pairs += 1;
             let (axis, c, s) = far.cap();
             wide += (c < 0.0) as usize;
-            let cap = index.cap(axis, c, s);
+            let cap = index.cap_run(axis, c, s);
             let (mut fast, mut plain) = (vec![0u64; words], vec![0u64; words]);
-            far.mark_hits(&cap, &mut fast);
-            far.mark_hits_lanes(&cap, &mut plain);
+            let (tests, _) = far.mark_hits(&cap, &mut fast);
+            let (plain_tests, _) = far.mark_hits_lanes(&cap, &mut plain);
             assert_eq!(fast, plain);
+            // Both stop where the counted cap ends.
+            assert_eq!((tests, plain_tests), (cap.slice().len as u64, cap.slice().len as u64));
             for (k, w) in dirs.dirs().iter().enumerate() {
                 assert_eq!(fast[k / 64] >> (k % 64) & 1 == 1, far.hits(*w), "orientation {k}");
             }
