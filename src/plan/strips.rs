@@ -656,7 +656,9 @@ impl Angles {
         Angles { nd, table: (0..nd * nd).map(|i| dirs[i / nd].dot(dirs[i % nd]).clamp(-1.0, 1.0).acos()).collect() }
     }
 
-    /// The angle between orientations `a` and `b`, radians.
+    /// The angle between orientations `a` and `b`, radians. The same number either way
+    /// round (the dot product's terms are summed in one order), so a search over many
+    /// `b` for one `a` reads one row.
     #[inline]
     pub(crate) fn get(&self, a: usize, b: usize) -> f64 {
         self.table[a * self.nd + b]
@@ -674,7 +676,7 @@ pub(crate) fn choose_orientations_whole(steps: &[RawStep], angles: &Angles, pose
         steps,
         |k| angle(0, k) + TILT_WEIGHT * tilt(k),
         |s, l, c, at| {
-            let mut v = at + angle(l, c);
+            let mut v = at + angle(c, l);
             if steps[s].strip == steps[s - 1].strip && l != c {
                 v += pose_weight;
             }
@@ -710,7 +712,7 @@ pub(crate) fn choose_orientations(steps: &[RawStep], dirs: &[glam::DVec3], angle
     let mut chosen = Vec::with_capacity(steps.len());
     let mut prev: usize = 0; // +z
     for run in strip_runs(steps) {
-        let part = cheapest_path(&steps[run], |k| angle(prev, k) + TILT_WEIGHT * tilt(k), |_, l, c, at| at + angle(l, c), |_, c| TILT_WEIGHT * tilt(c), |_| 0.0);
+        let part = cheapest_path(&steps[run], |k| angle(prev, k) + TILT_WEIGHT * tilt(k), |_, l, c, at| at + angle(c, l), |_, c| TILT_WEIGHT * tilt(c), |_| 0.0);
         prev = *part.last().expect("a strip has a step");
         chosen.extend(part);
     }
@@ -727,6 +729,21 @@ mod tests {
     /// The kept sets, brought up to date step by step or built again, are the union over
     /// the printed edges at every query, on a random print order with queries between the
     /// prints (some soon after the last, some after many steps).
+    /// The searches read the table by rows where the paths' prices name (l, c): that is
+    /// the same number only if the table is symmetric bit for bit.
+    #[test]
+    fn angles_are_the_same_either_way_round() {
+        for count in [305, 120, 1000] {
+            let dirs = Printer { orientation_count: count, ..Printer::default() }.orientations();
+            let angles = Angles::new(dirs.dirs());
+            for a in 0..dirs.len() {
+                for b in 0..dirs.len() {
+                    assert_eq!(angles.get(a, b).to_bits(), angles.get(b, a).to_bits(), "{count}: {a}, {b}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn kept_blocked_sets_are_the_union_over_the_printed_edges() {
         let mesh = crate::collide::tests::grid_mesh(9, 7, 6.0, 1.5);

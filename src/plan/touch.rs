@@ -299,7 +299,7 @@ pub(crate) fn choose_orientations(steps: &[super::strips::RawStep], dirs: &[DVec
                 let restart = if anew || k != prev { touch.cost(&touch.start[i], dirs[k]) } else { 0.0 };
                 angle(prev, k) + restart + layer_cost(i, k)
             },
-            |s, l, c, at| at + if l == c { 0.0 } else { angle(l, c) + restart[s][c] },
+            |s, l, c, at| at + if l == c { 0.0 } else { angle(c, l) + restart[s][c] },
             |s, c| layer_cost(i + s, c),
             |_| 0.0,
         );
