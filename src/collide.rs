@@ -639,8 +639,7 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                         // Which parts may reach, and the probes, four orientations at a
                         // time; the exact tests for what the probes leave open.
                         let lanes = geom::ProbeLanes::new(&shape, &corners, cone.axis, cos_cone, cos_head);
-                        let cap = index.cap_within(cone.axis, limit);
-                        lanes.classify(&cap, &mut flags);
+                        let cap = lanes.classify(&index.cap_run_within(cone.axis, limit), &mut flags);
                         for (i, &fl) in flags[..cap.len].iter().enumerate() {
                             let (cone_on, head_on) = (fl & geom::CONE_ON != 0, fl & geom::HEAD_ON != 0);
                             if !cone_on && !head_on {

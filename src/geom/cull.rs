@@ -324,10 +324,15 @@ impl DirIndex {
 
     /// [`DirIndex::cap`] for an angle in radians (π or more: every orientation).
     pub fn cap_within(&self, axis: DVec3, angle: f64) -> CapSlice<'_> {
+        self.cap_run_within(axis, angle).slice()
+    }
+
+    /// [`DirIndex::cap_run`] for an angle in radians (π or more: every orientation).
+    pub fn cap_run_within(&self, axis: DVec3, angle: f64) -> CapRun<'_> {
         if angle >= std::f64::consts::PI {
-            self.cap(axis, -2.0, 0.0)
+            self.cap_run(axis, -2.0, 0.0)
         } else {
-            self.cap(axis, angle.cos(), angle.sin().max(0.0))
+            self.cap_run(axis, angle.cos(), angle.sin().max(0.0))
         }
     }
 

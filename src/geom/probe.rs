@@ -5,7 +5,7 @@
 
 use glam::DVec3;
 
-use super::{CapSlice, NozzleShape};
+use super::{CapRun, CapSlice, NozzleShape};
 
 /// Lanes per batch (the index's padding).
 const LANES: usize = super::cull::INDEX_LANES;
@@ -42,28 +42,37 @@ impl ProbeLanes {
         ProbeLanes { y0: corners[0], u: corners[1] - corners[0], v: corners[3] - corners[0], yy, axis, cos_cone, cos_head, shape: *shape }
     }
 
-    /// Flags ([`CONE_ON`], [`HEAD_ON`], [`PROBE_HIT`]) of every orientation of `cap`, into
-    /// `out` (resized to whole lanes). AVX2 where the CPU has it, no fused multiply-add.
-    pub fn classify(&self, cap: &CapSlice<'_>, out: &mut Vec<u8>) {
+    /// Flags ([`CONE_ON`], [`HEAD_ON`], [`PROBE_HIT`]) of every orientation of the cap
+    /// `run`, into `out` (whole lanes, the cell's list at most), and the cap counted on the
+    /// way (its blocks are read once). AVX2 where the CPU has it, no fused multiply-add.
+    pub fn classify<'a>(&self, run: &CapRun<'a>, out: &mut Vec<u8>) -> CapSlice<'a> {
         out.clear();
-        out.resize(cap.len.div_ceil(LANES) * LANES, 0);
-        self.classify_into(cap, out);
+        out.resize(run.blocks.len() * LANES, 0);
+        let len = self.classify_into(run, out);
+        CapSlice { len, blocks: &run.blocks[..len.div_ceil(LANES)] }
     }
 
     super::simd::avx2_dispatch! {
-        /// [`ProbeLanes::classify`] into `out`, already of whole lanes.
-        fn classify_into(&self, cap: &CapSlice<'_>, out: &mut [u8]);
+        /// [`ProbeLanes::classify`] into `out`, of whole lanes for every block of `run`;
+        /// returns the cap's length.
+        fn classify_into(&self, run: &CapRun<'_>, out: &mut [u8]) -> usize;
         avx2: classify_avx2, lanes: classify_lanes
     }
 
     #[inline(always)]
-    fn classify_lanes(&self, cap: &CapSlice<'_>, out: &mut [u8]) {
+    fn classify_lanes(&self, run: &CapRun<'_>, out: &mut [u8]) -> usize {
         let sh = &self.shape;
         let (hs, he, r2h) = (sh.head_start, sh.head_end, sh.head_radius * sh.head_radius);
         let (l, c2, t2) = (sh.cone_len, sh.clearance * sh.clearance, sh.tan_a * sh.tan_a);
         let head_low = sh.head_start - crate::tolerance::KERNEL_SLACK_MM - crate::tolerance::CULL_WIDEN;
         let (y0, u, v, axis) = (self.y0, self.u, self.v, self.axis);
-        for (flags, block) in out.chunks_exact_mut(LANES).zip(cap.blocks) {
+        let mut len = 0;
+        for (flags, block) in out.chunks_exact_mut(LANES).zip(run.blocks) {
+            let valid = run.lanes(block);
+            if valid == 0 {
+                break;
+            }
+            len += valid.count_ones() as usize;
             let (wx, wy, wz) = (block.x, block.y, block.z);
             for l_ in 0..LANES {
                 let dot = |p: DVec3| p.x * wx[l_] + p.y * wy[l_] + p.z * wz[l_];
@@ -83,7 +92,12 @@ impl ProbeLanes {
                 let (cone_on, head_on) = (c >= self.cos_cone, (c >= self.cos_head) & (top >= head_low));
                 flags[l_] = ((cone_on as u8) * CONE_ON) | ((head_on as u8) * HEAD_ON) | (((inside & (cone_on | head_on)) as u8) * PROBE_HIT);
             }
+            // The first block not wholly in the cap is its last.
+            if valid != (1 << LANES) - 1 {
+                break;
+            }
         }
+        len
     }
 }
 
@@ -104,7 +118,7 @@ mod tests {
         let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
         let (mut hits, mut seen) = (0, 0);
         let mut flags = Vec::new();
-        for _ in 0..500 {
+        for pair in 0..500 {
             let a0 = DVec3::new(rnd(-3.0, 3.0), rnd(-3.0, 3.0), rnd(-3.0, 3.0));
             let a1 = a0 + DVec3::new(rnd(-8.0, 8.0), rnd(-8.0, 8.0), rnd(-8.0, 8.0));
             let b0 = DVec3::new(rnd(-20.0, 20.0), rnd(-20.0, 20.0), rnd(-5.0, 30.0));
@@ -113,12 +127,16 @@ mod tests {
             let cone = DirectionCone::of_points(&corners);
             let (cos_cone, cos_head) = (rnd(-1.0, 1.0), rnd(-1.0, 1.5));
             let lanes = ProbeLanes::new(&shape, &corners, cone.axis, cos_cone, cos_head);
-            let cap = index.cap(cone.axis, -2.0, 0.0);
-            assert_eq!(cap.len, dirs.len());
-            lanes.classify(&cap, &mut flags);
+            // The whole of D, or a cap about P's directions.
+            let run = if pair % 2 == 0 { index.cap_run(cone.axis, -2.0, 0.0) } else { index.cap_run_within(cone.axis, rnd(0.2, 2.0)) };
+            let cap = lanes.classify(&run, &mut flags);
+            assert_eq!(cap.len, run.slice().len);
+            if pair % 2 == 0 {
+                assert_eq!(cap.len, dirs.len());
+            }
             let mut plain = vec![0; flags.len()];
-            lanes.classify_lanes(&cap, &mut plain);
-            assert_eq!(flags, plain, "with and without AVX2");
+            assert_eq!(lanes.classify_lanes(&run, &mut plain), cap.len);
+            assert_eq!(flags[..cap.len], plain[..cap.len], "with and without AVX2");
             let probes = [(corners[0] + corners[2]) * 0.5, corners[0], corners[1], corners[2], corners[3]];
             for (i, &fl) in flags[..cap.len].iter().enumerate() {
                 let w = cap.dir(i);
