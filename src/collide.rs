@@ -245,22 +245,17 @@ impl CollisionGraph {
     /// one by one, and a source `keep` refuses costs no load of its set at all.
     pub fn first_in_arc_holding(&self, b: EdgeId, from: usize, k: usize, keep: impl Fn(EdgeId) -> bool) -> Option<usize> {
         const BATCH: usize = 8;
-        let (word, bit) = (k / 64, k % 64);
-        let holds = |arc: usize| {
-            let first = self.arc_first[arc] as usize;
-            let (s, e) = (self.arc_span[arc] as usize, self.arc_span[arc + 1] as usize);
-            word.checked_sub(first).is_some_and(|i| i < e - s && self.arc_words[s + i] >> bit & 1 == 1)
-        };
+        let holds = |arc: usize| self.arc_set(arc).contains(k);
         let mut batch = [(0usize, 0usize); BATCH];
         let mut len = 0;
-        let mut first_batch = true;
+        let mut first = true;
         for (pos, (arc, src)) in self.in_arcs_from(b, from).enumerate() {
             if !keep(src) {
                 continue;
             }
             // The first taken arc alone: a search that ends at once reads no more.
-            if first_batch {
-                first_batch = false;
+            if first {
+                first = false;
                 if holds(arc) {
                     return Some(from + pos);
                 }

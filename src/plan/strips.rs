@@ -726,9 +726,6 @@ mod tests {
     use crate::printer::Printer;
     use crate::testutil::Lcg;
 
-    /// The kept sets, brought up to date step by step or built again, are the union over
-    /// the printed edges at every query, on a random print order with queries between the
-    /// prints (some soon after the last, some after many steps).
     /// The searches read the table by rows where the paths' prices name (l, c): that is
     /// the same number only if the table is symmetric bit for bit.
     #[test]
@@ -744,6 +741,9 @@ mod tests {
         }
     }
 
+    /// The kept sets, brought up to date step by step or built again, are the union over
+    /// the printed edges at every query, on a random print order with queries between the
+    /// prints (some soon after the last, some after many steps).
     #[test]
     fn kept_blocked_sets_are_the_union_over_the_printed_edges() {
         let mesh = crate::collide::tests::grid_mesh(9, 7, 6.0, 1.5);
