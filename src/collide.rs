@@ -377,7 +377,7 @@ impl NodeOut {
     /// Tests a far pair over its cap and keeps the arc when it has orientations.
     fn far_arc(&mut self, b: usize, far: &geom::FarHead, index: &DirIndex, bits: &mut [u64]) {
         let (axis, cos_limit, sin_limit) = far.cap();
-        let (tests, hit) = far.mark_hits(&index.cap_run(axis, cos_limit, sin_limit), bits);
+        let (tests, hit) = far.mark_hits(&index.wide_run(axis, cos_limit, sin_limit), bits);
         self.tests += tests;
         if hit {
             self.push_arc(b, bits);

@@ -37,6 +37,19 @@ pub const CULL_WIDEN: f64 = 1e-6;
 /// rounding of either, so both say the same.
 pub const LANE_BOUND_RELATIVE: f64 = 1e-9;
 
+/// How far, as a fraction of S² (S = |y0| + |u| + |v|, P's scale), a single-precision
+/// corner value or tangent-plane bound of `geom::FarHead`'s wide lanes must clear its
+/// threshold before it decides the lane; nearer, the `f64` test decides. Counting the
+/// roundings (inputs rounded to `f32`, dot products within 5u of their vectors' lengths,
+/// u = 2⁻²⁴, then the quadratic's coefficients and the corners' sums) bounds the `f32`
+/// error by about 60u·S² ≈ 3.6e-6 S²; 2⁻¹⁶ S² is four times that, so an `f32` answer
+/// is the `f64` one (`single_lanes_stay_within_their_margin` measures under 1e-6 S²).
+pub const SINGLE_LANE_MARGIN: f64 = 1.0 / 65536.0;
+
+/// The same for the wide lanes' cosine between ω and P's cone axis (both unit vectors:
+/// an `f32` dot product is within 1e-6 of the `f64` one).
+pub const SINGLE_COS_MARGIN: f64 = 1e-5;
+
 /// The band (mm, and for the cone's angle test `z − cos α·|y|`, mm too) around the
 /// nozzle's surface within which the sampled mode's closed forms leave an orientation to
 /// the polygon kernel: grown by it they prove a miss, shrunk by it a hit. Wider than the

@@ -148,7 +148,9 @@ impl DirectionCone {
 /// orientations inside any cap are a prefix of one list. Each cell's list is kept in
 /// blocks of four orientations with their coordinates (structure of arrays inside a
 /// block, blocks back to back), so a cap is read front to back, once, and tested in lanes
-/// straight from the index ([`DirIndex::cap`]).
+/// straight from the index ([`DirIndex::cap`]); and once more in blocks of eight with
+/// single-precision coordinates, for lanes that decide in `f32` what they can decide
+/// surely and leave the rest to the exact `f64` test ([`DirIndex::wide_run`]).
 #[derive(Debug, Clone)]
 pub struct DirIndex {
     grid: usize,
@@ -157,6 +159,12 @@ pub struct DirIndex {
     /// Blocks per cell.
     per_cell: usize,
     blocks: Vec<DirBlock>,
+    /// Wide blocks per cell.
+    per_cell_wide: usize,
+    /// The same lists in blocks of [`WIDE_LANES`].
+    wide: Vec<WideBlock>,
+    /// The orientations, for the exact test of a wide lane.
+    dirs: Vec<DVec3>,
     /// Per cell: cos and sin of the angular radius of the cell (centre to farthest corner).
     radius: Vec<(f64, f64)>,
 }
@@ -179,6 +187,66 @@ pub struct DirBlock {
     pub cos: [f32; INDEX_LANES],
     /// Orientation ids.
     pub ids: [u16; INDEX_LANES],
+}
+
+/// Lanes per wide block.
+pub const WIDE_LANES: usize = 8;
+
+/// Eight consecutive orientations of a cell's list, as [`DirBlock`] holds four, with the
+/// coordinates rounded to `f32` (the exact ones are the index's, by id).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(16))]
+pub struct WideBlock {
+    /// x coordinates.
+    pub x: [f32; WIDE_LANES],
+    /// y coordinates.
+    pub y: [f32; WIDE_LANES],
+    /// z coordinates.
+    pub z: [f32; WIDE_LANES],
+    /// cos of the angle from the cell centre, the same values as the [`DirBlock`]s'.
+    pub cos: [f32; WIDE_LANES],
+    /// Orientation ids.
+    pub ids: [u16; WIDE_LANES],
+}
+
+const EMPTY_WIDE: WideBlock = WideBlock { x: [0.0; WIDE_LANES], y: [0.0; WIDE_LANES], z: [0.0; WIDE_LANES], cos: [f32::NEG_INFINITY; WIDE_LANES], ids: [0; WIDE_LANES] };
+
+/// A cap as [`DirIndex::wide_run`] gives it: [`CapRun`] over the wide blocks, with the
+/// exact orientations beside them.
+#[derive(Debug, Clone, Copy)]
+pub struct WideRun<'a> {
+    /// The cell's wide blocks (none: the cap is empty).
+    pub blocks: &'a [WideBlock],
+    /// Lanes with `cos >= limit` are in the cap.
+    pub limit: f32,
+    /// Every orientation by id, exact.
+    pub dirs: &'a [DVec3],
+}
+
+impl WideRun<'_> {
+    /// The lanes of `block` in the cap, bit l for lane l: a prefix of the block's lanes.
+    #[inline(always)]
+    pub fn lanes(&self, block: &WideBlock) -> u32 {
+        block.cos.iter().enumerate().fold(0, |m, (l, c)| m | u32::from(*c >= self.limit) << l)
+    }
+
+    /// Number of orientations in the cap.
+    pub fn len(&self) -> usize {
+        let mut len = 0;
+        for b in self.blocks {
+            let n = b.cos.iter().filter(|c| **c >= self.limit).count();
+            len += n;
+            if n < WIDE_LANES {
+                break;
+            }
+        }
+        len
+    }
+
+    /// Whether the cap holds no orientation.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 }
 
 const EMPTY_BLOCK: DirBlock = DirBlock { x: [0.0; INDEX_LANES], y: [0.0; INDEX_LANES], z: [0.0; INDEX_LANES], cos: [f32::NEG_INFINITY; INDEX_LANES], ids: [0; INDEX_LANES] };
@@ -253,8 +321,18 @@ impl DirIndex {
         let grid = grid.max(1);
         let cells = 6 * grid * grid;
         let per_cell = dirs.len().div_ceil(INDEX_LANES).max(1);
+        let per_cell_wide = dirs.len().div_ceil(WIDE_LANES).max(1);
         let z_min = dirs.iter().map(|d| d.z).fold(f64::INFINITY, f64::min);
-        let mut index = DirIndex { grid, z_min, per_cell, blocks: vec![EMPTY_BLOCK; cells * per_cell], radius: Vec::with_capacity(cells) };
+        let mut index = DirIndex {
+            grid,
+            z_min,
+            per_cell,
+            blocks: vec![EMPTY_BLOCK; cells * per_cell],
+            per_cell_wide,
+            wide: vec![EMPTY_WIDE; cells * per_cell_wide],
+            dirs: dirs.to_vec(),
+            radius: Vec::with_capacity(cells),
+        };
         // Cells in parallel (the lists are sorted), then laid out in cell order.
         use rayon::prelude::*;
         let cell_lists: Vec<(Vec<(f32, u16)>, f64)> = (0..cells)
@@ -278,6 +356,9 @@ impl DirIndex {
                 let b = &mut index.blocks[cell * per_cell + slot / INDEX_LANES];
                 let l = slot % INDEX_LANES;
                 (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x, d.y, d.z);
+                let b = &mut index.wide[cell * per_cell_wide + slot / WIDE_LANES];
+                let l = slot % WIDE_LANES;
+                (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x as f32, d.y as f32, d.z as f32);
             }
             let r = r + 1e-6;
             index.radius.push((r.cos(), r.sin()));
@@ -296,18 +377,37 @@ impl DirIndex {
     /// is cut at, for a caller that reads the blocks front to back anyway and can stop at
     /// the cut itself ([`CapRun`]).
     pub fn cap_run(&self, axis: DVec3, cos: f64, sin: f64) -> CapRun<'_> {
+        match self.cut(axis, cos, sin) {
+            None => CapRun { blocks: &[], limit: f32::INFINITY },
+            Some((cell, limit)) => self.cell_run(cell, limit),
+        }
+    }
+
+    /// [`DirIndex::cap_run`] over the wide blocks: the same orientations, eight at a time.
+    pub fn wide_run(&self, axis: DVec3, cos: f64, sin: f64) -> WideRun<'_> {
+        match self.cut(axis, cos, sin) {
+            None => WideRun { blocks: &[], limit: f32::INFINITY, dirs: &self.dirs },
+            Some((cell, limit)) => {
+                WideRun { blocks: &self.wide[cell * self.per_cell_wide..(cell + 1) * self.per_cell_wide], limit: limit as f32, dirs: &self.dirs }
+            }
+        }
+    }
+
+    /// The cell whose list holds the cap and the cosine the list is cut at; `None` when
+    /// the cap is wholly below every orientation.
+    fn cut(&self, axis: DVec3, cos: f64, sin: f64) -> Option<(usize, f64)> {
         // The highest point of the cap, cos(angle(axis, z) − angle), below every indexed
         // orientation (pairs whose P points well down, half of a model's pairs): empty.
         if cos >= -1.0 && axis.z < cos {
             let top = axis.z * cos + (1.0 - axis.z * axis.z).max(0.0).sqrt() * sin;
             if top < self.z_min - COS_SLACK {
-                return CapRun { blocks: &[], limit: f32::INFINITY };
+                return None;
             }
         }
         let cell = self.cell_of(axis);
         let (cr, sr) = self.radius[cell];
         let limit = if cos < -1.0 || cos <= -cr { -2.0 } else { cos * cr - sin * sr - COS_SLACK };
-        self.cell_run(cell, limit)
+        Some((cell, limit))
     }
 
     /// `cell`'s list cut at cosine `limit`.

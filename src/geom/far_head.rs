@@ -21,8 +21,10 @@
 //! In lanes ([`FarHead::mark_hits`]) most orientations are decided before the edges and
 //! the interior are looked at: a corner within R is a hit (the exact test's first clause),
 //! and f lies above its tangent plane at each corner, so a tangent plane whose least value
-//! over the square clears R² is a miss. A block of four runs the whole test only when one
-//! of its lanes is left between the two.
+//! over the square clears R² is a miss. The lanes do this eight at a time in `f32`, and a
+//! lane's `f32` value decides only when it clears its threshold by more than the `f32`
+//! rounding can move it (`tolerance::SINGLE_LANE_MARGIN`); a lane left between the two
+//! gets the whole test in `f64`. So the bits are the `f64` test's, bit for bit.
 //!
 //! For the other pairs [`AxisGram`] gives the collision graph bounds that spare most
 //! calls of the polygon kernel: P farther than R from the axis misses the head, farther
@@ -31,8 +33,8 @@
 
 use glam::DVec3;
 
-use super::{CapRun, DirectionCone, NozzleShape};
-use crate::tolerance::{KERNEL_SLACK_MM, LANE_BOUND_RELATIVE, SINGULAR_RELATIVE};
+use super::{DirectionCone, NozzleShape, WideBlock, WideRun};
+use crate::tolerance::{KERNEL_SLACK_MM, LANE_BOUND_RELATIVE, SINGLE_COS_MARGIN, SINGLE_LANE_MARGIN, SINGULAR_RELATIVE};
 
 /// The parallelogram P = {y0 + s·u + t·v} prepared for distances from nozzle axes.
 #[derive(Debug, Clone, Copy)]
@@ -208,36 +210,112 @@ impl FarHead {
     }
 }
 
-/// Lanes per batch of [`FarHead::mark_hits`].
-const LANES: usize = super::cull::INDEX_LANES;
+/// Lanes per block of [`FarHead::mark_hits`].
+const LANES: usize = super::cull::WIDE_LANES;
 
 /// A block's mask with every lane in the cap.
 const FULL: u32 = (1 << LANES) - 1;
 
-/// One block's lanes as the corners and tangent planes left them: bit l of each mask is
-/// lane l.
-struct BlockMasks {
-    /// Lanes of the cap (the last block's others are padding or other orientations).
-    valid: u32,
-    /// A corner of P within R of the axis: a hit (unless `side`).
-    corner: u32,
-    /// A tangent plane clears R² with the margin: a miss (unless `side`).
-    miss: u32,
-    /// −ω may be near P's directions: the side must be found (rare).
-    side: u32,
+/// P's constants rounded to `f32` for the wide lanes, with the thresholds beyond which an
+/// `f32` value decides what the `f64` test would ([`SINGLE_LANE_MARGIN`]).
+#[derive(Debug, Clone, Copy)]
+struct Single {
+    y0: [f32; 3],
+    u: [f32; 3],
+    v: [f32; 3],
+    axis: [f32; 3],
+    g: [f32; 6],
+    /// A corner value at most this: the `f64` corner is within R, a hit.
+    hit_below: f32,
+    /// A tangent-plane bound above this: the `f64` bound clears R², a miss.
+    miss_above: f32,
+    /// An axis cosine above this: in `f64` too −ω is not near P's directions.
+    side_at: f32,
+}
+
+/// One lane's `f32` values: the least corner value, the tangent-plane bound, and the
+/// cosine between ω and P's cone axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SingleLane {
+    corner_min: f32,
+    lower_bound: f32,
+    cos_axis: f32,
+}
+
+impl Single {
+    /// [`Quadratic::along`], `corner_min` and `lower_bound` in `f32` for unit `w`, in
+    /// the AVX2 lanes' order of operations.
+    #[inline(always)]
+    fn lane(&self, w: [f32; 3]) -> SingleLane {
+        let dot = |p: [f32; 3]| p[0] * w[0] + p[1] * w[1] + p[2] * w[2];
+        let (a0, au, av) = (dot(self.y0), dot(self.u), dot(self.v));
+        let g = &self.g;
+        let c = g[0] - a0 * a0;
+        let bu = g[1] - a0 * au;
+        let bv = g[2] - a0 * av;
+        let quu = (g[3] - au * au).max(0.0);
+        let quv = g[4] - au * av;
+        let qvv = (g[5] - av * av).max(0.0);
+        let f10 = c + 2.0 * bu + quu;
+        let f01 = c + 2.0 * bv + qvv;
+        let f11 = f10 + 2.0 * (bv + quv) + qvv;
+        let down = |x: f32| 2.0 * x.min(0.0);
+        let up = |x: f32| 2.0 * x.max(0.0);
+        let at00 = c + down(bu) + down(bv);
+        let at10 = f10 - up(bu + quu) + down(bv + quv);
+        let at01 = f01 + down(bu + quv) - up(bv + qvv);
+        let at11 = f11 - up(bu + quu + quv) - up(bv + quv + qvv);
+        SingleLane { corner_min: c.min(f10).min(f01).min(f11), lower_bound: at00.max(at10).max(at01).max(at11), cos_axis: dot(self.axis) }
+    }
 }
 
 impl FarHead {
+    /// P's constants in `f32` and the thresholds of the wide lanes.
+    fn single(&self) -> Single {
+        let AxisGram { y0, u, v, g } = self.gram;
+        let scale = y0.length() + u.length() + v.length();
+        let margin = SINGLE_LANE_MARGIN * scale * scale;
+        let f = |p: DVec3| [p.x as f32, p.y as f32, p.z as f32];
+        Single {
+            y0: f(y0),
+            u: f(u),
+            v: f(v),
+            axis: f(self.axis),
+            g: g.map(|x| x as f32),
+            hit_below: (self.r2 - margin) as f32,
+            miss_above: (self.r2 * (1.0 + LANE_BOUND_RELATIVE) + margin) as f32,
+            side_at: (-self.cos_limit + SINGLE_COS_MARGIN) as f32,
+        }
+    }
+
+    /// The `f64` test of one orientation of a cap, as the lanes would decide it with
+    /// nothing decided before: where −ω may be near P's directions the whole test
+    /// ([`FarHead::hits_given`]), elsewhere whether the distance reaches R² (the corners,
+    /// the edges and the interior).
+    #[inline(never)]
+    fn exact_lane(&self, w: DVec3) -> bool {
+        let dot = |p: DVec3| p.x * w.x + p.y * w.y + p.z * w.z;
+        if dot(self.axis) <= -self.cos_limit {
+            return self.hits_given(w, w.dot(self.axis));
+        }
+        let AxisGram { y0, u, v, g } = &self.gram;
+        Quadratic::along(g, dot(*y0), dot(*u), dot(*v)).reaches(self.r2)
+    }
+
     /// Sets in `bits` the orientations of `cap` in which the head reaches P, and returns
-    /// how many were tested and whether any was hit. Outside P's cap, where −ω is not near
-    /// P's directions either, the head test itself answers no. The same arithmetic as
-    /// [`FarHead::hits`], four orientations at a time: hand-written AVX2 where the CPU
-    /// has it, the plain lanes elsewhere; no fused multiply-add in either, so both give
-    /// the same bits.
+    /// how many were tested and whether any was hit: the bits of [`FarHead::hits`].
+    ///
+    /// Eight orientations at a time in `f32`, where a corner within R is a hit and a
+    /// tangent plane that clears R² is a miss (f lies above its tangent plane at each
+    /// corner, being convex); an `f32` value decides only when it clears its threshold
+    /// by [`SINGLE_LANE_MARGIN`], more than its rounding, and every other lane (the
+    /// cap's rim, and the rare lanes where the side must be found) goes to the `f64`
+    /// test. So the bits are those of the `f64` test whatever the `f32` arithmetic:
+    /// hand-written AVX2 where the CPU has it, the plain lanes elsewhere.
     ///
     /// The cap's length is found on the way (a block's lanes below the cut are not in
     /// it, and the first block not wholly in it is the last): its blocks are read once.
-    pub fn mark_hits(&self, cap: &CapRun<'_>, bits: &mut [u64]) -> (u64, bool) {
+    pub fn mark_hits(&self, cap: &WideRun<'_>, bits: &mut [u64]) -> (u64, bool) {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") {
@@ -249,35 +327,23 @@ impl FarHead {
     }
 
     /// [`FarHead::mark_hits`] in plain lanes (any CPU).
-    fn mark_hits_lanes(&self, cap: &CapRun<'_>, bits: &mut [u64]) -> (u64, bool) {
-        let AxisGram { y0, u, v, g } = self.gram;
-        let axis = self.axis;
-        // A lower bound must clear R² by this much before it stands for the exact test.
-        let r2_clear = self.r2 * (1.0 + LANE_BOUND_RELATIVE);
+    fn mark_hits_lanes(&self, cap: &WideRun<'_>, bits: &mut [u64]) -> (u64, bool) {
+        let s = self.single();
         let (mut tests, mut any) = (0u64, false);
         for block in cap.blocks {
             let valid = cap.lanes(block);
             if valid == 0 {
                 break;
             }
-            let (wx, wy, wz) = (block.x, block.y, block.z);
-            let mut quads = [Quadratic::ZERO; LANES];
-            let mut m = BlockMasks { valid, corner: 0, miss: 0, side: 0 };
-            // First the corners, which decide nearly every orientation: one of them
-            // within R is a hit (the exact test's first clause), and the tangent planes
-            // of the convex f at the corners bound it from below over the square, so
-            // one of them above R² (with a margin) is a miss.
+            let (mut hit, mut miss, mut side) = (0u32, 0u32, 0u32);
             for l in 0..LANES {
-                let dot = |p: DVec3| p.x * wx[l] + p.y * wy[l] + p.z * wz[l];
-                let c = dot(axis);
-                let q = Quadratic::along(&g, dot(y0), dot(u), dot(v));
-                quads[l] = q;
-                m.corner |= ((q.corner_min() <= self.r2) as u32) << l;
-                m.miss |= ((q.lower_bound() > r2_clear) as u32) << l;
-                m.side |= ((c <= -self.cos_limit) as u32) << l;
+                let lane = s.lane([block.x[l], block.y[l], block.z[l]]);
+                hit |= u32::from(lane.corner_min <= s.hit_below) << l;
+                miss |= u32::from(lane.lower_bound > s.miss_above) << l;
+                side |= u32::from(lane.cos_axis <= s.side_at) << l;
             }
-            tests += m.valid.count_ones() as u64;
-            any |= self.settle(block, &m, || quads, bits);
+            tests += valid.count_ones() as u64;
+            any |= self.settle(block, cap, valid, hit, miss, side, bits);
             if valid != FULL {
                 break;
             }
@@ -285,78 +351,62 @@ impl FarHead {
         (tests, any)
     }
 
-    /// [`FarHead::mark_hits_lanes`]' corners and tangent planes written in AVX2
-    /// intrinsics, operation for operation (the compiler's own vectorisation of the lanes
-    /// spilled the block and P's constants to the stack).
+    /// [`FarHead::mark_hits_lanes`] written in AVX2 intrinsics, eight `f32` lanes to a
+    /// register.
     ///
     /// # Safety
     ///
     /// The CPU must have AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn mark_hits_avx2(&self, cap: &CapRun<'_>, bits: &mut [u64]) -> (u64, bool) {
+    unsafe fn mark_hits_avx2(&self, cap: &WideRun<'_>, bits: &mut [u64]) -> (u64, bool) {
         use std::arch::x86_64::*;
-        let AxisGram { y0, u, v, g } = self.gram;
-        let splat = |p: DVec3| (_mm256_set1_pd(p.x), _mm256_set1_pd(p.y), _mm256_set1_pd(p.z));
-        let (axis, y0, u, v) = (splat(self.axis), splat(y0), splat(u), splat(v));
-        let g = g.map(|x| _mm256_set1_pd(x));
-        let r2 = _mm256_set1_pd(self.r2);
-        let r2_clear = _mm256_set1_pd(self.r2 * (1.0 + LANE_BOUND_RELATIVE));
-        let neg_cos = _mm256_set1_pd(-self.cos_limit);
-        let (zero, two) = (_mm256_setzero_pd(), _mm256_set1_pd(2.0));
-        let (add, sub, mul) = (|a, b| _mm256_add_pd(a, b), |a, b| _mm256_sub_pd(a, b), |a, b| _mm256_mul_pd(a, b));
-        let (min, max) = (|a, b| _mm256_min_pd(a, b), |a, b| _mm256_max_pd(a, b));
+        let s = self.single();
+        let set = |x: f32| _mm256_set1_ps(x);
+        let splat = |p: [f32; 3]| (set(p[0]), set(p[1]), set(p[2]));
+        let (axis, y0, u, v) = (splat(s.axis), splat(s.y0), splat(s.u), splat(s.v));
+        let g = s.g.map(set);
+        let (hit_below, miss_above, side_at, limit) = (set(s.hit_below), set(s.miss_above), set(s.side_at), set(cap.limit));
+        let (zero, two) = (_mm256_setzero_ps(), set(2.0));
+        let (add, sub, mul) = (|a, b| _mm256_add_ps(a, b), |a, b| _mm256_sub_ps(a, b), |a, b| _mm256_mul_ps(a, b));
+        let (min, max) = (|a, b| _mm256_min_ps(a, b), |a, b| _mm256_max_ps(a, b));
         let (down, up) = (|x| mul(two, min(x, zero)), |x| mul(two, max(x, zero)));
+        let mask = |x| _mm256_movemask_ps(x) as u32;
         let (mut tests, mut any) = (0u64, false);
         for block in cap.blocks {
-            let valid = cap.lanes(block);
+            // SAFETY: each array of the block holds LANES = 8 f32s.
+            let (cos, wx, wy, wz) = unsafe {
+                (_mm256_loadu_ps(block.cos.as_ptr()), _mm256_loadu_ps(block.x.as_ptr()), _mm256_loadu_ps(block.y.as_ptr()), _mm256_loadu_ps(block.z.as_ptr()))
+            };
+            let valid = mask(_mm256_cmp_ps::<_CMP_GE_OQ>(cos, limit));
             if valid == 0 {
                 break;
             }
-            // SAFETY: each coordinate array holds LANES = 4 f64s.
-            let (wx, wy, wz) = unsafe { (_mm256_loadu_pd(block.x.as_ptr()), _mm256_loadu_pd(block.y.as_ptr()), _mm256_loadu_pd(block.z.as_ptr())) };
-            let dot = |(px, py, pz): (__m256d, __m256d, __m256d)| add(add(mul(px, wx), mul(py, wy)), mul(pz, wz));
+            let dot = |(px, py, pz): (__m256, __m256, __m256)| add(add(mul(px, wx), mul(py, wy)), mul(pz, wz));
             let (a0, au, av) = (dot(y0), dot(u), dot(v));
-            // Quadratic::along.
             let c = sub(g[0], mul(a0, a0));
             let bu = sub(g[1], mul(a0, au));
             let bv = sub(g[2], mul(a0, av));
             let quu = max(sub(g[3], mul(au, au)), zero);
             let quv = sub(g[4], mul(au, av));
             let qvv = max(sub(g[5], mul(av, av)), zero);
-            // Quadratic::corners and corner_min.
             let f10 = add(add(c, mul(two, bu)), quu);
             let f01 = add(add(c, mul(two, bv)), qvv);
             let f11 = add(add(f10, mul(two, add(bv, quv))), qvv);
             let corner_min = min(min(min(c, f10), f01), f11);
-            let mask = |x| _mm256_movemask_pd(x) as u32;
-            let mut m = BlockMasks {
-                valid,
-                corner: mask(_mm256_cmp_pd::<_CMP_LE_OQ>(corner_min, r2)),
-                miss: 0,
-                side: mask(_mm256_cmp_pd::<_CMP_LE_OQ>(dot(axis), neg_cos)),
-            };
-            // Quadratic::lower_bound, for a block the corners leave open (the cap's rim).
-            if (m.corner | m.side) & m.valid != m.valid {
+            let hit = mask(_mm256_cmp_ps::<_CMP_LE_OQ>(corner_min, hit_below));
+            let side = mask(_mm256_cmp_ps::<_CMP_LE_OQ>(dot(axis), side_at));
+            // The tangent planes, for a block the corners leave open (the cap's rim).
+            let mut miss = 0;
+            if (hit | side) & valid != valid {
                 let at00 = add(add(c, down(bu)), down(bv));
                 let at10 = add(sub(f10, up(add(bu, quu))), down(add(bv, quv)));
                 let at01 = sub(add(f01, down(add(bu, quv))), up(add(bv, qvv)));
                 let at11 = sub(sub(f11, up(add(add(bu, quu), quv))), up(add(add(bv, quv), qvv)));
-                m.miss = mask(_mm256_cmp_pd::<_CMP_GT_OQ>(max(max(max(at00, at10), at01), at11), r2_clear));
+                miss = mask(_mm256_cmp_ps::<_CMP_GT_OQ>(max(max(max(at00, at10), at01), at11), miss_above));
             }
-            tests += m.valid.count_ones() as u64;
-            // The lanes' quadratics, stored only for a block the bounds leave open.
-            let quads = || {
-                let lanes = |x: __m256d| {
-                    let mut out = [0.0; LANES];
-                    // SAFETY: `out` holds LANES = 4 f64s.
-                    unsafe { _mm256_storeu_pd(out.as_mut_ptr(), x) };
-                    out
-                };
-                let [c, bu, bv, quu, quv, qvv] = [c, bu, bv, quu, quv, qvv].map(lanes);
-                std::array::from_fn(|l| Quadratic { c: c[l], bu: bu[l], bv: bv[l], quu: quu[l], quv: quv[l], qvv: qvv[l] })
-            };
-            any |= self.settle(block, &m, quads, bits);
+            tests += valid.count_ones() as u64;
+            any |= self.settle(block, cap, valid, hit, miss, side, bits);
             if valid != FULL {
                 break;
             }
@@ -364,24 +414,19 @@ impl FarHead {
         (tests, any)
     }
 
-    /// Decides the lanes of `block` the masks leave open (`quads()`: the lanes'
-    /// quadratics, asked for only then) and sets the bits of its hits; whether there was
-    /// one.
+    /// Decides the lanes of `block` the `f32` masks leave open with the `f64` test and
+    /// sets the bits of its hits; whether there was one. `hit` and `miss` decide a lane
+    /// only where `side` does not hold.
     #[inline(always)]
-    fn settle(&self, block: &super::DirBlock, m: &BlockMasks, quads: impl FnOnce() -> [Quadratic; LANES], bits: &mut [u64]) -> bool {
-        let mut hit_mask = m.corner & !m.side & m.valid;
-        if (m.corner | m.miss | m.side) & m.valid != m.valid {
-            for (l, q) in quads().iter().enumerate() {
-                hit_mask |= ((q.reaches(self.r2) & (m.side >> l & 1 == 0)) as u32) << l;
-            }
-            hit_mask &= m.valid;
-        }
-        let mut side_mask = m.side & m.valid;
-        while side_mask != 0 {
-            let l = side_mask.trailing_zeros() as usize;
-            let w = DVec3::new(block.x[l], block.y[l], block.z[l]);
-            hit_mask |= (self.hits_given(w, w.dot(self.axis)) as u32) << l;
-            side_mask &= side_mask - 1;
+    #[allow(clippy::too_many_arguments)]
+    fn settle(&self, block: &WideBlock, cap: &WideRun<'_>, valid: u32, hit: u32, miss: u32, side: u32, bits: &mut [u64]) -> bool {
+        let sure = (hit | miss) & !side & valid;
+        let mut hit_mask = hit & sure;
+        let mut open = valid & !sure;
+        while open != 0 {
+            let l = open.trailing_zeros() as usize;
+            hit_mask |= u32::from(self.exact_lane(cap.dirs[block.ids[l] as usize])) << l;
+            open &= open - 1;
         }
         // Every lane's bit ORed in, a miss's as zero: most lanes of a cap hit, in no
         // pattern a loop over the hits' mask could be predicted by.
@@ -405,8 +450,6 @@ struct Quadratic {
 }
 
 impl Quadratic {
-    const ZERO: Quadratic = Quadratic { c: 0.0, bu: 0.0, bv: 0.0, quu: 0.0, quv: 0.0, qvv: 0.0 };
-
     /// The squared distance from an axis of P = {y0 + s·u + t·v}, from P's Gram products
     /// `g` (y0·y0, y0·u, y0·v, u·u, u·v, v·v) and the axial coordinates of y0, u and v.
     #[inline(always)]
@@ -433,7 +476,7 @@ impl Quadratic {
     }
 
     /// The least of f at the corners: at most `r2` makes [`Quadratic::reaches`] true.
-    #[inline(always)]
+    #[cfg(test)]
     fn corner_min(&self) -> f64 {
         let [f00, f10, f01, f11] = self.corners();
         f00.min(f10).min(f01).min(f11)
@@ -618,19 +661,66 @@ mod tests {
             pairs += 1;
             let (axis, c, s) = far.cap();
             wide += (c < 0.0) as usize;
-            let cap = index.cap_run(axis, c, s);
+            let cap = index.wide_run(axis, c, s);
             let (mut fast, mut plain) = (vec![0u64; words], vec![0u64; words]);
             let (tests, _) = far.mark_hits(&cap, &mut fast);
             let (plain_tests, _) = far.mark_hits_lanes(&cap, &mut plain);
             assert_eq!(fast, plain);
-            // Both stop where the counted cap ends.
-            assert_eq!((tests, plain_tests), (cap.slice().len as u64, cap.slice().len as u64));
+            // Both stop where the cap ends, counted in the blocks of four as well.
+            let len = index.cap_run(axis, c, s).slice().len as u64;
+            assert_eq!((tests, plain_tests, cap.len() as u64), (len, len, len));
             for (k, w) in dirs.dirs().iter().enumerate() {
                 assert_eq!(fast[k / 64] >> (k % 64) & 1 == 1, far.hits(*w), "orientation {k}");
             }
             marked += fast.iter().map(|w| w.count_ones()).sum::<u32>();
         }
         assert!(marked > 2_000 && wide > 20, "{marked} marked, {wide} caps past 90°");
+    }
+
+    /// The wide lanes' `f32` corner values and tangent-plane bounds lie within a tenth
+    /// of [`SINGLE_LANE_MARGIN`] of the `f64` ones, on pairs from the head's rim to its
+    /// top and on long edges, so an `f32` value that clears its threshold by the margin
+    /// decides as the `f64` one would; and the margin leaves few more lanes to the `f64`
+    /// test than the `f64` bounds leave open.
+    #[test]
+    fn single_lanes_stay_within_their_margin() {
+        let shape = NozzleShape::planning(&Printer::default().nozzle);
+        let dirs = Printer::default().orientations();
+        let mut rng = Lcg::new(53);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
+        let (mut pairs, mut lanes, mut open, mut open_f64, mut worst) = (0, 0, 0, 0, 0.0f64);
+        while pairs < 2000 {
+            let long = if pairs % 4 == 0 { 5.0 } else { 1.0 };
+            let a0 = DVec3::new(rnd(-5.0, 5.0), rnd(-5.0, 5.0), rnd(-5.0, 5.0));
+            let a1 = a0 + DVec3::new(rnd(-4.0, 4.0), rnd(-4.0, 4.0), rnd(-4.0, 4.0)) * long;
+            let b0 = DVec3::new(rnd(-120.0, 120.0), rnd(-120.0, 120.0), rnd(-20.0, 160.0));
+            let b1 = b0 + DVec3::new(rnd(-4.0, 4.0), rnd(-4.0, 4.0), rnd(-4.0, 4.0)) * long;
+            let corners = [b0 - a0, b1 - a0, b1 - a1, b0 - a1];
+            let cone = DirectionCone::of_points(&corners);
+            let d_max = corners.iter().map(|c| c.length()).fold(0.0, f64::max);
+            let Some(far) = FarHead::new(&shape, &corners, &cone, distance_segment_segment(a0, a1, b0, b1), d_max) else { continue };
+            pairs += 1;
+            let single = far.single();
+            let AxisGram { y0, u, v, .. } = far.gram;
+            let scale = y0.length() + u.length() + v.length();
+            let margin = SINGLE_LANE_MARGIN * scale * scale;
+            for w in dirs.dirs() {
+                let q = far.gram.along(*w).q;
+                let lane = single.lane([w.x as f32, w.y as f32, w.z as f32]);
+                let err = (lane.corner_min as f64 - q.corner_min()).abs().max((lane.lower_bound as f64 - q.lower_bound()).abs());
+                worst = worst.max(err / margin);
+                assert!((lane.cos_axis as f64 - w.dot(far.axis)).abs() < SINGLE_COS_MARGIN / 10.0);
+                if w.dot(far.axis) >= far.cos_limit {
+                    lanes += 1;
+                    open += usize::from(lane.corner_min > single.hit_below && lane.lower_bound <= single.miss_above);
+                    open_f64 += usize::from(q.corner_min() > far.r2 && q.lower_bound() <= far.r2 * (1.0 + LANE_BOUND_RELATIVE));
+                }
+            }
+        }
+        assert!(worst < 0.1, "f32 error {worst} of the margin");
+        // Lanes the f64 corners and tangent planes leave open are left in f32 too; the
+        // margin adds few to them.
+        assert!(open <= open_f64 + lanes / 200, "{open} of {lanes} lanes in caps left open in f32, {open_f64} in f64");
     }
 
     /// The lanes' shortcuts: the corners' least value is at least the minimum over the
