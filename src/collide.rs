@@ -634,14 +634,15 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                         // Which parts may reach, and the probes, four orientations at a
                         // time; the exact tests for what the probes leave open.
                         let lanes = geom::ProbeLanes::new(&shape, &corners, cone.axis, cos_cone, cos_head);
-                        let cap = lanes.classify(&index.cap_run_within(cone.axis, limit), &mut flags);
-                        for (i, &fl) in flags[..cap.len].iter().enumerate() {
+                        let run = index.wide_run_within(cone.axis, limit);
+                        let len = lanes.classify(&run, &mut flags);
+                        for (i, &fl) in flags[..len].iter().enumerate() {
                             let (cone_on, head_on) = (fl & geom::CONE_ON != 0, fl & geom::HEAD_ON != 0);
                             if !cone_on && !head_on {
                                 continue;
                             }
                             out.tests += 1;
-                            let k = cap.id(i);
+                            let k = run.id(i);
                             let w = dirs.dirs()[k];
                             let hit = fl & geom::PROBE_HIT != 0 || {
                                 // The head by P's distance from the axis above the head's

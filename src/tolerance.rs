@@ -46,6 +46,12 @@ pub const LANE_BOUND_RELATIVE: f64 = 1e-9;
 /// is the `f64` one (`single_lanes_stay_within_their_margin` measures under 1e-6 S²).
 pub const SINGLE_LANE_MARGIN: f64 = 1.0 / 65536.0;
 
+/// The same for a length the wide lanes compare (an axial coordinate against the nozzle's
+/// heights), as a fraction of the larger of S and the head's top: an `f32` dot product of
+/// P's vectors with ω, and their sums, are within 7u·S of the `f64` ones, and a height
+/// rounds by u of itself; 2⁻¹⁸ is eight times that.
+pub const SINGLE_LENGTH_MARGIN: f64 = 1.0 / 262144.0;
+
 /// The same for the wide lanes' cosine between ω and P's cone axis (both unit vectors:
 /// an `f32` dot product is within 1e-6 of the `f64` one).
 pub const SINGLE_COS_MARGIN: f64 = 1e-5;

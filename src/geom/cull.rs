@@ -247,6 +247,12 @@ impl WideRun<'_> {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+
+    /// Id of the cap's `i`-th orientation.
+    #[inline]
+    pub fn id(&self, i: usize) -> usize {
+        self.blocks[i / WIDE_LANES].ids[i % WIDE_LANES] as usize
+    }
 }
 
 const EMPTY_BLOCK: DirBlock = DirBlock { x: [0.0; INDEX_LANES], y: [0.0; INDEX_LANES], z: [0.0; INDEX_LANES], cos: [f32::NEG_INFINITY; INDEX_LANES], ids: [0; INDEX_LANES] };
@@ -425,6 +431,15 @@ impl DirIndex {
     /// [`DirIndex::cap`] for an angle in radians (π or more: every orientation).
     pub fn cap_within(&self, axis: DVec3, angle: f64) -> CapSlice<'_> {
         self.cap_run_within(axis, angle).slice()
+    }
+
+    /// [`DirIndex::wide_run`] for an angle in radians (π or more: every orientation).
+    pub fn wide_run_within(&self, axis: DVec3, angle: f64) -> WideRun<'_> {
+        if angle >= std::f64::consts::PI {
+            self.wide_run(axis, -2.0, 0.0)
+        } else {
+            self.wide_run(axis, angle.cos(), angle.sin().max(0.0))
+        }
     }
 
     /// [`DirIndex::cap_run`] for an angle in radians (π or more: every orientation).

@@ -1,14 +1,21 @@
 //! The culling's cheap per-orientation tests for the pairs the fast paths do not decide,
-//! four orientations at a time: which nozzle parts can reach P at all (the angle from P's
+//! eight orientations at a time: which nozzle parts can reach P at all (the angle from P's
 //! direction cone), and whether P's centre or a corner lies inside the nozzle (a hit, one
 //! axial coordinate each). Decides hits only; misses go on to the exact tests.
+//!
+//! The lanes compute in `f32` and keep an answer only when every comparison it rests on
+//! clears its threshold by more than the `f32` rounding can move it
+//! ([`SINGLE_LANE_MARGIN`], [`SINGLE_LENGTH_MARGIN`], [`SINGLE_COS_MARGIN`]); a lane with a comparison nearer than
+//! that is classified again in `f64`. So the flags are those of the `f64` arithmetic
+//! ([`ProbeLanes::flags`]), bit for bit.
 
 use glam::DVec3;
 
-use super::{CapRun, CapSlice, NozzleShape};
+use super::{NozzleShape, WideRun};
+use crate::tolerance::{CULL_WIDEN, KERNEL_SLACK_MM, SINGLE_COS_MARGIN, SINGLE_LANE_MARGIN, SINGLE_LENGTH_MARGIN};
 
-/// Lanes per batch (the index's padding).
-const LANES: usize = super::cull::INDEX_LANES;
+/// Lanes per batch (the wide index's).
+const LANES: usize = super::cull::WIDE_LANES;
 
 /// [`ProbeLanes::classify`]: the cone part may reach P.
 pub const CONE_ON: u8 = 1;
@@ -30,6 +37,76 @@ pub struct ProbeLanes {
     cos_cone: f64,
     cos_head: f64,
     shape: NozzleShape,
+    /// The same in `f32`, with the thresholds moved by the margins.
+    single: Single,
+}
+
+/// [`ProbeLanes`]' constants in `f32` for the wide lanes. A comparison `x ≥ t` is sure
+/// when `x ≥ t + m` (true) or `x < t − m` (false), `m` the margin of its kind.
+#[derive(Debug, Clone, Copy)]
+struct Single {
+    y0: [f32; 3],
+    u: [f32; 3],
+    v: [f32; 3],
+    axis: [f32; 3],
+    yy: [f32; 5],
+    /// Per probe: whether it is outside the clearance ball (|y|² ≥ c², exact in `f64`).
+    beyond: [bool; 5],
+    /// Axial margin (mm).
+    ma: f32,
+    /// Squared-radius margin (mm²).
+    mr: f32,
+    /// Cosine margin.
+    mc: f32,
+    hs: f32,
+    he: f32,
+    cone_len: f32,
+    r2h: f32,
+    t2: f32,
+    head_low: f32,
+    cos_cone: f32,
+    cos_head: f32,
+}
+
+/// A comparison in `f32`: surely true, surely false, or too near its threshold to say.
+#[derive(Clone, Copy)]
+struct Sure {
+    yes: bool,
+    maybe: bool,
+}
+
+impl Sure {
+    /// `x ≥ t`, within margin `m`.
+    #[inline(always)]
+    fn ge(x: f32, t: f32, m: f32) -> Sure {
+        Sure { yes: x >= t + m, maybe: x >= t - m }
+    }
+
+    /// `x ≤ t`, within margin `m`.
+    #[inline(always)]
+    fn le(x: f32, t: f32, m: f32) -> Sure {
+        Sure { yes: x <= t - m, maybe: x <= t + m }
+    }
+
+    #[inline(always)]
+    fn and(self, o: Sure) -> Sure {
+        Sure { yes: self.yes & o.yes, maybe: self.maybe & o.maybe }
+    }
+
+    #[inline(always)]
+    fn or(self, o: Sure) -> Sure {
+        Sure { yes: self.yes | o.yes, maybe: self.maybe | o.maybe }
+    }
+
+    #[inline(always)]
+    fn known(self) -> bool {
+        self.yes | !self.maybe
+    }
+}
+
+/// The head's bottom as the part flags see it: P wholly below it is out of the head's reach.
+fn head_low(sh: &NozzleShape) -> f64 {
+    sh.head_start - KERNEL_SLACK_MM - CULL_WIDEN
 }
 
 impl ProbeLanes {
@@ -39,33 +116,103 @@ impl ProbeLanes {
     pub fn new(shape: &NozzleShape, corners: &[DVec3; 4], axis: DVec3, cos_cone: f64, cos_head: f64) -> ProbeLanes {
         let centre = (corners[0] + corners[2]) * 0.5;
         let yy = [centre, corners[0], corners[1], corners[2], corners[3]].map(|y| y.length_squared());
-        ProbeLanes { y0: corners[0], u: corners[1] - corners[0], v: corners[3] - corners[0], yy, axis, cos_cone, cos_head, shape: *shape }
+        let (y0, u, v) = (corners[0], corners[1] - corners[0], corners[3] - corners[0]);
+        let f = |p: DVec3| [p.x as f32, p.y as f32, p.z as f32];
+        // Every axial coordinate is at most S = |y0| + |u| + |v| and every |y|² at most S²;
+        // the margins are those of tolerance, over S and the thresholds they meet.
+        let scale = y0.length() + u.length() + v.length();
+        let sh = shape;
+        let single = Single {
+            y0: f(y0),
+            u: f(u),
+            v: f(v),
+            axis: f(axis),
+            yy: yy.map(|x| x as f32),
+            beyond: yy.map(|x| x >= sh.clearance * sh.clearance),
+            ma: (SINGLE_LENGTH_MARGIN * (scale + sh.head_end)) as f32,
+            mr: (SINGLE_LANE_MARGIN * (1.0 + sh.tan_a * sh.tan_a) * (scale * scale + sh.head_radius * sh.head_radius)) as f32,
+            mc: SINGLE_COS_MARGIN as f32,
+            hs: sh.head_start as f32,
+            he: sh.head_end as f32,
+            cone_len: sh.cone_len as f32,
+            r2h: (sh.head_radius * sh.head_radius) as f32,
+            t2: (sh.tan_a * sh.tan_a) as f32,
+            head_low: head_low(sh) as f32,
+            cos_cone: cos_cone.clamp(-4.0, 4.0) as f32,
+            cos_head: cos_head.clamp(-4.0, 4.0) as f32,
+        };
+        ProbeLanes { y0, u, v, yy, axis, cos_cone, cos_head, shape: *shape, single }
     }
 
     /// Flags ([`CONE_ON`], [`HEAD_ON`], [`PROBE_HIT`]) of every orientation of the cap
-    /// `run`, into `out` (whole lanes, the cell's list at most), and the cap counted on the
-    /// way (its blocks are read once). AVX2 where the CPU has it, no fused multiply-add.
-    pub fn classify<'a>(&self, run: &CapRun<'a>, out: &mut Vec<u8>) -> CapSlice<'a> {
+    /// `run`, into `out` (whole lanes, the cell's list at most), and the cap's length,
+    /// counted on the way (its blocks are read once). AVX2 where the CPU has it.
+    pub fn classify(&self, run: &WideRun<'_>, out: &mut Vec<u8>) -> usize {
         out.clear();
         out.resize(run.blocks.len() * LANES, 0);
-        let len = self.classify_into(run, out);
-        CapSlice { len, blocks: &run.blocks[..len.div_ceil(LANES)] }
+        self.classify_into(run, out)
     }
 
-    super::simd::avx2_dispatch! {
-        /// [`ProbeLanes::classify`] into `out`, of whole lanes for every block of `run`;
-        /// returns the cap's length.
-        fn classify_into(&self, run: &CapRun<'_>, out: &mut [u8]) -> usize;
-        avx2: classify_avx2, lanes: classify_lanes
+    /// [`ProbeLanes::classify`] into `out`, of whole lanes for every block of `run`.
+    fn classify_into(&self, run: &WideRun<'_>, out: &mut [u8]) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2, checked just above.
+                return unsafe { self.classify_avx2(run, out) };
+            }
+        }
+        self.classify_lanes(run, out)
     }
 
-    #[inline(always)]
-    fn classify_lanes(&self, run: &CapRun<'_>, out: &mut [u8]) -> usize {
+    /// The flags of unit `w` in `f64`: what every lane's flags are.
+    pub fn flags(&self, w: DVec3) -> u8 {
         let sh = &self.shape;
         let (hs, he, r2h) = (sh.head_start, sh.head_end, sh.head_radius * sh.head_radius);
         let (l, c2, t2) = (sh.cone_len, sh.clearance * sh.clearance, sh.tan_a * sh.tan_a);
-        let head_low = sh.head_start - crate::tolerance::KERNEL_SLACK_MM - crate::tolerance::CULL_WIDEN;
-        let (y0, u, v, axis) = (self.y0, self.u, self.v, self.axis);
+        let dot = |p: DVec3| p.x * w.x + p.y * w.y + p.z * w.z;
+        let c = dot(self.axis);
+        let (a0, au, av) = (dot(self.y0), dot(self.u), dot(self.v));
+        let axial = [a0 + 0.5 * (au + av), a0, a0 + au, a0 + au + av, a0 + av];
+        let mut inside = false;
+        for (a, yy) in axial.into_iter().zip(self.yy) {
+            // As NozzleShape::contains_along.
+            let r2 = (yy - a * a).max(0.0);
+            let head = (a >= hs) & (a <= he) & (r2 <= r2h);
+            let cone = (a >= 0.0) & (a <= l) & (yy >= c2) & (r2 <= t2 * a * a);
+            inside |= head | cone;
+        }
+        let top = axial[1].max(axial[2]).max(axial[3]).max(axial[4]);
+        let (cone_on, head_on) = (c >= self.cos_cone, (c >= self.cos_head) & (top >= head_low(sh)));
+        ((cone_on as u8) * CONE_ON) | ((head_on as u8) * HEAD_ON) | (((inside & (cone_on | head_on)) as u8) * PROBE_HIT)
+    }
+
+    /// One lane in `f32`: its flags, and whether every comparison was sure.
+    #[inline(always)]
+    fn lane(&self, w: [f32; 3]) -> (u8, bool) {
+        let s = &self.single;
+        let dot = |p: [f32; 3]| p[0] * w[0] + p[1] * w[1] + p[2] * w[2];
+        let c = dot(s.axis);
+        let (a0, au, av) = (dot(s.y0), dot(s.u), dot(s.v));
+        let axial = [a0 + 0.5 * (au + av), a0, a0 + au, a0 + au + av, a0 + av];
+        let mut inside = Sure { yes: false, maybe: false };
+        for ((a, yy), beyond) in axial.into_iter().zip(s.yy).zip(s.beyond) {
+            let r2 = (yy - a * a).max(0.0);
+            let head = Sure::ge(a, s.hs, s.ma).and(Sure::le(a, s.he, s.ma)).and(Sure::le(r2, s.r2h, s.mr));
+            let cone = Sure::ge(a, 0.0, s.ma).and(Sure::le(a, s.cone_len, s.ma)).and(Sure::le(r2 - s.t2 * a * a, 0.0, s.mr));
+            let cone = Sure { yes: cone.yes & beyond, maybe: cone.maybe & beyond };
+            inside = inside.or(head).or(cone);
+        }
+        let top = axial[1].max(axial[2]).max(axial[3]).max(axial[4]);
+        let cone_on = Sure::ge(c, s.cos_cone, s.mc);
+        let head_on = Sure::ge(c, s.cos_head, s.mc).and(Sure::ge(top, s.head_low, s.ma));
+        let known = inside.known() & cone_on.known() & head_on.known();
+        let flags = ((cone_on.yes as u8) * CONE_ON) | ((head_on.yes as u8) * HEAD_ON) | (((inside.yes & (cone_on.yes | head_on.yes)) as u8) * PROBE_HIT);
+        (flags, known)
+    }
+
+    /// [`ProbeLanes::classify_into`] in plain lanes (any CPU).
+    fn classify_lanes(&self, run: &WideRun<'_>, out: &mut [u8]) -> usize {
         let mut len = 0;
         for (flags, block) in out.chunks_exact_mut(LANES).zip(run.blocks) {
             let valid = run.lanes(block);
@@ -73,24 +220,9 @@ impl ProbeLanes {
                 break;
             }
             len += valid.count_ones() as usize;
-            let (wx, wy, wz) = (block.x, block.y, block.z);
-            for l_ in 0..LANES {
-                let dot = |p: DVec3| p.x * wx[l_] + p.y * wy[l_] + p.z * wz[l_];
-                let c = dot(axis);
-                let (a0, au, av) = (dot(y0), dot(u), dot(v));
-                let axial = [a0 + 0.5 * (au + av), a0, a0 + au, a0 + au + av, a0 + av];
-                let mut inside = false;
-                for (a, yy) in axial.into_iter().zip(self.yy) {
-                    // As NozzleShape::contains_along.
-                    let r2 = (yy - a * a).max(0.0);
-                    let head = (a >= hs) & (a <= he) & (r2 <= r2h);
-                    let cone = (a >= 0.0) & (a <= l) & (yy >= c2) & (r2 <= t2 * a * a);
-                    inside |= head | cone;
-                }
-                // The head starts at z = head_start: P wholly below it is out of its reach.
-                let top = axial[1].max(axial[2]).max(axial[3]).max(axial[4]);
-                let (cone_on, head_on) = (c >= self.cos_cone, (c >= self.cos_head) & (top >= head_low));
-                flags[l_] = ((cone_on as u8) * CONE_ON) | ((head_on as u8) * HEAD_ON) | (((inside & (cone_on | head_on)) as u8) * PROBE_HIT);
+            for (l, flag) in flags.iter_mut().enumerate() {
+                let (fl, known) = self.lane([block.x[l], block.y[l], block.z[l]]);
+                *flag = if known { fl } else { self.flags(run.dirs[block.ids[l] as usize]) };
             }
             // The first block not wholly in the cap is its last.
             if valid != (1 << LANES) - 1 {
@@ -99,7 +231,108 @@ impl ProbeLanes {
         }
         len
     }
+
+    /// [`ProbeLanes::classify_lanes`] in AVX2 intrinsics, eight `f32` lanes to a register.
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn classify_avx2(&self, run: &WideRun<'_>, out: &mut [u8]) -> usize {
+        use std::arch::x86_64::*;
+        let s = &self.single;
+        let set = |x: f32| _mm256_set1_ps(x);
+        let splat = |p: [f32; 3]| (set(p[0]), set(p[1]), set(p[2]));
+        let (axis, y0, u, v) = (splat(s.axis), splat(s.y0), splat(s.u), splat(s.v));
+        let (add, sub, mul) = (|a, b| _mm256_add_ps(a, b), |a, b| _mm256_sub_ps(a, b), |a, b| _mm256_mul_ps(a, b));
+        let (and, or) = (|a, b| _mm256_and_ps(a, b), |a, b| _mm256_or_ps(a, b));
+        let ge = |a, b| _mm256_cmp_ps::<_CMP_GE_OQ>(a, b);
+        let le = |a, b| _mm256_cmp_ps::<_CMP_LE_OQ>(a, b);
+        let mask = |x| _mm256_movemask_ps(x) as u32;
+        let (zero, half, limit) = (_mm256_setzero_ps(), set(0.5), set(run.limit));
+        let (hs_yes, hs_maybe) = (set(s.hs + s.ma), set(s.hs - s.ma));
+        let (he_yes, he_maybe) = (set(s.he - s.ma), set(s.he + s.ma));
+        let (r2h_yes, r2h_maybe) = (set(s.r2h - s.mr), set(s.r2h + s.mr));
+        let (l_yes, l_maybe) = (set(s.cone_len - s.ma), set(s.cone_len + s.ma));
+        let (zero_yes, zero_maybe) = (set(s.ma), set(-s.ma));
+        let (mr_neg, mr_pos, t2) = (set(-s.mr), set(s.mr), set(s.t2));
+        let (cc_yes, cc_maybe) = (set(s.cos_cone + s.mc), set(s.cos_cone - s.mc));
+        let (ch_yes, ch_maybe) = (set(s.cos_head + s.mc), set(s.cos_head - s.mc));
+        let (hl_yes, hl_maybe) = (set(s.head_low + s.ma), set(s.head_low - s.ma));
+        let yy = s.yy.map(set);
+        let mut len = 0;
+        for (b, block) in run.blocks.iter().enumerate() {
+            // SAFETY: each array of the block holds LANES = 8 f32s.
+            let (cos, wx, wy, wz) = unsafe {
+                (_mm256_loadu_ps(block.cos.as_ptr()), _mm256_loadu_ps(block.x.as_ptr()), _mm256_loadu_ps(block.y.as_ptr()), _mm256_loadu_ps(block.z.as_ptr()))
+            };
+            let valid = mask(ge(cos, limit));
+            if valid == 0 {
+                break;
+            }
+            len += valid.count_ones() as usize;
+            let dot = |(px, py, pz): (__m256, __m256, __m256)| add(add(mul(px, wx), mul(py, wy)), mul(pz, wz));
+            let c = dot(axis);
+            let (a0, au, av) = (dot(y0), dot(u), dot(v));
+            let a2 = add(a0, au);
+            let axial = [add(a0, mul(half, add(au, av))), a0, a2, add(a2, av), add(a0, av)];
+            let (mut in_yes, mut in_maybe) = (zero, zero);
+            for j in 0..5 {
+                let a = axial[j];
+                let aa = mul(a, a);
+                let r2 = _mm256_max_ps(sub(yy[j], aa), zero);
+                let head_yes = and(and(ge(a, hs_yes), le(a, he_yes)), le(r2, r2h_yes));
+                let head_maybe = and(and(ge(a, hs_maybe), le(a, he_maybe)), le(r2, r2h_maybe));
+                in_yes = or(in_yes, head_yes);
+                in_maybe = or(in_maybe, head_maybe);
+                if s.beyond[j] {
+                    let excess = sub(r2, mul(t2, aa));
+                    let cone_yes = and(and(ge(a, zero_yes), le(a, l_yes)), le(excess, mr_neg));
+                    let cone_maybe = and(and(ge(a, zero_maybe), le(a, l_maybe)), le(excess, mr_pos));
+                    in_yes = or(in_yes, cone_yes);
+                    in_maybe = or(in_maybe, cone_maybe);
+                }
+            }
+            let top = _mm256_max_ps(_mm256_max_ps(axial[1], axial[2]), _mm256_max_ps(axial[3], axial[4]));
+            let (cone_yes, cone_maybe) = (ge(c, cc_yes), ge(c, cc_maybe));
+            let (head_yes, head_maybe) = (and(ge(c, ch_yes), ge(top, hl_yes)), and(ge(c, ch_maybe), ge(top, hl_maybe)));
+            let (cone, head, inside) = (mask(cone_yes), mask(head_yes), mask(in_yes));
+            let unknown = (mask(cone_maybe) & !cone) | (mask(head_maybe) & !head) | (mask(in_maybe) & !inside);
+            let hit = inside & (cone | head);
+            let bytes = (SPREAD[cone as usize] * u64::from(CONE_ON)) | (SPREAD[head as usize] * u64::from(HEAD_ON)) | (SPREAD[hit as usize] * u64::from(PROBE_HIT));
+            let flags = &mut out[b * LANES..(b + 1) * LANES];
+            flags.copy_from_slice(&bytes.to_le_bytes());
+            let mut open = unknown & valid;
+            while open != 0 {
+                let l = open.trailing_zeros() as usize;
+                flags[l] = self.flags(run.dirs[block.ids[l] as usize]);
+                open &= open - 1;
+            }
+            if valid != (1 << LANES) - 1 {
+                break;
+            }
+        }
+        len
+    }
 }
+
+/// Bit l of the index set as byte l's lowest bit: eight lanes' masks spread to bytes.
+const SPREAD: [u64; 256] = {
+    let mut t = [0u64; 256];
+    let mut m = 0;
+    while m < 256 {
+        let mut l = 0;
+        while l < 8 {
+            if m >> l & 1 == 1 {
+                t[m] |= 1 << (8 * l);
+            }
+            l += 1;
+        }
+        m += 1;
+    }
+    t
+};
 
 #[cfg(test)]
 mod tests {
@@ -108,7 +341,9 @@ mod tests {
     use crate::geom::{DirIndex, DirectionCone};
     use crate::printer::Printer;
 
-    /// The lanes agree with one dot product per probe (NozzleShape::contains_along).
+    /// The lanes, with AVX2 and without, give the `f64` flags of every orientation
+    /// ([`ProbeLanes::flags`]), which agree with one dot product per probe
+    /// (NozzleShape::contains_along); few lanes need the `f64` flags.
     #[test]
     fn lanes_agree_with_the_scalar_probes() {
         let shape = NozzleShape::planning(&Printer::default().nozzle);
@@ -116,7 +351,7 @@ mod tests {
         let index = DirIndex::new(dirs.dirs(), 16);
         let mut rng = Lcg::new(31);
         let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
-        let (mut hits, mut seen) = (0, 0);
+        let (mut hits, mut seen, mut unsure) = (0, 0, 0);
         let mut flags = Vec::new();
         for pair in 0..500 {
             let a0 = DVec3::new(rnd(-3.0, 3.0), rnd(-3.0, 3.0), rnd(-3.0, 3.0));
@@ -128,18 +363,20 @@ mod tests {
             let (cos_cone, cos_head) = (rnd(-1.0, 1.0), rnd(-1.0, 1.5));
             let lanes = ProbeLanes::new(&shape, &corners, cone.axis, cos_cone, cos_head);
             // The whole of D, or a cap about P's directions.
-            let run = if pair % 2 == 0 { index.cap_run(cone.axis, -2.0, 0.0) } else { index.cap_run_within(cone.axis, rnd(0.2, 2.0)) };
-            let cap = lanes.classify(&run, &mut flags);
-            assert_eq!(cap.len, run.slice().len);
+            let run = if pair % 2 == 0 { index.wide_run(cone.axis, -2.0, 0.0) } else { index.wide_run_within(cone.axis, rnd(0.2, 2.0)) };
+            let len = lanes.classify(&run, &mut flags);
+            assert_eq!(len, run.len());
             if pair % 2 == 0 {
-                assert_eq!(cap.len, dirs.len());
+                assert_eq!(len, dirs.len());
             }
             let mut plain = vec![0; flags.len()];
-            assert_eq!(lanes.classify_lanes(&run, &mut plain), cap.len);
-            assert_eq!(flags[..cap.len], plain[..cap.len], "with and without AVX2");
+            assert_eq!(lanes.classify_lanes(&run, &mut plain), len);
+            assert_eq!(flags[..len], plain[..len], "with and without AVX2");
             let probes = [(corners[0] + corners[2]) * 0.5, corners[0], corners[1], corners[2], corners[3]];
-            for (i, &fl) in flags[..cap.len].iter().enumerate() {
-                let w = cap.dir(i);
+            for (i, &fl) in flags[..len].iter().enumerate() {
+                let w = dirs.dirs()[run.id(i)];
+                assert_eq!(fl, lanes.flags(w), "the f64 flags at w {w}");
+                unsure += usize::from(!lanes.lane([w.x as f32, w.y as f32, w.z as f32]).1);
                 let top = corners.iter().map(|c| c.dot(w)).fold(f64::NEG_INFINITY, f64::max);
                 let (cone_on, head_on) = (w.dot(cone.axis) >= cos_cone, w.dot(cone.axis) >= cos_head && top >= shape.head_start - crate::tolerance::KERNEL_SLACK_MM - crate::tolerance::CULL_WIDEN);
                 let inside = probes.iter().any(|y| shape.contains_along(w, *y, y.length_squared()));
@@ -151,5 +388,32 @@ mod tests {
             }
         }
         assert!(hits > 5_000 && seen - hits > 50_000, "{hits} of {seen}");
+        assert!(unsure * 200 < seen, "{unsure} of {seen} lanes classified in f64");
+    }
+
+    /// A margin too small to cover the f32 rounding shows: with the margins at zero, some
+    /// lanes' flags differ from the f64 ones.
+    #[test]
+    fn zero_margins_would_change_flags() {
+        let shape = NozzleShape::planning(&Printer::default().nozzle);
+        let dirs = Printer::default().orientations();
+        let mut rng = Lcg::new(47);
+        let mut rnd = |lo: f64, hi: f64| rng.range(lo, hi);
+        let mut differ = 0;
+        for _ in 0..3000 {
+            // Probes on the head's rim and bottom, where a hair decides.
+            let w = dirs.dirs()[(rnd(0.0, dirs.len() as f64) as usize).min(dirs.len() - 1)];
+            let (e1, e2) = (w.any_orthonormal_vector(), w.cross(w.any_orthonormal_vector()));
+            let ang = rnd(0.0, std::f64::consts::TAU);
+            let y = w * rnd(shape.head_start - 1e-5, shape.head_start + 1e-5) + (e1 * ang.cos() + e2 * ang.sin()) * rnd(shape.head_radius - 1e-5, shape.head_radius + 1e-5);
+            let corners = [y, y + e1 * 1e-3, y + e1 * 1e-3, y];
+            let mut lanes = ProbeLanes::new(&shape, &corners, w, -2.0, -2.0);
+            lanes.single.ma = 0.0;
+            lanes.single.mr = 0.0;
+            let (fl, known) = lanes.lane([w.x as f32, w.y as f32, w.z as f32]);
+            assert!(known, "no margin, nothing left open");
+            differ += usize::from(fl != lanes.flags(w));
+        }
+        assert!(differ > 30, "{differ} of 3000 lanes differ without the margins");
     }
 }

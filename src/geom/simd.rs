@@ -1,9 +1,9 @@
 //! The AVX2 dispatch of the lane kernels the compiler vectorises (`NearCone::mark_hits`,
-//! `ProbeLanes::classify`, the sampled mode's): the same Rust code, compiled once with
-//! AVX2 enabled and once without, chosen at run time by the CPU's feature flags. Holds no
-//! intrinsics: the lanes are plain loops the compiler vectorises, without fused
-//! multiply-add, so both builds give bit-identical results. (`FarHead::mark_hits`, the
-//! hottest, has its AVX2 version written in intrinsics and dispatches itself.)
+//! the sampled mode's): the same Rust code, compiled once with AVX2 enabled and once
+//! without, chosen at run time by the CPU's feature flags. Holds no intrinsics: the lanes
+//! are plain loops the compiler vectorises, without fused multiply-add, so both builds
+//! give bit-identical results. (`FarHead::mark_hits` and `ProbeLanes::classify`, the
+//! hottest, have their AVX2 versions written in `f32` intrinsics and dispatch themselves.)
 
 /// Defines a method that runs a lane method compiled with AVX2 where the CPU has it, and
 /// as ordinary code elsewhere (other CPUs, other architectures):
