@@ -377,13 +377,21 @@ impl NodeOut {
     /// Tests a far pair over its cap and keeps the arc when it has orientations.
     fn far_arc(&mut self, b: usize, far: &geom::FarHead, index: &DirIndex, bits: &mut [u64]) {
         let (axis, cos_limit, sin_limit) = far.cap();
-        let (tests, hit) = far.mark_hits(&index.wide_run(axis, cos_limit, sin_limit), bits);
+        let (tests, hits) = far.mark_hits(&index.wide_run(axis, cos_limit, sin_limit), bits);
         self.tests += tests;
-        if hit {
+        if hits > 0 {
+            self.bits_set += hits;
             self.push_arc(b, bits);
         }
     }
 
+    /// Keeps the arc to `b` with orientations `bits`, counting them.
+    fn push_counted(&mut self, b: usize, bits: &[u64]) {
+        self.bits_set += bits.iter().map(|w| u64::from(w.count_ones())).sum::<u64>();
+        self.push_arc(b, bits);
+    }
+
+    /// Keeps the arc to `b` with orientations `bits` (counted by the caller).
     fn push_arc(&mut self, b: usize, bits: &[u64]) {
         let span = ArcSet::spanning(bits);
         self.targets.push(b as u32);
@@ -394,7 +402,6 @@ impl NodeOut {
         // each (4 % of a 6,348-edge sphere's graph).
         for &w in span.words {
             self.bits.push(w);
-            self.bits_set += u64::from(w.count_ones());
         }
     }
 }
@@ -631,7 +638,7 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                             out.tests += tests;
                             any = hit;
                             if any {
-                                out.push_arc(b, &bits);
+                                out.push_counted(b, &bits);
                             }
                             continue;
                         }
@@ -677,7 +684,7 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                     }
                 }
                 if any {
-                    out.push_arc(b, &bits);
+                    out.push_counted(b, &bits);
                 }
             }
             let c = done.fetch_add(1, Ordering::Relaxed) + 1;

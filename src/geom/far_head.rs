@@ -170,6 +170,7 @@ impl FarHead {
     /// P, `d_max` its farthest corner. `None` when the test does not apply
     /// (P comes nearer than the head's bottom rim, within the cone's reach, or reaches
     /// past the head's top).
+    #[inline]
     pub fn new(shape: &NozzleShape, corners: &[DVec3; 4], cone: &DirectionCone, d_min: f64, d_max: f64) -> Option<FarHead> {
         if !(d_min > shape.far_from && d_max < shape.head_end) {
             return None;
@@ -303,7 +304,7 @@ impl FarHead {
     }
 
     /// Sets in `bits` the orientations of `cap` in which the head reaches P, and returns
-    /// how many were tested and whether any was hit: the bits of [`FarHead::hits`].
+    /// how many were tested and how many hit: the bits of [`FarHead::hits`].
     ///
     /// Eight orientations at a time in `f32`, where a corner within R is a hit and a
     /// tangent plane that clears R² is a miss (f lies above its tangent plane at each
@@ -315,11 +316,11 @@ impl FarHead {
     ///
     /// The cap's length is found on the way (a block's lanes below the cut are not in
     /// it, and the first block not wholly in it is the last): its blocks are read once.
-    pub fn mark_hits(&self, cap: &WideRun<'_>, bits: &mut [u64]) -> (u64, bool) {
+    pub fn mark_hits(&self, cap: &WideRun<'_>, bits: &mut [u64]) -> (u64, u64) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2, checked just above.
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("popcnt") {
+                // SAFETY: the CPU has AVX2 and POPCNT, checked just above.
                 return unsafe { self.mark_hits_avx2(cap, bits) };
             }
         }
@@ -327,9 +328,9 @@ impl FarHead {
     }
 
     /// [`FarHead::mark_hits`] in plain lanes (any CPU).
-    fn mark_hits_lanes(&self, cap: &WideRun<'_>, bits: &mut [u64]) -> (u64, bool) {
+    fn mark_hits_lanes(&self, cap: &WideRun<'_>, bits: &mut [u64]) -> (u64, u64) {
         let s = self.single();
-        let (mut tests, mut any) = (0u64, false);
+        let (mut tests, mut hits) = (0u64, 0u64);
         for block in cap.blocks {
             let valid = cap.lanes(block);
             if valid == 0 {
@@ -343,12 +344,12 @@ impl FarHead {
                 side |= u32::from(lane.cos_axis <= s.side_at) << l;
             }
             tests += valid.count_ones() as u64;
-            any |= self.settle(block, cap, valid, hit, miss, side, bits);
+            hits += u64::from(self.settle(block, cap, valid, hit, miss, side, bits).count_ones());
             if valid != FULL {
                 break;
             }
         }
-        (tests, any)
+        (tests, hits)
     }
 
     /// [`FarHead::mark_hits_lanes`] written in AVX2 intrinsics, eight `f32` lanes to a
@@ -356,10 +357,10 @@ impl FarHead {
     ///
     /// # Safety
     ///
-    /// The CPU must have AVX2.
+    /// The CPU must have AVX2 and POPCNT (every CPU with AVX2 has it).
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn mark_hits_avx2(&self, cap: &WideRun<'_>, bits: &mut [u64]) -> (u64, bool) {
+    #[target_feature(enable = "avx2,popcnt")]
+    unsafe fn mark_hits_avx2(&self, cap: &WideRun<'_>, bits: &mut [u64]) -> (u64, u64) {
         use std::arch::x86_64::*;
         let s = self.single();
         let set = |x: f32| _mm256_set1_ps(x);
@@ -372,7 +373,7 @@ impl FarHead {
         let (min, max) = (|a, b| _mm256_min_ps(a, b), |a, b| _mm256_max_ps(a, b));
         let (down, up) = (|x| mul(two, min(x, zero)), |x| mul(two, max(x, zero)));
         let mask = |x| _mm256_movemask_ps(x) as u32;
-        let (mut tests, mut any) = (0u64, false);
+        let (mut tests, mut hits) = (0u64, 0u64);
         for block in cap.blocks {
             // SAFETY: each array of the block holds LANES = 8 f32s.
             let (cos, wx, wy, wz) = unsafe {
@@ -406,20 +407,20 @@ impl FarHead {
                 miss = mask(_mm256_cmp_ps::<_CMP_GT_OQ>(max(max(max(at00, at10), at01), at11), miss_above));
             }
             tests += valid.count_ones() as u64;
-            any |= self.settle(block, cap, valid, hit, miss, side, bits);
+            hits += u64::from(self.settle(block, cap, valid, hit, miss, side, bits).count_ones());
             if valid != FULL {
                 break;
             }
         }
-        (tests, any)
+        (tests, hits)
     }
 
     /// Decides the lanes of `block` the `f32` masks leave open with the `f64` test and
-    /// sets the bits of its hits; whether there was one. `hit` and `miss` decide a lane
-    /// only where `side` does not hold.
+    /// sets the bits of its hits; the hits, bit l for lane l. `hit` and `miss` decide a
+    /// lane only where `side` does not hold.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn settle(&self, block: &WideBlock, cap: &WideRun<'_>, valid: u32, hit: u32, miss: u32, side: u32, bits: &mut [u64]) -> bool {
+    fn settle(&self, block: &WideBlock, cap: &WideRun<'_>, valid: u32, hit: u32, miss: u32, side: u32, bits: &mut [u64]) -> u32 {
         let sure = (hit | miss) & !side & valid;
         let mut hit_mask = hit & sure;
         let mut open = valid & !sure;
@@ -434,7 +435,7 @@ impl FarHead {
             let k = k as usize;
             bits[k / 64] |= u64::from(hit_mask >> l & 1) << (k % 64);
         }
-        hit_mask != 0
+        hit_mask
     }
 }
 

@@ -157,8 +157,8 @@ impl ProbeLanes {
     fn classify_into(&self, run: &WideRun<'_>, out: &mut [u8]) -> usize {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2, checked just above.
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("popcnt") {
+                // SAFETY: the CPU has AVX2 and POPCNT, checked just above.
                 return unsafe { self.classify_avx2(run, out) };
             }
         }
@@ -236,9 +236,9 @@ impl ProbeLanes {
     ///
     /// # Safety
     ///
-    /// The CPU must have AVX2.
+    /// The CPU must have AVX2 and POPCNT (every CPU with AVX2 has it).
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt")]
     unsafe fn classify_avx2(&self, run: &WideRun<'_>, out: &mut [u8]) -> usize {
         use std::arch::x86_64::*;
         let s = &self.single;
