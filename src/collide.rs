@@ -385,23 +385,26 @@ impl NodeOut {
         }
     }
 
-    /// Keeps the arc to `b` with orientations `bits`, counting them.
-    fn push_counted(&mut self, b: usize, bits: &[u64]) {
+    /// Keeps the arc to `b` with orientations `bits`, counting them; leaves `bits` zero.
+    fn push_counted(&mut self, b: usize, bits: &mut [u64]) {
         self.bits_set += bits.iter().map(|w| u64::from(w.count_ones())).sum::<u64>();
         self.push_arc(b, bits);
     }
 
-    /// Keeps the arc to `b` with orientations `bits` (counted by the caller).
-    fn push_arc(&mut self, b: usize, bits: &[u64]) {
+    /// Keeps the arc to `b` with orientations `bits` (counted by the caller); leaves
+    /// `bits` zero.
+    fn push_arc(&mut self, b: usize, bits: &mut [u64]) {
         let span = ArcSet::spanning(bits);
+        let (first, len) = (span.first, span.words.len());
         self.targets.push(b as u32);
         // D has at most 4096 orientations (the profile's limit): 64 words.
-        self.first.push(span.first as u8);
-        self.len.push(span.words.len() as u8);
+        self.first.push(first as u8);
+        self.len.push(len as u8);
         // Word by word: a span is a few words, and `extend_from_slice` calls `memcpy` for
-        // each (4 % of a 6,348-edge sphere's graph).
-        for &w in span.words {
-            self.bits.push(w);
+        // each (4 % of a 6,348-edge sphere's graph). Taken: `bits` is left all zero for
+        // the next pair.
+        for w in &mut bits[first..first + len] {
+            self.bits.push(std::mem::take(w));
         }
     }
 }
@@ -564,7 +567,9 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                     continue;
                 }
                 let (b0, b1) = mesh.segment(b);
-                bits.iter_mut().for_each(|w| *w = 0);
+                // Every pair leaves `bits` zero: a pair that hits takes its words into
+                // the arc, one that misses sets none.
+                debug_assert!(bits.iter().all(|w| *w == 0));
                 // Most pairs are far: P lies in the ball about its centre through its
                 // farthest corner, and that ball alone shows it (no segment distance,
                 // no corner cone).
@@ -638,7 +643,7 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                             out.tests += tests;
                             any = hit;
                             if any {
-                                out.push_counted(b, &bits);
+                                out.push_counted(b, &mut bits);
                             }
                             continue;
                         }
@@ -684,7 +689,7 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                     }
                 }
                 if any {
-                    out.push_counted(b, &bits);
+                    out.push_counted(b, &mut bits);
                 }
             }
             let c = done.fetch_add(1, Ordering::Relaxed) + 1;
