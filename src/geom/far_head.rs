@@ -33,6 +33,7 @@
 
 use glam::DVec3;
 
+use super::simd::SingleP;
 use super::{DirectionCone, NozzleShape, WideBlock, WideRun};
 use crate::tolerance::{KERNEL_SLACK_MM, LANE_BOUND_RELATIVE, SINGLE_COS_MARGIN, SINGLE_LANE_MARGIN, SINGULAR_RELATIVE};
 
@@ -221,10 +222,7 @@ const FULL: u32 = (1 << LANES) - 1;
 /// `f32` value decides what the `f64` test would ([`SINGLE_LANE_MARGIN`]).
 #[derive(Debug, Clone, Copy)]
 struct Single {
-    y0: [f32; 3],
-    u: [f32; 3],
-    v: [f32; 3],
-    axis: [f32; 3],
+    p: SingleP,
     g: [f32; 6],
     /// A corner value at most this: the `f64` corner is within R, a hit.
     hit_below: f32,
@@ -248,8 +246,7 @@ impl Single {
     /// the AVX2 lanes' order of operations.
     #[inline(always)]
     fn lane(&self, w: [f32; 3]) -> SingleLane {
-        let dot = |p: [f32; 3]| p[0] * w[0] + p[1] * w[1] + p[2] * w[2];
-        let (a0, au, av) = (dot(self.y0), dot(self.u), dot(self.v));
+        let [cos_axis, a0, au, av] = self.p.dots(w);
         let g = &self.g;
         let c = g[0] - a0 * a0;
         let bu = g[1] - a0 * au;
@@ -266,7 +263,7 @@ impl Single {
         let at10 = f10 - up(bu + quu) + down(bv + quv);
         let at01 = f01 + down(bu + quv) - up(bv + qvv);
         let at11 = f11 - up(bu + quu + quv) - up(bv + quv + qvv);
-        SingleLane { corner_min: c.min(f10).min(f01).min(f11), lower_bound: at00.max(at10).max(at01).max(at11), cos_axis: dot(self.axis) }
+        SingleLane { corner_min: c.min(f10).min(f01).min(f11), lower_bound: at00.max(at10).max(at01).max(at11), cos_axis }
     }
 }
 
@@ -274,14 +271,10 @@ impl FarHead {
     /// P's constants in `f32` and the thresholds of the wide lanes.
     fn single(&self) -> Single {
         let AxisGram { y0, u, v, g } = self.gram;
-        let scale = y0.length() + u.length() + v.length();
-        let margin = SINGLE_LANE_MARGIN * scale * scale;
-        let f = |p: DVec3| [p.x as f32, p.y as f32, p.z as f32];
+        let p = SingleP::new(y0, u, v, self.axis);
+        let margin = SINGLE_LANE_MARGIN * p.scale * p.scale;
         Single {
-            y0: f(y0),
-            u: f(u),
-            v: f(v),
-            axis: f(self.axis),
+            p,
             g: g.map(|x| x as f32),
             hit_below: (self.r2 - margin) as f32,
             miss_above: (self.r2 * (1.0 + LANE_BOUND_RELATIVE) + margin) as f32,
@@ -365,7 +358,7 @@ impl FarHead {
         let s = self.single();
         let set = |x: f32| _mm256_set1_ps(x);
         let splat = |p: [f32; 3]| (set(p[0]), set(p[1]), set(p[2]));
-        let (axis, y0, u, v) = (splat(s.axis), splat(s.y0), splat(s.u), splat(s.v));
+        let (axis, y0, u, v) = (splat(s.p.axis), splat(s.p.y0), splat(s.p.u), splat(s.p.v));
         let g = s.g.map(set);
         let (hit_below, miss_above, side_at, limit) = (set(s.hit_below), set(s.miss_above), set(s.side_at), set(cap.limit));
         let (zero, two) = (_mm256_setzero_ps(), set(2.0));
@@ -702,9 +695,7 @@ mod tests {
             let Some(far) = FarHead::new(&shape, &corners, &cone, distance_segment_segment(a0, a1, b0, b1), d_max) else { continue };
             pairs += 1;
             let single = far.single();
-            let AxisGram { y0, u, v, .. } = far.gram;
-            let scale = y0.length() + u.length() + v.length();
-            let margin = SINGLE_LANE_MARGIN * scale * scale;
+            let margin = SINGLE_LANE_MARGIN * single.p.scale * single.p.scale;
             for w in dirs.dirs() {
                 let q = far.gram.along(*w).q;
                 let lane = single.lane([w.x as f32, w.y as f32, w.z as f32]);

@@ -11,6 +11,7 @@
 
 use glam::DVec3;
 
+use super::simd::SingleP;
 use super::{NozzleShape, WideRun};
 use crate::tolerance::{CULL_WIDEN, KERNEL_SLACK_MM, SINGLE_COS_MARGIN, SINGLE_LANE_MARGIN, SINGLE_LENGTH_MARGIN};
 
@@ -45,10 +46,7 @@ pub struct ProbeLanes {
 /// when `x ≥ t + m` (true) or `x < t − m` (false), `m` the margin of its kind.
 #[derive(Debug, Clone, Copy)]
 struct Single {
-    y0: [f32; 3],
-    u: [f32; 3],
-    v: [f32; 3],
-    axis: [f32; 3],
+    p: SingleP,
     yy: [f32; 5],
     /// Per probe: whether it is outside the clearance ball (|y|² ≥ c², exact in `f64`).
     beyond: [bool; 5],
@@ -117,16 +115,12 @@ impl ProbeLanes {
         let centre = (corners[0] + corners[2]) * 0.5;
         let yy = [centre, corners[0], corners[1], corners[2], corners[3]].map(|y| y.length_squared());
         let (y0, u, v) = (corners[0], corners[1] - corners[0], corners[3] - corners[0]);
-        let f = |p: DVec3| [p.x as f32, p.y as f32, p.z as f32];
-        // Every axial coordinate is at most S = |y0| + |u| + |v| and every |y|² at most S²;
-        // the margins are those of tolerance, over S and the thresholds they meet.
-        let scale = y0.length() + u.length() + v.length();
-        let sh = shape;
+        // Every axial coordinate is at most S and every |y|² at most S²; the margins are
+        // those of tolerance, over S and the thresholds they meet.
+        let p = SingleP::new(y0, u, v, axis);
+        let (sh, scale) = (shape, p.scale);
         let single = Single {
-            y0: f(y0),
-            u: f(u),
-            v: f(v),
-            axis: f(axis),
+            p,
             yy: yy.map(|x| x as f32),
             beyond: yy.map(|x| x >= sh.clearance * sh.clearance),
             ma: (SINGLE_LENGTH_MARGIN * (scale + sh.head_end)) as f32,
@@ -191,9 +185,7 @@ impl ProbeLanes {
     #[inline(always)]
     fn lane(&self, w: [f32; 3]) -> (u8, bool) {
         let s = &self.single;
-        let dot = |p: [f32; 3]| p[0] * w[0] + p[1] * w[1] + p[2] * w[2];
-        let c = dot(s.axis);
-        let (a0, au, av) = (dot(s.y0), dot(s.u), dot(s.v));
+        let [c, a0, au, av] = s.p.dots(w);
         let axial = [a0 + 0.5 * (au + av), a0, a0 + au, a0 + au + av, a0 + av];
         let mut inside = Sure { yes: false, maybe: false };
         for ((a, yy), beyond) in axial.into_iter().zip(s.yy).zip(s.beyond) {
@@ -244,7 +236,7 @@ impl ProbeLanes {
         let s = &self.single;
         let set = |x: f32| _mm256_set1_ps(x);
         let splat = |p: [f32; 3]| (set(p[0]), set(p[1]), set(p[2]));
-        let (axis, y0, u, v) = (splat(s.axis), splat(s.y0), splat(s.u), splat(s.v));
+        let (axis, y0, u, v) = (splat(s.p.axis), splat(s.p.y0), splat(s.p.u), splat(s.p.v));
         let (add, sub, mul) = (|a, b| _mm256_add_ps(a, b), |a, b| _mm256_sub_ps(a, b), |a, b| _mm256_mul_ps(a, b));
         let (and, or) = (|a, b| _mm256_and_ps(a, b), |a, b| _mm256_or_ps(a, b));
         let ge = |a, b| _mm256_cmp_ps::<_CMP_GE_OQ>(a, b);

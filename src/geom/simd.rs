@@ -3,7 +3,8 @@
 //! without, chosen at run time by the CPU's feature flags. Holds no intrinsics: the lanes
 //! are plain loops the compiler vectorises, without fused multiply-add, so both builds
 //! give bit-identical results. (`FarHead::mark_hits` and `ProbeLanes::classify`, the
-//! hottest, have their AVX2 versions written in `f32` intrinsics and dispatch themselves.)
+//! hottest, have their AVX2 versions written in `f32` intrinsics and dispatch themselves;
+//! what they share, P's vectors rounded to `f32`, is [`SingleP`] here.)
 
 /// Defines a method that runs a lane method compiled with AVX2 where the CPU has it, and
 /// as ordinary code elsewhere (other CPUs, other architectures):
@@ -57,6 +58,33 @@ macro_rules! avx2_dispatch {
 }
 
 pub(super) use avx2_dispatch;
+
+/// P's vectors (P = {y0 + s·u + t·v}) and a unit axis rounded to `f32` for the `f32` lanes
+/// (`FarHead`'s, `ProbeLanes`'), with P's scale S = |y0| + |u| + |v|, which bounds every
+/// axial coordinate of P and which their margins are measured against.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct SingleP {
+    pub y0: [f32; 3],
+    pub u: [f32; 3],
+    pub v: [f32; 3],
+    pub axis: [f32; 3],
+    pub scale: f64,
+}
+
+impl SingleP {
+    pub(super) fn new(y0: glam::DVec3, u: glam::DVec3, v: glam::DVec3, axis: glam::DVec3) -> SingleP {
+        let f = |p: glam::DVec3| [p.x as f32, p.y as f32, p.z as f32];
+        SingleP { y0: f(y0), u: f(u), v: f(v), axis: f(axis), scale: y0.length() + u.length() + v.length() }
+    }
+
+    /// ω · axis, ω · y0, ω · u and ω · v in `f32`, for unit ω, in the AVX2 lanes' order of
+    /// operations.
+    #[inline(always)]
+    pub(super) fn dots(&self, w: [f32; 3]) -> [f32; 4] {
+        let dot = |p: [f32; 3]| p[0] * w[0] + p[1] * w[1] + p[2] * w[2];
+        [dot(self.axis), dot(self.y0), dot(self.u), dot(self.v)]
+    }
+}
 
 #[cfg(test)]
 mod tests {
