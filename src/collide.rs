@@ -647,7 +647,7 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                             }
                             continue;
                         }
-                        // Which parts may reach, and the probes, four orientations at a
+                        // Which parts may reach, and the probes, eight orientations at a
                         // time; the exact tests for what the probes leave open.
                         let lanes = geom::ProbeLanes::new(&shape, &corners, cone.axis, cos_cone, cos_head);
                         let run = index.wide_run_within(cone.axis, limit);
