@@ -211,8 +211,10 @@ pub struct WideBlock {
 
 const EMPTY_WIDE: WideBlock = WideBlock { x: [0.0; WIDE_LANES], y: [0.0; WIDE_LANES], z: [0.0; WIDE_LANES], cos: [f32::NEG_INFINITY; WIDE_LANES], ids: [0; WIDE_LANES] };
 
-/// A cap as [`DirIndex::wide_run`] gives it: [`CapRun`] over the wide blocks, with the
-/// exact orientations beside them.
+/// A cap as [`DirIndex::wide_run`] gives it: a cell's whole list in wide blocks, sorted by
+/// cosine from the cell centre down through each block, and the cosine `limit` the cap
+/// ends at. The cap's orientations are the lanes with cosine at least `limit`, a prefix of
+/// the list: the orientations of [`DirIndex::cap`]. With the exact orientations beside it.
 #[derive(Debug, Clone, Copy)]
 pub struct WideRun<'a> {
     /// The cell's wide blocks (none: the cap is empty).
@@ -253,6 +255,12 @@ impl WideRun<'_> {
     pub fn id(&self, i: usize) -> usize {
         self.blocks[i / WIDE_LANES].ids[i % WIDE_LANES] as usize
     }
+
+    /// The exact unit vector of lane `l` of `block`, one of this run's blocks.
+    #[inline]
+    pub fn exact(&self, block: &WideBlock, l: usize) -> DVec3 {
+        self.dirs[block.ids[l] as usize]
+    }
 }
 
 const EMPTY_BLOCK: DirBlock = DirBlock { x: [0.0; INDEX_LANES], y: [0.0; INDEX_LANES], z: [0.0; INDEX_LANES], cos: [f32::NEG_INFINITY; INDEX_LANES], ids: [0; INDEX_LANES] };
@@ -268,41 +276,6 @@ pub struct CapSlice<'a> {
     pub len: usize,
     /// The blocks that hold them.
     pub blocks: &'a [DirBlock],
-}
-
-/// A cap as [`DirIndex::cap_run`] gives it: a cell's whole list, sorted by cosine from the
-/// cell centre down through each block, and the cosine `limit` the cap ends at. The cap's
-/// orientations are the lanes with cosine at least `limit`, a prefix of the list: the
-/// same lanes as [`CapRun::slice`] counts.
-#[derive(Debug, Clone, Copy)]
-pub struct CapRun<'a> {
-    /// The cell's blocks (none: the cap is empty).
-    pub blocks: &'a [DirBlock],
-    /// Lanes with `cos >= limit` are in the cap.
-    pub limit: f32,
-}
-
-impl<'a> CapRun<'a> {
-    /// The lanes of `block` in the cap, bit l for lane l: a prefix of the block's lanes.
-    #[inline(always)]
-    pub fn lanes(&self, block: &DirBlock) -> u32 {
-        block.cos.iter().enumerate().fold(0, |m, (l, c)| m | u32::from(*c >= self.limit) << l)
-    }
-
-    /// The cap counted: blocks front to back, a block whose last lane is in holds four,
-    /// the first that is not ends it.
-    pub fn slice(&self) -> CapSlice<'a> {
-        let mut len = 0;
-        for b in self.blocks {
-            if b.cos[INDEX_LANES - 1] >= self.limit {
-                len += INDEX_LANES;
-                continue;
-            }
-            len += b.cos.iter().filter(|c| **c >= self.limit).count();
-            break;
-        }
-        CapSlice { len, blocks: &self.blocks[..len.div_ceil(INDEX_LANES)] }
-    }
 }
 
 impl CapSlice<'_> {
@@ -376,20 +349,14 @@ impl DirIndex {
     /// with their coordinates, for tests in lanes (cos below −1: every orientation): the
     /// prefix of the axis's cell list down to cos(angle + the cell's radius).
     pub fn cap(&self, axis: DVec3, cos: f64, sin: f64) -> CapSlice<'_> {
-        self.cap_run(axis, cos, sin).slice()
-    }
-
-    /// [`DirIndex::cap`] before its length is counted: the cell's list and the cosine it
-    /// is cut at, for a caller that reads the blocks front to back anyway and can stop at
-    /// the cut itself ([`CapRun`]).
-    pub fn cap_run(&self, axis: DVec3, cos: f64, sin: f64) -> CapRun<'_> {
         match self.cut(axis, cos, sin) {
-            None => CapRun { blocks: &[], limit: f32::INFINITY },
-            Some((cell, limit)) => self.cell_run(cell, limit),
+            None => CapSlice { len: 0, blocks: &[] },
+            Some((cell, limit)) => self.cell_slice(cell, limit),
         }
     }
 
-    /// [`DirIndex::cap_run`] over the wide blocks: the same orientations, eight at a time.
+    /// The same orientations as [`DirIndex::cap`], over the wide blocks, not yet counted:
+    /// the lanes find the cap's end as they read its blocks ([`WideRun`]).
     pub fn wide_run(&self, axis: DVec3, cos: f64, sin: f64) -> WideRun<'_> {
         match self.cut(axis, cos, sin) {
             None => WideRun { blocks: &[], limit: f32::INFINITY, dirs: &self.dirs },
@@ -416,9 +383,21 @@ impl DirIndex {
         Some((cell, limit))
     }
 
-    /// `cell`'s list cut at cosine `limit`.
-    fn cell_run(&self, cell: usize, limit: f64) -> CapRun<'_> {
-        CapRun { blocks: &self.blocks[cell * self.per_cell..(cell + 1) * self.per_cell], limit: limit as f32 }
+    /// `cell`'s list cut at cosine `limit`, counted: blocks front to back, a block whose
+    /// last lane is in holds four, the first that is not ends it.
+    fn cell_slice(&self, cell: usize, limit: f64) -> CapSlice<'_> {
+        let blocks = &self.blocks[cell * self.per_cell..(cell + 1) * self.per_cell];
+        let limit = limit as f32;
+        let mut len = 0;
+        for b in blocks {
+            if b.cos[INDEX_LANES - 1] >= limit {
+                len += INDEX_LANES;
+                continue;
+            }
+            len += b.cos.iter().filter(|c| **c >= limit).count();
+            break;
+        }
+        CapSlice { len, blocks: &blocks[..len.div_ceil(INDEX_LANES)] }
     }
 
     /// Orientation ids within `angle` radians of `axis` (a superset: ids up to the cell's
@@ -430,25 +409,14 @@ impl DirIndex {
 
     /// [`DirIndex::cap`] for an angle in radians (π or more: every orientation).
     pub fn cap_within(&self, axis: DVec3, angle: f64) -> CapSlice<'_> {
-        self.cap_run_within(axis, angle).slice()
+        let (cos, sin) = cos_sin_of_cap(angle);
+        self.cap(axis, cos, sin)
     }
 
     /// [`DirIndex::wide_run`] for an angle in radians (π or more: every orientation).
     pub fn wide_run_within(&self, axis: DVec3, angle: f64) -> WideRun<'_> {
-        if angle >= std::f64::consts::PI {
-            self.wide_run(axis, -2.0, 0.0)
-        } else {
-            self.wide_run(axis, angle.cos(), angle.sin().max(0.0))
-        }
-    }
-
-    /// [`DirIndex::cap_run`] for an angle in radians (π or more: every orientation).
-    pub fn cap_run_within(&self, axis: DVec3, angle: f64) -> CapRun<'_> {
-        if angle >= std::f64::consts::PI {
-            self.cap_run(axis, -2.0, 0.0)
-        } else {
-            self.cap_run(axis, angle.cos(), angle.sin().max(0.0))
-        }
+        let (cos, sin) = cos_sin_of_cap(angle);
+        self.wide_run(axis, cos, sin)
     }
 
     /// Orientation ids surely within `angle` radians of `axis` (a subset: those within
@@ -459,7 +427,7 @@ impl DirIndex {
         let (c, s) = (angle.cos(), angle.sin());
         // cos(angle − radius); nothing when the angle is below the radius.
         let limit = if angle < cr.acos() { 2.0 } else { c * cr + s * sr + COS_SLACK };
-        let cap = self.cell_run(cell, limit).slice();
+        let cap = self.cell_slice(cell, limit);
         (0..cap.len).map(move |i| cap.id(i))
     }
 
@@ -478,6 +446,16 @@ impl DirIndex {
         let i = (((u + 1.0) * 0.5 * g) as usize).min(self.grid - 1);
         let j = (((v + 1.0) * 0.5 * g) as usize).min(self.grid - 1);
         (face * self.grid + i) * self.grid + j
+    }
+}
+
+/// The cosine and sine of a cap's angle in radians, as [`DirIndex::cap`] takes them: π or
+/// more is every orientation (cosine −2).
+fn cos_sin_of_cap(angle: f64) -> (f64, f64) {
+    if angle >= std::f64::consts::PI {
+        (-2.0, 0.0)
+    } else {
+        (angle.cos(), angle.sin().max(0.0))
     }
 }
 

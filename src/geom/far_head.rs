@@ -419,7 +419,7 @@ impl FarHead {
         let mut open = valid & !sure;
         while open != 0 {
             let l = open.trailing_zeros() as usize;
-            hit_mask |= u32::from(self.exact_lane(cap.dirs[block.ids[l] as usize])) << l;
+            hit_mask |= u32::from(self.exact_lane(cap.exact(block, l))) << l;
             open &= open - 1;
         }
         // Every lane's bit ORed in, a miss's as zero: most lanes of a cap hit, in no
@@ -661,7 +661,7 @@ mod tests {
             let (plain_tests, _) = far.mark_hits_lanes(&cap, &mut plain);
             assert_eq!(fast, plain);
             // Both stop where the cap ends, counted in the blocks of four as well.
-            let len = index.cap_run(axis, c, s).slice().len as u64;
+            let len = index.cap(axis, c, s).len as u64;
             assert_eq!((tests, plain_tests, cap.len() as u64), (len, len, len));
             for (k, w) in dirs.dirs().iter().enumerate() {
                 assert_eq!(fast[k / 64] >> (k % 64) & 1 == 1, far.hits(*w), "orientation {k}");

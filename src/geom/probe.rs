@@ -214,7 +214,7 @@ impl ProbeLanes {
             len += valid.count_ones() as usize;
             for (l, flag) in flags.iter_mut().enumerate() {
                 let (fl, known) = self.lane([block.x[l], block.y[l], block.z[l]]);
-                *flag = if known { fl } else { self.flags(run.dirs[block.ids[l] as usize]) };
+                *flag = if known { fl } else { self.flags(run.exact(block, l)) };
             }
             // The first block not wholly in the cap is its last.
             if valid != (1 << LANES) - 1 {
@@ -298,7 +298,7 @@ impl ProbeLanes {
             let mut open = unknown & valid;
             while open != 0 {
                 let l = open.trailing_zeros() as usize;
-                flags[l] = self.flags(run.dirs[block.ids[l] as usize]);
+                flags[l] = self.flags(run.exact(block, l));
                 open &= open - 1;
             }
             if valid != (1 << LANES) - 1 {
