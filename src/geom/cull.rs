@@ -4,6 +4,8 @@
 //! bound here is an outer bound: it may keep an orientation that turns out free, never
 //! drop one that collides.
 
+use std::sync::OnceLock;
+
 use glam::DVec3;
 
 use super::NozzleShape;
@@ -151,22 +153,30 @@ impl DirectionCone {
 /// straight from the index ([`DirIndex::cap`]); and once more in blocks of eight with
 /// single-precision coordinates, for lanes that decide in `f32` what they can decide
 /// surely and leave the rest to the exact `f64` test ([`DirIndex::wide_run`]).
+///
+/// A cell's list in either form is made the first time a cap asks for it, so `new` is
+/// cheap and a graph pays only for the cells its caps fall in (caps below every
+/// orientation ask for none). A list is the same whichever thread makes it, and when.
 #[derive(Debug, Clone)]
 pub struct DirIndex {
     grid: usize,
     /// Lowest z of an indexed orientation: a cap wholly below it holds none.
     z_min: f64,
-    /// Blocks per cell.
-    per_cell: usize,
-    blocks: Vec<DirBlock>,
-    /// Wide blocks per cell.
-    per_cell_wide: usize,
-    /// The same lists in blocks of [`WIDE_LANES`].
-    wide: Vec<WideBlock>,
+    /// Per cell, its list in blocks of [`INDEX_LANES`] and in blocks of [`WIDE_LANES`],
+    /// each made the first time a cap asks for it (a graph's caps use some of the cells
+    /// and only some of those in both forms; the whole index would be 24 MB to write).
+    lists: Vec<CellLists>,
     /// The orientations, for the exact test of a wide lane.
     dirs: Vec<DVec3>,
     /// Per cell: cos and sin of the angular radius of the cell (centre to farthest corner).
     radius: Vec<(f64, f64)>,
+}
+
+/// One cell's list in both forms of blocks, each made on first use.
+#[derive(Debug, Clone, Default)]
+struct CellLists {
+    narrow: OnceLock<Box<[DirBlock]>>,
+    wide: OnceLock<Box<[WideBlock]>>,
 }
 
 /// Lanes per block.
@@ -263,6 +273,17 @@ impl WideRun<'_> {
     }
 }
 
+/// `c`'s bits mapped so that unsigned order is [`f32::total_cmp`]'s order.
+fn ordered_bits(c: f32) -> u32 {
+    let b = c.to_bits();
+    if b >> 31 == 1 { !b } else { b | 1 << 31 }
+}
+
+/// The inverse of [`ordered_bits`].
+fn from_ordered_bits(o: u32) -> f32 {
+    f32::from_bits(if o >> 31 == 1 { o & !(1 << 31) } else { !o })
+}
+
 const EMPTY_BLOCK: DirBlock = DirBlock { x: [0.0; INDEX_LANES], y: [0.0; INDEX_LANES], z: [0.0; INDEX_LANES], cos: [f32::NEG_INFINITY; INDEX_LANES], ids: [0; INDEX_LANES] };
 
 /// Slack on the stored cosines (f32) so that a prefix is always a superset.
@@ -299,23 +320,8 @@ impl DirIndex {
     pub fn new(dirs: &[DVec3], grid: usize) -> DirIndex {
         let grid = grid.max(1);
         let cells = 6 * grid * grid;
-        let per_cell = dirs.len().div_ceil(INDEX_LANES).max(1);
-        let per_cell_wide = dirs.len().div_ceil(WIDE_LANES).max(1);
         let z_min = dirs.iter().map(|d| d.z).fold(f64::INFINITY, f64::min);
-        let mut index = DirIndex {
-            grid,
-            z_min,
-            per_cell,
-            blocks: vec![EMPTY_BLOCK; cells * per_cell],
-            per_cell_wide,
-            wide: vec![EMPTY_WIDE; cells * per_cell_wide],
-            dirs: dirs.to_vec(),
-            radius: Vec::with_capacity(cells),
-        };
-        // Cells in parallel (the lists are sorted), then laid out in cell order.
-        use rayon::prelude::*;
-        let cell_lists: Vec<(Vec<(f32, u16)>, f64)> = (0..cells)
-            .into_par_iter()
+        let radius = (0..cells)
             .map(|cell| {
                 let (face, i, j) = (cell / (grid * grid), (cell / grid) % grid, cell % grid);
                 let centre = cell_point(face, (i as f64 + 0.5) / grid as f64, (j as f64 + 0.5) / grid as f64);
@@ -324,25 +330,50 @@ impl DirIndex {
                     let corner = cell_point(face, (i as f64 + di) / grid as f64, (j as f64 + dj) / grid as f64);
                     r = r.max(centre.dot(corner).clamp(-1.0, 1.0).acos());
                 }
-                let mut list: Vec<(f32, u16)> = dirs.iter().enumerate().map(|(k, d)| (centre.dot(*d).clamp(-1.0, 1.0) as f32, k as u16)).collect();
-                list.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-                (list, r)
+                let r = r + 1e-6;
+                (r.cos(), r.sin())
             })
             .collect();
-        for (cell, (list, r)) in cell_lists.into_iter().enumerate() {
-            for (slot, (c, k)) in list.into_iter().enumerate() {
-                let d = dirs[k as usize];
-                let b = &mut index.blocks[cell * per_cell + slot / INDEX_LANES];
-                let l = slot % INDEX_LANES;
+        DirIndex { grid, z_min, lists: vec![CellLists::default(); cells], dirs: dirs.to_vec(), radius }
+    }
+
+    /// `cell`'s list: the orientations' cosines from the cell centre (as `f32`) and
+    /// ids, by descending cosine and ties by ascending id (sorted as keys with the
+    /// cosine's order in the high bits and the id in the low ones: no two are equal, so
+    /// an unstable sort gives the stable order).
+    fn sorted(&self, cell: usize) -> impl Iterator<Item = (f32, u16)> {
+        let g = self.grid;
+        let (face, i, j) = (cell / (g * g), (cell / g) % g, cell % g);
+        let centre = cell_point(face, (i as f64 + 0.5) / g as f64, (j as f64 + 0.5) / g as f64);
+        let mut keys: Vec<u64> = self.dirs.iter().enumerate().map(|(k, d)| u64::from(!ordered_bits(centre.dot(*d).clamp(-1.0, 1.0) as f32)) << 16 | k as u64).collect();
+        keys.sort_unstable();
+        keys.into_iter().map(|key| (from_ordered_bits(!((key >> 16) as u32)), key as u16))
+    }
+
+    /// `cell`'s list in blocks of [`INDEX_LANES`], made on first use.
+    fn narrow(&self, cell: usize) -> &[DirBlock] {
+        self.lists[cell].narrow.get_or_init(|| {
+            let mut blocks = vec![EMPTY_BLOCK; self.dirs.len().div_ceil(INDEX_LANES).max(1)];
+            for (slot, (c, k)) in self.sorted(cell).enumerate() {
+                let d = self.dirs[k as usize];
+                let (b, l) = (&mut blocks[slot / INDEX_LANES], slot % INDEX_LANES);
                 (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x, d.y, d.z);
-                let b = &mut index.wide[cell * per_cell_wide + slot / WIDE_LANES];
-                let l = slot % WIDE_LANES;
+            }
+            blocks.into_boxed_slice()
+        })
+    }
+
+    /// `cell`'s list in blocks of [`WIDE_LANES`], made on first use.
+    fn wide(&self, cell: usize) -> &[WideBlock] {
+        self.lists[cell].wide.get_or_init(|| {
+            let mut blocks = vec![EMPTY_WIDE; self.dirs.len().div_ceil(WIDE_LANES).max(1)];
+            for (slot, (c, k)) in self.sorted(cell).enumerate() {
+                let d = self.dirs[k as usize];
+                let (b, l) = (&mut blocks[slot / WIDE_LANES], slot % WIDE_LANES);
                 (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x as f32, d.y as f32, d.z as f32);
             }
-            let r = r + 1e-6;
-            index.radius.push((r.cos(), r.sin()));
-        }
-        index
+            blocks.into_boxed_slice()
+        })
     }
 
     /// The orientations within the angle of cosine `cos`, sine `sin` (≥ 0) of `axis`
@@ -360,9 +391,7 @@ impl DirIndex {
     pub fn wide_run(&self, axis: DVec3, cos: f64, sin: f64) -> WideRun<'_> {
         match self.cut(axis, cos, sin) {
             None => WideRun { blocks: &[], limit: f32::INFINITY, dirs: &self.dirs },
-            Some((cell, limit)) => {
-                WideRun { blocks: &self.wide[cell * self.per_cell_wide..(cell + 1) * self.per_cell_wide], limit: limit as f32, dirs: &self.dirs }
-            }
+            Some((cell, limit)) => WideRun { blocks: self.wide(cell), limit: limit as f32, dirs: &self.dirs },
         }
     }
 
@@ -386,7 +415,7 @@ impl DirIndex {
     /// `cell`'s list cut at cosine `limit`, counted: blocks front to back, a block whose
     /// last lane is in holds four, the first that is not ends it.
     fn cell_slice(&self, cell: usize, limit: f64) -> CapSlice<'_> {
-        let blocks = &self.blocks[cell * self.per_cell..(cell + 1) * self.per_cell];
+        let blocks = self.narrow(cell);
         let limit = limit as f32;
         let mut len = 0;
         for b in blocks {

@@ -422,11 +422,14 @@ impl FarHead {
             hit_mask |= u32::from(self.exact_lane(cap.exact(block, l))) << l;
             open &= open - 1;
         }
-        // Every lane's bit ORed in, a miss's as zero: most lanes of a cap hit, in no
-        // pattern a loop over the hits' mask could be predicted by.
-        for (l, &k) in block.ids.iter().enumerate() {
-            let k = k as usize;
-            bits[k / 64] |= u64::from(hit_mask >> l & 1) << (k % 64);
+        // Every lane's bit ORed in, a miss's as zero (most lanes of a block that hits at
+        // all hit, in no pattern a loop over the hits' mask could be predicted by); a
+        // block with no hit (a third of them, at the cap's rim) sets none.
+        if hit_mask != 0 {
+            for (l, &k) in block.ids.iter().enumerate() {
+                let k = k as usize;
+                bits[k / 64] |= u64::from(hit_mask >> l & 1) << (k % 64);
+            }
         }
         hit_mask
     }
