@@ -356,6 +356,12 @@ fn source_from(out_start: &[u32], from: usize, k: usize) -> usize {
     lo + out_start[lo + 1..hi].partition_point(|&x| x as usize <= k)
 }
 
+/// Lanes of a wide block, whose flags [`geom::ProbeLanes::classify`] writes a byte each.
+const LANES: usize = geom::WIDE_LANES;
+
+/// The lowest bit of each of a word's eight bytes: one bit per lane of a block's flags.
+const LANE_BITS: u64 = 0x0101_0101_0101_0101;
+
 /// One node's out-arcs and sets, as a worker of [`collide`] builds them.
 struct NodeOut {
     /// Arc targets, ascending, and their R_c spans back to back (no allocation per
@@ -652,19 +658,39 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                         let lanes = geom::ProbeLanes::new(&shape, &corners, cone.axis, cos_cone, cos_head);
                         let run = index.wide_run_within(cone.axis, limit);
                         let len = lanes.classify(&run, &mut flags);
-                        for (i, &fl) in flags[..len].iter().enumerate() {
-                            let (cone_on, head_on) = (fl & geom::CONE_ON != 0, fl & geom::HEAD_ON != 0);
-                            if !cone_on && !head_on {
+                        // A block's eight flags at a time: its probe hits set at once, the
+                        // exact tests only for lanes with a part on and no probe hit (the
+                        // flags hold PROBE_HIT only with a part on).
+                        for (j, block) in run.blocks[..len.div_ceil(LANES)].iter().enumerate() {
+                            let mut word = u64::from_le_bytes(flags[LANES * j..LANES * (j + 1)].try_into().expect("a block's flags"));
+                            if len - LANES * j < LANES {
+                                word &= (1u64 << (8 * (len - LANES * j))) - 1;
+                            }
+                            let on = (word | word >> 1) & LANE_BITS;
+                            if on == 0 {
                                 continue;
                             }
-                            out.tests += 1;
-                            let k = run.id(i);
-                            let w = dirs.dirs()[k];
-                            let hit = fl & geom::PROBE_HIT != 0 || {
+                            out.tests += u64::from(on.count_ones());
+                            let probed = (word >> 2) & LANE_BITS;
+                            if probed != 0 {
+                                any = true;
+                                for (l, &k) in block.ids.iter().enumerate() {
+                                    let k = k as usize;
+                                    bits[k / 64] |= (probed >> (8 * l) & 1) << (k % 64);
+                                }
+                            }
+                            let mut open = on & !probed;
+                            while open != 0 {
+                                let l = open.trailing_zeros() as usize / 8;
+                                open &= open - 1;
+                                let fl = flags[LANES * j + l];
+                                let (cone_on, head_on) = (fl & geom::CONE_ON != 0, fl & geom::HEAD_ON != 0);
+                                let k = block.ids[l] as usize;
+                                let w = dirs.dirs()[k];
                                 // The head by P's distance from the axis above the head's
                                 // bottom, when P stays below its top; the kernel for the rest.
                                 let head_hit = head_on && head_by_axis && gram.along(w).within_above(head_r2, head_z);
-                                head_hit || {
+                                let hit = head_hit || {
                                     let head_on = head_on && !head_by_axis;
                                     // The cone without its length limit misses: so does the cone.
                                     let cone_on = cone_on && unbounded.as_ref().is_none_or(|c| c.hits(w)) && sector.as_ref().is_none_or(|s| s.may_hit(w));
@@ -672,11 +698,11 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                                         out.kernels += 1;
                                         geom::collides_swept_nozzle_segment_parts(&shape, &frames[k], (a0, a1), (b0, b1), cone_on, head_on)
                                     }
+                                };
+                                if hit {
+                                    bits[k / 64] |= 1 << (k % 64);
+                                    any = true;
                                 }
-                            };
-                            if hit {
-                                bits[k / 64] |= 1 << (k % 64);
-                                any = true;
                             }
                         }
                     }

@@ -23,7 +23,7 @@ mod sampled;
 mod segment;
 mod simd;
 
-pub use cull::{angular_reach, angular_reach_cone, angular_reach_head, inner_cap, CapSlice, DirBlock, DirIndex, DirectionCone, WideBlock, WideRun};
+pub use cull::{angular_reach, angular_reach_cone, angular_reach_head, inner_cap, CapSlice, DirBlock, DirIndex, DirectionCone, WideBlock, WideRun, WIDE_LANES};
 pub use nozzle::{
     collides_nozzle_platform, collides_nozzle_polygon, collides_nozzle_polygon_parts, collides_swept_nozzle_segment_parts, collides_nozzle_segment, collides_swept_nozzle_segment,
     self_collides_nozzle_segment, NozzleShape,
