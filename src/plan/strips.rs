@@ -576,18 +576,23 @@ pub(crate) fn cheapest_path(
     let mut cost: Vec<f64> = steps[0].open.iter().map(|&k| first(k as usize)).collect();
     // back[s][c]: the index into steps[s - 1].open the cheapest path to (s, c) comes from.
     let mut back: Vec<Vec<u32>> = vec![Vec::new()];
+    // The last step's paths by cost (then index), made when first needed at a step: their
+    // indices into `last`, costs and orientations side by side for the scan.
+    let mut by: Vec<(u64, u32)> = Vec::new();
+    let (mut by_at, mut by_l, mut by_id): (Vec<f64>, Vec<u32>, Vec<usize>) = (Vec::new(), Vec::new(), Vec::new());
+    let mut ncost: Vec<f64> = Vec::new();
     for s in 1..steps.len() {
         let (cur, last) = (&steps[s].open, &steps[s - 1].open);
         debug_assert!(cur.windows(2).all(|w| w[0] < w[1]), "open sets are sorted");
-        let mut ncost = vec![f64::INFINITY; cur.len()];
+        ncost.clear();
+        ncost.resize(cur.len(), f64::INFINITY);
         let mut nb = vec![0u32; cur.len()];
         let floor = change(s);
         // Every changing arc into any c costs at least this (float sums are monotonic).
         let bound = if floor > 0.0 { cost.iter().copied().fold(f64::INFINITY, f64::min) + floor } else { f64::NEG_INFINITY };
         // `last` and `cur` are sorted: `li` walks to c's place in `last`.
         let mut li = 0;
-        // Indices into `last` by path cost (then index), made when first needed.
-        let mut by_cost: Option<Vec<u32>> = None;
+        let mut sorted = false;
         for (ci, &c) in cur.iter().enumerate() {
             while li < last.len() && last[li] < c {
                 li += 1;
@@ -603,32 +608,41 @@ pub(crate) fn cheapest_path(
                         ncost[ci] = v;
                         nb[ci] = li as u32;
                     }
+                    if !sorted {
+                        sorted = true;
+                        by.clear();
+                        by.extend(cost.iter().enumerate().map(|(l, &x)| (ordered_bits(x), l as u32)));
+                        by.sort_unstable();
+                        by_l.clear();
+                        by_l.extend(by.iter().map(|&(_, l)| l));
+                        by_at.clear();
+                        by_at.extend(by_l.iter().map(|&l| cost[l as usize]));
+                        by_id.clear();
+                        by_id.extend(by_l.iter().map(|&l| last[l as usize] as usize));
+                    }
                     // From the cheapest path up: a changing arc costs at least its path
                     // plus `floor`, so once that passes the best arc so far, none beats it.
-                    let by = by_cost.get_or_insert_with(|| {
-                        let mut by: Vec<u32> = (0..last.len() as u32).collect();
-                        by.sort_by(|&a, &b| cost[a as usize].total_cmp(&cost[b as usize]).then(a.cmp(&b)));
-                        by
-                    });
-                    for &lj in by.iter() {
-                        let at = cost[lj as usize];
-                        if at + floor.max(0.0) > ncost[ci] {
+                    let (mut best, mut from) = (ncost[ci], nb[ci]);
+                    let skip = if kept.is_some() { li as u32 } else { u32::MAX };
+                    for ((&at, &lj), &l) in by_at.iter().zip(&by_l).zip(&by_id) {
+                        if at + floor.max(0.0) > best {
                             break;
                         }
-                        if kept.is_some() && lj as usize == li {
+                        if lj == skip {
                             continue;
                         }
-                        let v = arc(s, last[lj as usize] as usize, c as usize, at);
-                        if v < ncost[ci] || (v == ncost[ci] && lj < nb[ci]) {
-                            ncost[ci] = v;
-                            nb[ci] = lj;
+                        let v = arc(s, l, c as usize, at);
+                        if v < best || (v == best && lj < from) {
+                            best = v;
+                            from = lj;
                         }
                     }
+                    (ncost[ci], nb[ci]) = (best, from);
                 }
             }
             ncost[ci] += node(s, c as usize);
         }
-        cost = ncost;
+        std::mem::swap(&mut cost, &mut ncost);
         back.push(nb);
     }
     let mut chosen = vec![0usize; steps.len()];
@@ -640,6 +654,156 @@ pub(crate) fn cheapest_path(
         }
     }
     chosen
+}
+
+/// [`cheapest_path`] for the prices of a rotation: the arc from `l` to `c` at step `s`
+/// costs `at + angle(c, l)`, plus `extra(s)` when `l ≠ c` (the same sums in the same
+/// order, so the same path bit for bit). Each (step, orientation) takes the least arc over
+/// every orientation of the step before, four at a time (AVX2 where the CPU has it):
+/// with the angles' table in hand, a pass over all of them costs less than the
+/// generic search's scan from the cheapest path up, which in a plan's flat costs runs
+/// through most of them anyway, a mispredicted branch at a time.
+pub(crate) fn cheapest_rotation_path(steps: &[RawStep], angles: &Angles, first: impl Fn(usize) -> f64, extra: impl Fn(usize) -> f64, node: impl Fn(usize, usize) -> f64) -> Vec<usize> {
+    if steps.is_empty() {
+        return Vec::new();
+    }
+    let mut cost: Vec<f64> = steps[0].open.iter().map(|&k| first(k as usize)).collect();
+    let mut back: Vec<Vec<u32>> = vec![Vec::new()];
+    let mut arcs = Arcs { at: Vec::new(), ids: Vec::new(), nd: angles.nd };
+    let mut ncost: Vec<f64> = Vec::new();
+    for s in 1..steps.len() {
+        let (cur, last) = (&steps[s].open, &steps[s - 1].open);
+        debug_assert!(cur.windows(2).all(|w| w[0] < w[1]), "open sets are sorted");
+        let floor = extra(s);
+        let bound = if floor > 0.0 { cost.iter().copied().fold(f64::INFINITY, f64::min) + floor } else { f64::NEG_INFINITY };
+        arcs.set(&cost, last);
+        ncost.clear();
+        let mut nb = Vec::with_capacity(cur.len());
+        let mut li = 0;
+        for &c in cur {
+            while li < last.len() && last[li] < c {
+                li += 1;
+            }
+            // Keeping c beats every change outright: the search would end there too.
+            let kept = (li < last.len() && last[li] == c).then(|| cost[li] + angles.get(c as usize, c as usize));
+            let (best, from) = match kept {
+                Some(v) if v < bound => (v, li as u32),
+                _ => arcs.least(angles.row(c as usize), c, floor),
+            };
+            ncost.push(best + node(s, c as usize));
+            nb.push(from);
+        }
+        std::mem::swap(&mut cost, &mut ncost);
+        back.push(nb);
+    }
+    let mut chosen = vec![0usize; steps.len()];
+    let mut at = (0..cost.len()).fold(0, |b, x| if cost[x] < cost[b] { x } else { b });
+    for s in (0..steps.len()).rev() {
+        chosen[s] = steps[s].open[at] as usize;
+        if s > 0 {
+            at = back[s][at] as usize;
+        }
+    }
+    chosen
+}
+
+/// Lanes of [`Arcs::least`].
+const ROTATION_LANES: usize = 4;
+
+/// The arcs out of one step of [`cheapest_rotation_path`]: its paths' costs and
+/// orientations, padded to whole lanes (padding at cost ∞, orientation 0), every
+/// orientation below `nd`.
+struct Arcs {
+    at: Vec<f64>,
+    ids: Vec<i32>,
+    nd: usize,
+}
+
+impl Arcs {
+    /// The paths to `last`'s orientations at `cost`.
+    fn set(&mut self, cost: &[f64], last: &[u16]) {
+        assert!(last.iter().all(|&k| usize::from(k) < self.nd), "orientation ids below the table's size");
+        self.at.clear();
+        self.at.extend_from_slice(cost);
+        self.at.resize(cost.len().div_ceil(ROTATION_LANES) * ROTATION_LANES, f64::INFINITY);
+        self.ids.clear();
+        self.ids.extend(last.iter().map(|&k| i32::from(k)));
+        self.ids.resize(self.at.len(), 0);
+    }
+
+    /// The least of `at[l] + row[ids[l]]`, plus `floor` where `ids[l] ≠ c`, over l, and
+    /// the first l that attains it; `row` is the angles from `c`.
+    fn least(&self, row: &[f64], c: u16, floor: f64) -> (f64, u32) {
+        assert_eq!(row.len(), self.nd, "a row of the table");
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2, checked just above; every id is below nd, the
+                // row's length (asserted in `set` and above).
+                return unsafe { self.least_avx2(row, i32::from(c), floor) };
+            }
+        }
+        self.least_lanes(row, i32::from(c), floor)
+    }
+
+    /// [`Arcs::least`] in plain code.
+    fn least_lanes(&self, row: &[f64], c: i32, floor: f64) -> (f64, u32) {
+        let (mut best, mut from) = (f64::INFINITY, 0u32);
+        for (l, (&a, &k)) in self.at.iter().zip(&self.ids).enumerate() {
+            let v = a + row[k as usize] + if k == c { 0.0 } else { floor };
+            if v < best {
+                (best, from) = (v, l as u32);
+            }
+        }
+        (best, from)
+    }
+
+    /// [`Arcs::least_lanes`] in AVX2 intrinsics, four lanes to a register: each lane
+    /// keeps its first least value, and the lanes' least (the first of equals) is the
+    /// whole one's. The same sums as the plain code (no fused multiply-add).
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have AVX2, and every id must index `row`.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn least_avx2(&self, row: &[f64], c: i32, floor: f64) -> (f64, u32) {
+        use std::arch::x86_64::*;
+        let (cv, fv) = (_mm_set1_epi32(c), _mm256_set1_pd(floor));
+        let (mut best, mut from) = (_mm256_set1_pd(f64::INFINITY), _mm256_setzero_pd());
+        let (mut idx, four) = (_mm256_set_pd(3.0, 2.0, 1.0, 0.0), _mm256_set1_pd(ROTATION_LANES as f64));
+        for (a, k) in self.at.chunks_exact(ROTATION_LANES).zip(self.ids.chunks_exact(ROTATION_LANES)) {
+            // SAFETY: four values in each chunk; every id indexes `row` (the caller's
+            // contract).
+            let (a, k) = unsafe { (_mm256_loadu_pd(a.as_ptr()), _mm_loadu_si128(k.as_ptr().cast())) };
+            let g = unsafe { _mm256_i32gather_pd::<8>(row.as_ptr(), k) };
+            let same = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(_mm_cmpeq_epi32(k, cv)));
+            let v = _mm256_add_pd(_mm256_add_pd(a, g), _mm256_andnot_pd(same, fv));
+            let lt = _mm256_cmp_pd::<_CMP_LT_OQ>(v, best);
+            best = _mm256_blendv_pd(best, v, lt);
+            from = _mm256_blendv_pd(from, idx, lt);
+            idx = _mm256_add_pd(idx, four);
+        }
+        let (mut b, mut f) = ([0.0f64; ROTATION_LANES], [0.0f64; ROTATION_LANES]);
+        // SAFETY: four f64s each.
+        unsafe {
+            _mm256_storeu_pd(b.as_mut_ptr(), best);
+            _mm256_storeu_pd(f.as_mut_ptr(), from);
+        }
+        let mut w = 0;
+        for j in 1..ROTATION_LANES {
+            if b[j] < b[w] || (b[j] == b[w] && f[j] < f[w]) {
+                w = j;
+            }
+        }
+        (b[w], f[w] as u32)
+    }
+}
+
+/// `x`'s bits mapped so that unsigned order is [`f64::total_cmp`]'s order.
+fn ordered_bits(x: f64) -> u64 {
+    let b = x.to_bits();
+    if b >> 63 == 1 { !b } else { b | 1 << 63 }
 }
 
 /// Angles between orientations, made once per plan: the strip builder and the layered
@@ -663,6 +827,12 @@ impl Angles {
     pub(crate) fn get(&self, a: usize, b: usize) -> f64 {
         self.table[a * self.nd + b]
     }
+
+    /// Every angle from orientation `a`, by orientation.
+    #[inline]
+    pub(crate) fn row(&self, a: usize) -> &[f64] {
+        &self.table[a * self.nd..(a + 1) * self.nd]
+    }
 }
 
 /// Chooses an orientation per step for the long strip rule: the path through all the open
@@ -672,18 +842,12 @@ impl Angles {
 pub(crate) fn choose_orientations_whole(steps: &[RawStep], angles: &Angles, pose_weight: f64) -> Vec<usize> {
     let angle = |a: usize, b: usize| angles.get(a, b);
     let tilt = |a: usize| angle(0, a);
-    cheapest_path(
+    cheapest_rotation_path(
         steps,
+        angles,
         |k| angle(0, k) + TILT_WEIGHT * tilt(k),
-        |s, l, c, at| {
-            let mut v = at + angle(c, l);
-            if steps[s].strip == steps[s - 1].strip && l != c {
-                v += pose_weight;
-            }
-            v
-        },
-        |_, c| TILT_WEIGHT * tilt(c),
         |s| if steps[s].strip == steps[s - 1].strip { pose_weight } else { 0.0 },
+        |_, c| TILT_WEIGHT * tilt(c),
     )
 }
 
@@ -712,7 +876,7 @@ pub(crate) fn choose_orientations(steps: &[RawStep], dirs: &[glam::DVec3], angle
     let mut chosen = Vec::with_capacity(steps.len());
     let mut prev: usize = 0; // +z
     for run in strip_runs(steps) {
-        let part = cheapest_path(&steps[run], |k| angle(prev, k) + TILT_WEIGHT * tilt(k), |_, l, c, at| at + angle(c, l), |_, c| TILT_WEIGHT * tilt(c), |_| 0.0);
+        let part = cheapest_rotation_path(&steps[run], angles, |k| angle(prev, k) + TILT_WEIGHT * tilt(k), |_| 0.0, |_, c| TILT_WEIGHT * tilt(c));
         prev = *part.last().expect("a strip has a step");
         chosen.extend(part);
     }
@@ -725,6 +889,90 @@ mod tests {
     use crate::collide::{collide, CollideOptions};
     use crate::printer::Printer;
     use crate::testutil::Lcg;
+
+    /// The rotation search takes the path the generic search takes with the same prices,
+    /// bit for bit: random open sets (small and nearly full, overlapping and not), strips
+    /// of random lengths, with and without a price per change inside a strip, and with
+    /// every cost tied (one orientation open per step, or all at the same tilt).
+    #[test]
+    fn rotation_path_is_the_generic_path() {
+        let dirs = Printer::default().orientations();
+        let angles = Angles::new(dirs.dirs());
+        let nd = dirs.len();
+        let mut rng = Lcg::new(83);
+        let mut changed = 0;
+        for case in 0..300 {
+            let len = 1 + (rng.next_u64() % 40) as usize;
+            let mut strip = 0;
+            let steps: Vec<RawStep> = (0..len)
+                .map(|_| {
+                    if rng.chance(0.2) {
+                        strip += 1;
+                    }
+                    let p = match case % 3 {
+                        0 => 0.9,
+                        1 => 0.2,
+                        _ => 0.02,
+                    };
+                    let mut open: Vec<u16> = (0..nd as u16).filter(|_| rng.chance(p)).collect();
+                    if open.is_empty() {
+                        open.push((rng.next_u64() % nd as u64) as u16);
+                    }
+                    RawStep { edge: 0, from: 0, to: 1, strip, open }
+                })
+                .collect();
+            let pose = if case % 2 == 0 { 0.3 } else { 0.0 };
+            let tilt_weight = if case % 5 == 0 { 0.0 } else { TILT_WEIGHT };
+            let angle = |a: usize, b: usize| angles.get(a, b);
+            let same = |s: usize| steps[s].strip == steps[s - 1].strip;
+            let generic = cheapest_path(
+                &steps,
+                |k| angle(0, k) + tilt_weight * angle(0, k),
+                |s, l, c, at| {
+                    let mut v = at + angle(c, l);
+                    if same(s) && l != c {
+                        v += pose;
+                    }
+                    v
+                },
+                |_, c| tilt_weight * angle(0, c),
+                |s| if same(s) { pose } else { 0.0 },
+            );
+            let rotation = cheapest_rotation_path(&steps, &angles, |k| angle(0, k) + tilt_weight * angle(0, k), |s| if same(s) { pose } else { 0.0 }, |_, c| tilt_weight * angle(0, c));
+            assert_eq!(rotation, generic, "case {case}");
+            changed += rotation.windows(2).filter(|w| w[0] != w[1]).count();
+        }
+        assert!(changed > 100, "the paths change orientation ({changed} changes)");
+    }
+
+    /// The AVX2 arcs and the plain ones find the same least arc and the same first index
+    /// attaining it, ties included.
+    #[test]
+    fn least_arc_lanes_agree() {
+        let dirs = Printer::default().orientations();
+        let angles = Angles::new(dirs.dirs());
+        let nd = dirs.len();
+        let mut rng = Lcg::new(5);
+        for case in 0..2000 {
+            let n = 1 + (rng.next_u64() % 300) as usize;
+            let last: Vec<u16> = {
+                let mut v: Vec<u16> = (0..n).map(|_| (rng.next_u64() % nd as u64) as u16).collect();
+                v.sort_unstable();
+                v.dedup();
+                v
+            };
+            // Coarse costs, so that many arcs tie.
+            let cost: Vec<f64> = last.iter().map(|_| (rng.next_u64() % 4) as f64 * 0.25).collect();
+            let mut arcs = Arcs { at: Vec::new(), ids: Vec::new(), nd };
+            arcs.set(&cost, &last);
+            let c = if case % 2 == 0 { last[0] } else { (rng.next_u64() % nd as u64) as u16 };
+            let floor = if case % 3 == 0 { 0.0 } else { 0.5 };
+            let row = angles.row(c as usize);
+            let plain = arcs.least_lanes(row, i32::from(c), floor);
+            assert_eq!(arcs.least(row, c, floor), plain, "case {case}");
+            assert!((plain.1 as usize) < last.len(), "a real lane, not padding");
+        }
+    }
 
     /// The searches read the table by rows where the paths' prices name (l, c): that is
     /// the same number only if the table is symmetric bit for bit.
