@@ -266,6 +266,14 @@ impl ProbeLanes {
             len += valid.count_ones() as usize;
             let dot = |(px, py, pz): (__m256, __m256, __m256)| add(add(mul(px, wx), mul(py, wy)), mul(pz, wz));
             let c = dot(axis);
+            // No lane within either part's reach, even by the margin: every flag is 0.
+            if mask(or(ge(c, cc_maybe), ge(c, ch_maybe))) & valid == 0 {
+                out[b * LANES..(b + 1) * LANES].fill(0);
+                if valid != (1 << LANES) - 1 {
+                    break;
+                }
+                continue;
+            }
             let (a0, au, av) = (dot(y0), dot(u), dot(v));
             let a2 = add(a0, au);
             let axial = [add(a0, mul(half, add(au, av))), a0, a2, add(a2, av), add(a0, av)];
