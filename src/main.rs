@@ -192,29 +192,44 @@ fn plan_cmd(input: &InputArgs, method: &MethodArgs, output: Option<PathBuf>, pop
         // The default folder, made only now that there is something to write.
         std::fs::create_dir_all("out").context("cannot create the output folder out/")?;
     }
-    io::write_atomic(&out, sched.to_json().as_bytes())?;
     // With no input (the bundled example) every output is written beside the JSON, to show
     // what wireplan makes: G-code, the annotated 3MF, the HTML preview and the picture.
     let mut outputs = outputs.clone();
+    let mut order_svg = None;
     if input.file.is_none() {
         let c = pipeline::companion_paths(&out);
         outputs.gcode.get_or_insert(c.gcode);
         outputs.threemf.three_mf.get_or_insert(c.three_mf);
         outputs.html.get_or_insert(c.html);
-        render_cmd(&sched, &out, Some(&c.order_svg), wireplan::output::render::Colouring::Order, 30.0, 20.0, "800x600", None)?;
+        order_svg = Some(c.order_svg);
     }
-    if let Some(path) = &outputs.gcode {
-        write_gcode_file(&sched, path)?;
-        // The long strands are in the summary below, said once.
-        if let Some(w) = report::incomplete_gcode_warning(&sched).filter(|_| !input.quiet) {
-            eprintln!("{w}");
-        }
-    }
-    write_3mf_files(&sched, &outputs.threemf)?;
-    if let Some(path) = &outputs.html {
-        let page = wireplan::output::render::render_html(&sched).context("cannot build the HTML preview")?;
-        io::write_atomic(path, page.as_bytes())?;
-    }
+    // The outputs are independent: two at a time, the JSON and the 3MF (which holds it) on
+    // one core, the pictures and the G-code on the other.
+    let (packages, pictures) = rayon::join(
+        || -> Result<()> {
+            io::write_atomic(&out, sched.to_json().as_bytes())?;
+            write_3mf_files(&sched, &outputs.threemf)
+        },
+        || -> Result<()> {
+            if let Some(svg) = &order_svg {
+                render_cmd(&sched, &out, Some(svg), wireplan::output::render::Colouring::Order, 30.0, 20.0, "800x600", None)?;
+            }
+            if let Some(path) = &outputs.gcode {
+                write_gcode_file(&sched, path)?;
+                // The long strands are in the summary below, said once.
+                if let Some(w) = report::incomplete_gcode_warning(&sched).filter(|_| !input.quiet) {
+                    eprintln!("{w}");
+                }
+            }
+            if let Some(path) = &outputs.html {
+                let page = wireplan::output::render::render_html(&sched).context("cannot build the HTML preview")?;
+                io::write_atomic(path, page.as_bytes())?;
+            }
+            Ok(())
+        },
+    );
+    packages?;
+    pictures?;
     if !input.quiet {
         eprint!("{}", PlanSummary { name: &l.name, schedule: &sched, written: &out });
     }
