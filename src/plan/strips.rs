@@ -817,7 +817,10 @@ impl Angles {
     /// Every pair of `dirs`, radians.
     pub(crate) fn new(dirs: &[glam::DVec3]) -> Angles {
         let nd = dirs.len();
-        Angles { nd, table: (0..nd * nd).map(|i| dirs[i / nd].dot(dirs[i % nd]).clamp(-1.0, 1.0).acos()).collect() }
+        // In parallel: 93,025 arc cosines for the default profile, on the way to the
+        // traversals.
+        use rayon::prelude::*;
+        Angles { nd, table: (0..nd * nd).into_par_iter().with_min_len(4096).map(|i| dirs[i / nd].dot(dirs[i % nd]).clamp(-1.0, 1.0).acos()).collect() }
     }
 
     /// The angle between orientations `a` and `b`, radians. The same number either way
