@@ -20,7 +20,7 @@
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
-use glam::Vec3A;
+use glam::{DVec3, Vec3A};
 use obvhs::aabb::Aabb;
 use obvhs::ploc::{PlocBuilder, PlocSearchDistance, SortPrecision};
 use rayon::prelude::*;
@@ -521,6 +521,8 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
             p.z.max(q.z)
         })
         .collect();
+    // Every edge's ends side by side: each pair reads its partner's in one place.
+    let ends: Vec<(DVec3, DVec3)> = (0..n).map(|e| mesh.segment(e)).collect();
 
     let done = AtomicUsize::new(0);
     let step = (n / 100).max(1);
@@ -572,7 +574,7 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                 if b == a || top[b] < deep {
                     continue;
                 }
-                let (b0, b1) = mesh.segment(b);
+                let (b0, b1) = ends[b];
                 // Every pair leaves `bits` zero: a pair that hits takes its words into
                 // the arc, one that misses sets none.
                 debug_assert!(bits.iter().all(|w| *w == 0));
