@@ -645,6 +645,13 @@ pub(crate) fn cheapest_path(
         std::mem::swap(&mut cost, &mut ncost);
         back.push(nb);
     }
+    backtrack(steps, &cost, &back)
+}
+
+/// The orientation per step of the cheapest path: from the last step's cheapest (the
+/// first of equals) back through `back[s][c]`, the index into `steps[s - 1].open` the
+/// cheapest path to (s, c) comes from.
+fn backtrack(steps: &[RawStep], cost: &[f64], back: &[Vec<u32>]) -> Vec<usize> {
     let mut chosen = vec![0usize; steps.len()];
     let mut at = (0..cost.len()).fold(0, |b, x| if cost[x] < cost[b] { x } else { b });
     for s in (0..steps.len()).rev() {
@@ -696,15 +703,7 @@ pub(crate) fn cheapest_rotation_path(steps: &[RawStep], angles: &Angles, first: 
         std::mem::swap(&mut cost, &mut ncost);
         back.push(nb);
     }
-    let mut chosen = vec![0usize; steps.len()];
-    let mut at = (0..cost.len()).fold(0, |b, x| if cost[x] < cost[b] { x } else { b });
-    for s in (0..steps.len()).rev() {
-        chosen[s] = steps[s].open[at] as usize;
-        if s > 0 {
-            at = back[s][at] as usize;
-        }
-    }
-    chosen
+    backtrack(steps, &cost, &back)
 }
 
 /// Lanes of [`Arcs::least`].
