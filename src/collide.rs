@@ -567,6 +567,13 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                 &found
             };
             let deep = low - depth;
+            // Room for an arc to every partner, of a span of three words (a span is about
+            // half of an orientation set's words): the arrays seldom grow, and pages of room
+            // never written are never touched.
+            out.targets.reserve(partners.len());
+            out.first.reserve(partners.len());
+            out.len.reserve(partners.len());
+            out.bits.reserve(partners.len() * words.min(3));
             let mut bits = vec![0u64; words];
             let mut flags: Vec<u8> = Vec::with_capacity(nd + 4);
             for &b in partners {
