@@ -515,14 +515,9 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
     // Every tip lies on or above its edge's lowest point, and the nozzle reaches at most
     // `depth` below its tip: an edge whose top is lower than that is never hit.
     let depth = shape.depth_below_tip();
-    let top: Vec<f64> = (0..n)
-        .map(|e| {
-            let (p, q) = mesh.segment(e);
-            p.z.max(q.z)
-        })
-        .collect();
     // Every edge's ends side by side: each pair reads its partner's in one place.
     let ends: Vec<(DVec3, DVec3)> = (0..n).map(|e| mesh.segment(e)).collect();
+    let top: Vec<f64> = ends.iter().map(|(p, q)| p.z.max(q.z)).collect();
 
     let done = AtomicUsize::new(0);
     let step = (n / 100).max(1);

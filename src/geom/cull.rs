@@ -172,9 +172,11 @@ pub struct DirIndex {
     radius: Vec<(f64, f64)>,
 }
 
-/// One cell's list in both forms of blocks, each made on first use.
+/// One cell's list, sorted once, and laid out in both forms of blocks, each made on
+/// first use.
 #[derive(Debug, Clone, Default)]
 struct CellLists {
+    order: OnceLock<Box<[(f32, u16)]>>,
     narrow: OnceLock<Box<[DirBlock]>>,
     wide: OnceLock<Box<[WideBlock]>>,
 }
@@ -323,8 +325,7 @@ impl DirIndex {
         let z_min = dirs.iter().map(|d| d.z).fold(f64::INFINITY, f64::min);
         let radius = (0..cells)
             .map(|cell| {
-                let (face, i, j) = (cell / (grid * grid), (cell / grid) % grid, cell % grid);
-                let centre = cell_point(face, (i as f64 + 0.5) / grid as f64, (j as f64 + 0.5) / grid as f64);
+                let (face, i, j, centre) = cell_place(grid, cell);
                 let mut r: f64 = 0.0;
                 for (di, dj) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
                     let corner = cell_point(face, (i as f64 + di) / grid as f64, (j as f64 + dj) / grid as f64);
@@ -337,42 +338,41 @@ impl DirIndex {
         DirIndex { grid, z_min, lists: vec![CellLists::default(); cells], dirs: dirs.to_vec(), radius }
     }
 
-    /// `cell`'s list: the orientations' cosines from the cell centre (as `f32`) and
-    /// ids, by descending cosine and ties by ascending id (sorted as keys with the
-    /// cosine's order in the high bits and the id in the low ones: no two are equal, so
-    /// an unstable sort gives the stable order).
-    fn sorted(&self, cell: usize) -> impl Iterator<Item = (f32, u16)> {
-        let g = self.grid;
-        let (face, i, j) = (cell / (g * g), (cell / g) % g, cell % g);
-        let centre = cell_point(face, (i as f64 + 0.5) / g as f64, (j as f64 + 0.5) / g as f64);
-        let mut keys: Vec<u64> = self.dirs.iter().enumerate().map(|(k, d)| u64::from(!ordered_bits(centre.dot(*d).clamp(-1.0, 1.0) as f32)) << 16 | k as u64).collect();
-        keys.sort_unstable();
-        keys.into_iter().map(|key| (from_ordered_bits(!((key >> 16) as u32)), key as u16))
+    /// `cell`'s list, made on first use: the orientations' cosines from the cell centre
+    /// (as `f32`) and ids, by descending cosine and ties by ascending id (sorted as keys
+    /// with the cosine's order in the high bits and the id in the low ones: no two are
+    /// equal, so an unstable sort gives the stable order). Both forms of blocks are laid
+    /// out from it.
+    fn sorted(&self, cell: usize) -> &[(f32, u16)] {
+        self.lists[cell].order.get_or_init(|| {
+            let centre = cell_place(self.grid, cell).3;
+            let mut keys: Vec<u64> = self.dirs.iter().enumerate().map(|(k, d)| u64::from(!ordered_bits(centre.dot(*d).clamp(-1.0, 1.0) as f32)) << 16 | k as u64).collect();
+            keys.sort_unstable();
+            keys.into_iter().map(|key| (from_ordered_bits(!((key >> 16) as u32)), key as u16)).collect()
+        })
+    }
+
+    /// `cell`'s list in blocks of `lanes` from `empty` (padding), each lane written by
+    /// `put(block, lane, cosine, id, orientation)`.
+    fn lay_out<B: Copy>(&self, cell: usize, empty: B, lanes: usize, put: impl Fn(&mut B, usize, f32, u16, DVec3)) -> Box<[B]> {
+        let mut blocks = vec![empty; self.dirs.len().div_ceil(lanes).max(1)];
+        for (slot, &(c, k)) in self.sorted(cell).iter().enumerate() {
+            put(&mut blocks[slot / lanes], slot % lanes, c, k, self.dirs[k as usize]);
+        }
+        blocks.into_boxed_slice()
     }
 
     /// `cell`'s list in blocks of [`INDEX_LANES`], made on first use.
     fn narrow(&self, cell: usize) -> &[DirBlock] {
         self.lists[cell].narrow.get_or_init(|| {
-            let mut blocks = vec![EMPTY_BLOCK; self.dirs.len().div_ceil(INDEX_LANES).max(1)];
-            for (slot, (c, k)) in self.sorted(cell).enumerate() {
-                let d = self.dirs[k as usize];
-                let (b, l) = (&mut blocks[slot / INDEX_LANES], slot % INDEX_LANES);
-                (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x, d.y, d.z);
-            }
-            blocks.into_boxed_slice()
+            self.lay_out(cell, EMPTY_BLOCK, INDEX_LANES, |b, l, c, k, d| (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x, d.y, d.z))
         })
     }
 
     /// `cell`'s list in blocks of [`WIDE_LANES`], made on first use.
     fn wide(&self, cell: usize) -> &[WideBlock] {
         self.lists[cell].wide.get_or_init(|| {
-            let mut blocks = vec![EMPTY_WIDE; self.dirs.len().div_ceil(WIDE_LANES).max(1)];
-            for (slot, (c, k)) in self.sorted(cell).enumerate() {
-                let d = self.dirs[k as usize];
-                let (b, l) = (&mut blocks[slot / WIDE_LANES], slot % WIDE_LANES);
-                (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x as f32, d.y as f32, d.z as f32);
-            }
-            blocks.into_boxed_slice()
+            self.lay_out(cell, EMPTY_WIDE, WIDE_LANES, |b, l, c, k, d| (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x as f32, d.y as f32, d.z as f32))
         })
     }
 
@@ -489,6 +489,13 @@ fn cos_sin_of_cap(angle: f64) -> (f64, f64) {
 }
 
 /// Unit direction of the cube-map point at face coordinates `(s, t)` in [0, 1]².
+/// Cell `cell` of a cube map of `grid × grid` cells per face: its face, its place (i, j)
+/// on the face, and its centre.
+fn cell_place(grid: usize, cell: usize) -> (usize, usize, usize, DVec3) {
+    let (face, i, j) = (cell / (grid * grid), (cell / grid) % grid, cell % grid);
+    (face, i, j, cell_point(face, (i as f64 + 0.5) / grid as f64, (j as f64 + 0.5) / grid as f64))
+}
+
 fn cell_point(face: usize, s: f64, t: f64) -> DVec3 {
     let u = 2.0 * s - 1.0;
     let v = 2.0 * t - 1.0;

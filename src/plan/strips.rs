@@ -577,9 +577,9 @@ pub(crate) fn cheapest_path(
     // back[s][c]: the index into steps[s - 1].open the cheapest path to (s, c) comes from.
     let mut back: Vec<Vec<u32>> = vec![Vec::new()];
     // The last step's paths by cost (then index), made when first needed at a step: their
-    // indices into `last`, costs and orientations side by side for the scan.
+    // (cost key, index into `last`), costs and orientations side by side for the scan.
     let mut by: Vec<(u64, u32)> = Vec::new();
-    let (mut by_at, mut by_l, mut by_id): (Vec<f64>, Vec<u32>, Vec<usize>) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut by_at, mut by_id): (Vec<f64>, Vec<usize>) = (Vec::new(), Vec::new());
     let mut ncost: Vec<f64> = Vec::new();
     for s in 1..steps.len() {
         let (cur, last) = (&steps[s].open, &steps[s - 1].open);
@@ -613,18 +613,16 @@ pub(crate) fn cheapest_path(
                         by.clear();
                         by.extend(cost.iter().enumerate().map(|(l, &x)| (ordered_bits(x), l as u32)));
                         by.sort_unstable();
-                        by_l.clear();
-                        by_l.extend(by.iter().map(|&(_, l)| l));
                         by_at.clear();
-                        by_at.extend(by_l.iter().map(|&l| cost[l as usize]));
+                        by_at.extend(by.iter().map(|&(_, l)| cost[l as usize]));
                         by_id.clear();
-                        by_id.extend(by_l.iter().map(|&l| last[l as usize] as usize));
+                        by_id.extend(by.iter().map(|&(_, l)| last[l as usize] as usize));
                     }
                     // From the cheapest path up: a changing arc costs at least its path
                     // plus `floor`, so once that passes the best arc so far, none beats it.
                     let (mut best, mut from) = (ncost[ci], nb[ci]);
                     let skip = if kept.is_some() { li as u32 } else { u32::MAX };
-                    for ((&at, &lj), &l) in by_at.iter().zip(&by_l).zip(&by_id) {
+                    for ((&at, &(_, lj)), &l) in by_at.iter().zip(&by).zip(&by_id) {
                         if at + floor.max(0.0) > best {
                             break;
                         }
