@@ -469,7 +469,8 @@ impl Flat {
 pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &CollideOptions<'_>) -> Result<CollisionGraph, CollideError> {
     let start = Instant::now();
     let method = opts.method.unwrap_or(Method::Exact);
-    let Some(cache) = opts.cache else { return build(mesh, printer, dirs, method, opts) };
+    let grid = index_grid(mesh.edges().len());
+    let Some(cache) = opts.cache else { return build(mesh, printer, dirs, method, grid, opts) };
     let key = GraphCache::key(mesh, printer, dirs, method);
     let n = mesh.edges().len();
     if let Some(mut g) = cache.load(&key, n, dirs.len()) {
@@ -479,19 +480,32 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
         }
         return Ok(g);
     }
-    let g = build(mesh, printer, dirs, method, opts)?;
+    let g = build(mesh, printer, dirs, method, grid, opts)?;
     cache.store(&key, &g);
     Ok(g)
 }
 
-/// [`collide`] without the cache.
-fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method, opts: &CollideOptions<'_>) -> Result<CollisionGraph, CollideError> {
+/// Cells per cube face of the orientation index ([`DirIndex`]) for a graph of `edges`
+/// edges. Any grid gives the same graph (a cap's list is a superset, every lane decided
+/// exactly); the grid sets only the cost. A coarse grid's cells are wider, so caps hold
+/// more lanes, but its lists are fewer: 384 cells of about 18 KB (7 MB) at 8 against 1,536
+/// (27 MB) at 16, and a model with few pairs per cell reads nearly all of them. Measured
+/// (`wireplan collide`, wall, medians alternately): the bundled bunny 101 ms at 16, 86 at
+/// 12, 78 at 8; the icosphere 0.61 s at 16, 0.56 s at 8 (5 % more instructions, fewer
+/// cache misses and page faults); the 6,348-edge quad sphere 4.09 s at 16, 4.10 s at 12,
+/// 4.42 s at 8 (its graph's own memory dwarfs the index's).
+fn index_grid(edges: usize) -> usize {
+    if edges < 3000 { 8 } else { 12 }
+}
+
+/// [`collide`] without the cache, over an index of `grid` cells per cube face.
+fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method, grid: usize, opts: &CollideOptions<'_>) -> Result<CollisionGraph, CollideError> {
     let start = Instant::now();
     let shape = NozzleShape::planning(&printer.nozzle);
     let nd = dirs.len();
     let words = nd.div_ceil(64);
     let frames: Vec<DirFrame> = dirs.dirs().iter().map(|w| DirFrame::new(*w)).collect();
-    let index = DirIndex::new(dirs.dirs(), 16);
+    let index = DirIndex::new(dirs.dirs(), grid);
     let n = mesh.edges().len();
     let reach = shape.reach();
     let sampled = geom::SampledNozzle::new(&shape);
@@ -890,6 +904,31 @@ pub(crate) mod tests {
         for mesh in [grid_mesh(5, 4, 6.0, 1.5), grid_mesh(9, 6, 8.0, 3.0)] {
             unculled_equals_culled(&mesh);
         }
+    }
+
+    #[test]
+    fn the_index_grid_changes_no_bit_of_the_graph() {
+        // The grids `index_grid` picks and two others: the same arcs, sets and self and
+        // platform sets, on a bumpy grid of far pairs and on a placed quad sphere (caps
+        // in every cell, wholly below the orientations or reaching over them all).
+        let sphere = {
+            let (m, _) = WireMesh::try_new(crate::generate::quad_sphere(5, 30.0)).unwrap();
+            let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: glam::DMat3::IDENTITY, unit_mm: 1.0, height_mm: Some(80.0) };
+            place(&m, &opts).unwrap().0
+        };
+        let p = Printer::default();
+        let d = p.orientations();
+        for mesh in [grid_mesh(9, 6, 8.0, 3.0), sphere] {
+            let graphs: Vec<CollisionGraph> = [3, 8, 12, 16].iter().map(|&grid| build(&mesh, &p, &d, Method::Exact, grid, &CollideOptions::default()).unwrap()).collect();
+            let at = |g: &CollisionGraph| (g.out_start.clone(), g.arc_target.clone(), g.arc_first.clone(), g.arc_span.clone(), g.arc_words.clone(), g.self_bits.clone(), g.platform_bits.clone());
+            assert!(graphs[0].arcs() > 500, "a graph of some size ({} arcs)", graphs[0].arcs());
+            for g in &graphs[1..] {
+                assert!(at(g) == at(&graphs[0]), "the graphs differ");
+            }
+            // A coarser grid tests more lanes: the grids did differ in their work.
+            assert!(graphs[0].stats().orientation_tests > graphs[3].stats().orientation_tests);
+        }
+        assert_eq!((index_grid(468), index_grid(6348)), (8, 12));
     }
 
     #[test]
