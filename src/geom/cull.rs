@@ -170,6 +170,8 @@ pub struct DirIndex {
     dirs: Vec<DVec3>,
     /// Per cell: cos and sin of the angular radius of the cell (centre to farthest corner).
     radius: Vec<(f64, f64)>,
+    /// Per cell: its centre, the direction its list is sorted from.
+    centre: Vec<DVec3>,
 }
 
 /// One cell's list, sorted once, and laid out in both forms of blocks, each made on
@@ -335,7 +337,8 @@ impl DirIndex {
                 (r.cos(), r.sin())
             })
             .collect();
-        DirIndex { grid, z_min, lists: vec![CellLists::default(); cells], dirs: dirs.to_vec(), radius }
+        let centre = (0..cells).map(|cell| cell_place(grid, cell).3).collect();
+        DirIndex { grid, z_min, lists: vec![CellLists::default(); cells], dirs: dirs.to_vec(), radius, centre }
     }
 
     /// `cell`'s list, made on first use: the orientations' cosines from the cell centre
@@ -345,7 +348,7 @@ impl DirIndex {
     /// out from it.
     fn sorted(&self, cell: usize) -> &[(f32, u16)] {
         self.lists[cell].order.get_or_init(|| {
-            let centre = cell_place(self.grid, cell).3;
+            let centre = self.centre[cell];
             let mut keys: Vec<u64> = self.dirs.iter().enumerate().map(|(k, d)| u64::from(!ordered_bits(centre.dot(*d).clamp(-1.0, 1.0) as f32)) << 16 | k as u64).collect();
             keys.sort_unstable();
             keys.into_iter().map(|key| (from_ordered_bits(!((key >> 16) as u32)), key as u16)).collect()
@@ -406,9 +409,13 @@ impl DirIndex {
                 return None;
             }
         }
+        // Every orientation within the cap's angle of the axis is within that angle plus
+        // the axis's own angle from the cell centre of the centre (at most the cell's
+        // radius, and on average about half of it): the list's prefix down to that.
         let cell = self.cell_of(axis);
-        let (cr, sr) = self.radius[cell];
-        let limit = if cos < -1.0 || cos <= -cr { -2.0 } else { cos * cr - sin * sr - COS_SLACK };
+        let cd = axis.dot(self.centre[cell]).clamp(-1.0, 1.0);
+        let sd = (1.0 - cd * cd).max(0.0).sqrt();
+        let limit = if cos < -1.0 || cos <= -cd { -2.0 } else { cos * cd - sin * sd - COS_SLACK };
         Some((cell, limit))
     }
 
@@ -518,24 +525,38 @@ mod tests {
 
     #[test]
     fn index_returns_every_direction_inside_a_cap() {
+        // On the grids the graph uses and a coarse one: every orientation of the cap is
+        // in its list's prefix, and the prefix is cut by the axis's own angle from the
+        // cell centre, not the cell's whole radius (on the whole, fewer lanes).
         let d = Printer::default().orientations();
-        let idx = DirIndex::new(d.dirs(), 16);
-        // The caps were drawn with increment 1; the angle takes the z draw's top bits.
-        let mut rng = Lcg::with_increment(5, 1);
-        for _ in 0..500 {
-            let seed = rng.next_u64();
-            let a = (seed >> 20) as f64 / (1u64 << 44) as f64 * std::f64::consts::TAU;
-            let seed = rng.next_u64();
-            let z = (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
-            let r = (1.0 - z * z).sqrt();
-            let axis = DVec3::new(r * a.cos(), r * a.sin(), z);
-            let angle = (seed >> 40) as f64 / (1u64 << 24) as f64 * 1.5;
-            let got: std::collections::BTreeSet<usize> = idx.within(axis, angle).collect();
-            for (k, w) in d.dirs().iter().enumerate() {
-                if w.dot(axis).clamp(-1.0, 1.0).acos() <= angle {
-                    assert!(got.contains(&k), "missing {k}");
+        for grid in [16, 12, 8, 3] {
+            let idx = DirIndex::new(d.dirs(), grid);
+            // The caps were drawn with increment 1; the angle takes the z draw's top bits.
+            let mut rng = Lcg::with_increment(5, 1);
+            let (mut cut, mut by_radius) = (0, 0);
+            for _ in 0..500 {
+                let seed = rng.next_u64();
+                let a = (seed >> 20) as f64 / (1u64 << 44) as f64 * std::f64::consts::TAU;
+                let seed = rng.next_u64();
+                let z = (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+                let r = (1.0 - z * z).sqrt();
+                let axis = DVec3::new(r * a.cos(), r * a.sin(), z);
+                let angle = (seed >> 40) as f64 / (1u64 << 24) as f64 * 3.3;
+                let got: std::collections::BTreeSet<usize> = idx.within(axis, angle).collect();
+                for (k, w) in d.dirs().iter().enumerate() {
+                    if w.dot(axis).clamp(-1.0, 1.0).acos() <= angle {
+                        assert!(got.contains(&k), "grid {grid}: missing {k}");
+                    }
                 }
+                // The cut by the cell's radius, as before.
+                let (c, s) = cos_sin_of_cap(angle);
+                cut += got.len();
+                by_radius += idx.cut(axis, c, s).map_or(0, |(cell, _)| {
+                    let (cr, sr) = idx.radius[cell];
+                    idx.cell_slice(cell, if c < -1.0 || c <= -cr { -2.0 } else { c * cr - s * sr - COS_SLACK }).len
+                });
             }
+            assert!(cut < by_radius, "grid {grid}: {cut} lanes against {by_radius}");
         }
     }
 
