@@ -9,7 +9,6 @@
 //! the hanging limits below), starts the next strip near where the last one ended, and
 //! keeps one orientation, so one platform pose, through each strip.
 
-use super::peel::bit;
 use super::Traverser;
 use crate::mesh::{EdgeId, VertexId};
 use crate::tolerance::{STRIP_CHAIN_MAX_TILT_DEG, STRIP_MAX_CHAIN, STRIP_TURN_MM_PER_DEG};
@@ -128,8 +127,21 @@ fn block_by_printed(g: &crate::collide::CollisionGraph, e: EdgeId, printed: &[bo
 /// The orientations outside `by_arcs`, e's self set drawn from `from` and its platform set.
 fn open_outside(g: &crate::collide::CollisionGraph, mesh: &crate::mesh::WireMesh, e: EdgeId, from: VertexId, by_arcs: &[u64]) -> Vec<u16> {
     let end = usize::from(mesh.edges()[e][0] != from);
-    let blocked: Vec<u64> = g.self_set(e, end).iter().zip(g.platform_set(e)).zip(by_arcs).map(|((s, p), a)| s | p | a).collect();
-    (0..g.dirs()).filter(|&k| !bit(&blocked, k)).map(|k| k as u16).collect()
+    let nd = g.dirs();
+    // Word by word: the open bits of each word (those of orientations in D), lowest first.
+    let open = |(i, ((s, p), a)): (usize, ((&u64, &u64), &u64))| {
+        let valid = if 64 * (i + 1) <= nd { u64::MAX } else { (1u64 << (nd - 64 * i)) - 1 };
+        !(s | p | a) & valid
+    };
+    let words = || g.self_set(e, end).iter().zip(g.platform_set(e)).zip(by_arcs).enumerate().map(open);
+    let mut ids = Vec::with_capacity(words().map(|w| w.count_ones() as usize).sum());
+    for (i, mut w) in words().enumerate() {
+        while w != 0 {
+            ids.push((64 * i) as u16 + w.trailing_zeros() as u16);
+            w &= w - 1;
+        }
+    }
+    ids
 }
 
 /// What a traversal keeps of [`open_after`]'s work: per edge, the union of R_c(e, b) over
