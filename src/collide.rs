@@ -490,10 +490,11 @@ pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &C
 /// exactly); the grid sets only the cost. A coarse grid's cells are wider, so caps hold
 /// more lanes, but its lists are fewer: 384 cells of about 18 KB (7 MB) at 8 against 1,536
 /// (27 MB) at 16, and a model with few pairs per cell reads nearly all of them. Measured
-/// (`wireplan collide`, wall, medians alternately): the bundled bunny 101 ms at 16, 86 at
-/// 12, 78 at 8; the icosphere 0.61 s at 16, 0.56 s at 8 (5 % more instructions, fewer
-/// cache misses and page faults); the 6,348-edge quad sphere 4.09 s at 16, 4.10 s at 12,
-/// 4.42 s at 8 (its graph's own memory dwarfs the index's).
+/// (`wireplan collide`, wall, two grids alternately, medians; benches/README.md): the
+/// bundled bunny 101 ms at 16 against 84 ms at 8; the icosphere 0.61 s against 0.56 s (5 %
+/// more instructions, fewer cache misses and page faults); the 6,348-edge quad sphere
+/// 4.09 s against 4.42 s, and 4.05 s at 16 against 4.07 s at 12 (its graph's own memory
+/// dwarfs the index's).
 fn index_grid(edges: usize) -> usize {
     if edges < 3000 { 8 } else { 12 }
 }
