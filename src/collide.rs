@@ -896,6 +896,13 @@ pub(crate) mod tests {
         crate::testutil::placed(RawMesh { positions, faces, ..RawMesh::default() })
     }
 
+    /// A generated quad sphere of `n` (`generate::quad_sphere`) placed +z up, 80 mm tall.
+    fn placed_sphere(n: usize) -> WireMesh {
+        let (m, _) = WireMesh::try_new(crate::generate::quad_sphere(n, 30.0)).unwrap();
+        let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: glam::DMat3::IDENTITY, unit_mm: 1.0, height_mm: Some(80.0) };
+        place(&m, &opts).unwrap().0
+    }
+
     #[test]
     fn culled_exact_graph_equals_unculled_exact() {
         // Culling and the per-pair fast paths (far pairs by the head's radius, near pairs
@@ -912,14 +919,9 @@ pub(crate) mod tests {
         // The grids `index_grid` picks and two others: the same arcs, sets and self and
         // platform sets, on a bumpy grid of far pairs and on a placed quad sphere (caps
         // in every cell, wholly below the orientations or reaching over them all).
-        let sphere = {
-            let (m, _) = WireMesh::try_new(crate::generate::quad_sphere(5, 30.0)).unwrap();
-            let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: glam::DMat3::IDENTITY, unit_mm: 1.0, height_mm: Some(80.0) };
-            place(&m, &opts).unwrap().0
-        };
         let p = Printer::default();
         let d = p.orientations();
-        for mesh in [grid_mesh(9, 6, 8.0, 3.0), sphere] {
+        for mesh in [grid_mesh(9, 6, 8.0, 3.0), placed_sphere(5)] {
             let graphs: Vec<CollisionGraph> = [3, 8, 12, 16].iter().map(|&grid| build(&mesh, &p, &d, Method::Exact, grid, &CollideOptions::default()).unwrap()).collect();
             let at = |g: &CollisionGraph| (g.out_start.clone(), g.arc_target.clone(), g.arc_first.clone(), g.arc_span.clone(), g.arc_words.clone(), g.self_bits.clone(), g.platform_bits.clone());
             assert!(graphs[0].arcs() > 500, "a graph of some size ({} arcs)", graphs[0].arcs());
@@ -1038,11 +1040,7 @@ pub(crate) mod tests {
     /// placed quad sphere, with 2 and 3 samples.
     #[test]
     fn sampled_graph_equals_the_straightforward_sampler() {
-        let sphere = {
-            let (m, _) = WireMesh::try_new(crate::generate::quad_sphere(3, 30.0)).unwrap();
-            let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: glam::DMat3::IDENTITY, unit_mm: 1.0, height_mm: Some(80.0) };
-            place(&m, &opts).unwrap().0
-        };
+        let sphere = placed_sphere(3);
         let p = Printer::default();
         let d = p.orientations();
         let shape = NozzleShape::planning(&p.nozzle);
