@@ -469,10 +469,10 @@ impl Flat {
 pub fn collide(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, opts: &CollideOptions<'_>) -> Result<CollisionGraph, CollideError> {
     let start = Instant::now();
     let method = opts.method.unwrap_or(Method::Exact);
-    let grid = index_grid(mesh.edges().len());
+    let n = mesh.edges().len();
+    let grid = index_grid(n);
     let Some(cache) = opts.cache else { return build(mesh, printer, dirs, method, grid, opts) };
     let key = GraphCache::key(mesh, printer, dirs, method);
-    let n = mesh.edges().len();
     if let Some(mut g) = cache.load(&key, n, dirs.len()) {
         g.stats.millis = start.elapsed().as_secs_f64() * 1000.0;
         if let Some(p) = opts.progress {

@@ -325,7 +325,7 @@ impl DirIndex {
         let grid = grid.max(1);
         let cells = 6 * grid * grid;
         let z_min = dirs.iter().map(|d| d.z).fold(f64::INFINITY, f64::min);
-        let radius = (0..cells)
+        let (radius, centre) = (0..cells)
             .map(|cell| {
                 let (face, i, j, centre) = cell_place(grid, cell);
                 let mut r: f64 = 0.0;
@@ -334,10 +334,9 @@ impl DirIndex {
                     r = r.max(centre.dot(corner).clamp(-1.0, 1.0).acos());
                 }
                 let r = r + 1e-6;
-                (r.cos(), r.sin())
+                ((r.cos(), r.sin()), centre)
             })
-            .collect();
-        let centre = (0..cells).map(|cell| cell_place(grid, cell).3).collect();
+            .unzip();
         DirIndex { grid, z_min, lists: vec![CellLists::default(); cells], dirs: dirs.to_vec(), radius, centre }
     }
 
@@ -381,7 +380,8 @@ impl DirIndex {
 
     /// The orientations within the angle of cosine `cos`, sine `sin` (≥ 0) of `axis`
     /// with their coordinates, for tests in lanes (cos below −1: every orientation): the
-    /// prefix of the axis's cell list down to cos(angle + the cell's radius).
+    /// prefix of the axis's cell list down to cos(angle + the axis's angle from the cell's
+    /// centre).
     pub fn cap(&self, axis: DVec3, cos: f64, sin: f64) -> CapSlice<'_> {
         match self.cut(axis, cos, sin) {
             None => CapSlice { len: 0, blocks: &[] },
@@ -409,9 +409,10 @@ impl DirIndex {
                 return None;
             }
         }
-        // Every orientation within the cap's angle of the axis is within that angle plus
-        // the axis's own angle from the cell centre of the centre (at most the cell's
-        // radius, and on average about half of it): the list's prefix down to that.
+        // An orientation within the cap's angle of the axis lies within that angle plus δ
+        // of the cell's centre, δ being the axis's own angle from the centre (at most the
+        // cell's radius, and on average about half of it): the list's prefix down to
+        // cos(angle + δ).
         let cell = self.cell_of(axis);
         let cd = axis.dot(self.centre[cell]).clamp(-1.0, 1.0);
         let sd = (1.0 - cd * cd).max(0.0).sqrt();
@@ -495,7 +496,6 @@ fn cos_sin_of_cap(angle: f64) -> (f64, f64) {
     }
 }
 
-/// Unit direction of the cube-map point at face coordinates `(s, t)` in [0, 1]².
 /// Cell `cell` of a cube map of `grid × grid` cells per face: its face, its place (i, j)
 /// on the face, and its centre.
 fn cell_place(grid: usize, cell: usize) -> (usize, usize, usize, DVec3) {
@@ -503,6 +503,7 @@ fn cell_place(grid: usize, cell: usize) -> (usize, usize, usize, DVec3) {
     (face, i, j, cell_point(face, (i as f64 + 0.5) / grid as f64, (j as f64 + 0.5) / grid as f64))
 }
 
+/// Unit direction of the cube-map point at face coordinates `(s, t)` in [0, 1]².
 fn cell_point(face: usize, s: f64, t: f64) -> DVec3 {
     let u = 2.0 * s - 1.0;
     let v = 2.0 * t - 1.0;

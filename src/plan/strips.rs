@@ -600,8 +600,7 @@ pub(crate) fn cheapest_path(
         ncost.resize(cur.len(), f64::INFINITY);
         let mut nb = vec![0u32; cur.len()];
         let floor = change(s);
-        // Every changing arc into any c costs at least this (float sums are monotonic).
-        let bound = if floor > 0.0 { cost.iter().copied().fold(f64::INFINITY, f64::min) + floor } else { f64::NEG_INFINITY };
+        let bound = change_bound(&cost, floor);
         // `last` and `cur` are sorted: `li` walks to c's place in `last`.
         let mut li = 0;
         let mut sorted = false;
@@ -658,6 +657,13 @@ pub(crate) fn cheapest_path(
     backtrack(steps, &cost, &back)
 }
 
+/// What every changing arc into any orientation costs at least, with paths at `cost` and
+/// `floor` the least price of a change (float sums are monotonic): a kept orientation
+/// cheaper than this beats every change outright. −∞ (nothing is beaten) without a floor.
+fn change_bound(cost: &[f64], floor: f64) -> f64 {
+    if floor > 0.0 { cost.iter().copied().fold(f64::INFINITY, f64::min) + floor } else { f64::NEG_INFINITY }
+}
+
 /// The orientation per step of the cheapest path: from the last step's cheapest (the
 /// first of equals) back through `back[s][c]`, the index into `steps[s - 1].open` the
 /// cheapest path to (s, c) comes from.
@@ -692,7 +698,7 @@ pub(crate) fn cheapest_rotation_path(steps: &[RawStep], angles: &Angles, first: 
         let (cur, last) = (&steps[s].open, &steps[s - 1].open);
         debug_assert!(cur.windows(2).all(|w| w[0] < w[1]), "open sets are sorted");
         let floor = extra(s);
-        let bound = if floor > 0.0 { cost.iter().copied().fold(f64::INFINITY, f64::min) + floor } else { f64::NEG_INFINITY };
+        let bound = change_bound(&cost, floor);
         arcs.set(&cost, last);
         ncost.clear();
         let mut nb = Vec::with_capacity(cur.len());
