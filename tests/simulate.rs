@@ -495,10 +495,12 @@ fn bad_input_is_refused_with_exit_2_and_the_file_named() {
 #[test]
 fn moves_that_cannot_be_replayed_are_refused_at_their_line() {
     let s = plan(&[[0.0, 0.0, 0.0], [0.0, 0.0, 10.0]], &[(0, 1)]);
-    let cases: [(&[&str], usize, SimErrorKind, &str); 7] = [
+    let cases: [(&[&str], usize, SimErrorKind, &str); 9] = [
         (&["G0 X0 Y0 Z2", "G0 Z0", "G1 Z10 E1 F300"], 1, SimErrorKind::Motion, "no feed rate"),
         (&["G0 X0 Y0 Z2 F3000", "G0 Z0", "G1 Z10 B5 E1 F300"], 3, SimErrorKind::Motion, "an extruding move turns the platform"),
         (&["G0 X0 Y0 Z2 F3000", "G0 C3600.5"], 2, SimErrorKind::Unsupported, "more than 3600°"),
+        (&["G0 X0 Y0 Z2 F3000", "G0 Y-2020000"], 2, SimErrorKind::Unsupported, "more than 100 m about the print (2020000 mm)"),
+        (&["G0 X0 Y150000 Z0 F3000", "G0 C-45"], 2, SimErrorKind::Unsupported, "more than 100 m about the print (117810 mm)"),
         (&["G0 X0 Y0 Z2 F0"], 1, SimErrorKind::Syntax, "is not positive"),
         (&["G0 X0 Y0 Z2 U1 F3000"], 1, SimErrorKind::Syntax, "the letter U is not an axis of the plan's profile (a move takes X Y Z E F B C)"),
         (&["G0 X0 Y0 Z2 F3000", "G0 Z0", "G1 Z10 E1 F300", "G0 Z12", "G0 Z0", "G1 Z10 E1"], 6, SimErrorKind::Mismatch, "extruding move 2 has no step, the plan has 1 steps"),

@@ -18,7 +18,8 @@
 //!   Refused, naming the line: text without a `; wireplan` header line before its first
 //!   move, `G91`, `G20`, arcs, `G92` of an axis other than E, words that do not parse,
 //!   letters the profile does not know, a move with no feed rate given yet, a move turning
-//!   B or C by more than ten turns.
+//!   B or C by more than ten turns, a move carrying the nozzle more than 100 m about the
+//!   print (its travel plus its turns times its distance from the pivot).
 //! - **Kinematics** (README's convention, re-derived here): model point p sits at machine
 //!   `pivot + R_B(b)·R_C(c)·p`, b = B / `b_sign`, c = C / `c_sign`, R_B right-handed about
 //!   machine Y, R_C about model z. X Y Z is the nozzle tip and the nozzle axis is machine
@@ -92,6 +93,12 @@ use sweep::{Contact, Dims, Found, Joint, Strand};
 /// The largest turn of B or C one move may make, degrees: beyond it the text is not a
 /// print, and sampling it would take without end.
 const MAX_TURN_DEG: f64 = 3600.0;
+
+/// The most one move may carry the nozzle about the print, mm: its travel plus its turns
+/// (radians) times its farthest distance from the pivot. Beyond it (100 m) the text is not
+/// a print, and sampling it every `tolerance::SIM_STEP_MM` near the platform would take
+/// without end (a fuzzed travel of 2,000 km took 30 s).
+const MAX_MOVE_SWEEP_MM: f64 = 100_000.0;
 
 /// How a move moves (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
@@ -380,7 +387,7 @@ impl Motion {
 }
 
 /// The moves of the parsed text, and the dwell time.
-fn motions(parsed: &parse::Parsed, b_letter: char, c_letter: char) -> Result<(Vec<Motion>, f64), SimError> {
+fn motions(parsed: &parse::Parsed, b_letter: char, c_letter: char, pivot: DVec3) -> Result<(Vec<Motion>, f64), SimError> {
     let mut xyz: [Option<f64>; 3] = [None; 3];
     let (mut b, mut c) = (0.0, 0.0);
     let mut e_abs = 0.0;
@@ -430,6 +437,13 @@ fn motions(parsed: &parse::Parsed, b_letter: char, c_letter: char) -> Result<(Ve
                 let (from, to) = (known(old), known(xyz));
                 if (b - oldbc.0).abs() > MAX_TURN_DEG || (c - oldbc.1).abs() > MAX_TURN_DEG {
                     return Err(error(n, SimErrorKind::Unsupported, format!("a move turning the platform by more than {MAX_TURN_DEG}° (ten turns) is not supported")));
+                }
+                if let (Some(p), Some(q)) = (from, to) {
+                    let turn = ((b - oldbc.0).abs() + (c - oldbc.1).abs()).to_radians();
+                    let sweep = p.distance(q) + turn * (p - pivot).length().max((q - pivot).length());
+                    if sweep.is_nan() || sweep > MAX_MOVE_SWEEP_MM {
+                        return Err(error(n, SimErrorKind::Unsupported, format!("a move carrying the nozzle more than {} m about the print ({:.0} mm) is not supported", MAX_MOVE_SWEEP_MM / 1000.0, sweep)));
+                    }
                 }
                 if extrude && (b, c) != oldbc {
                     return Err(error(n, SimErrorKind::Motion, "an extruding move turns the platform: a strand is drawn at one pose".into()));
@@ -505,9 +519,9 @@ pub fn simulate_text(gcode: &str, plan: &Schedule) -> Result<SimReport, SimError
     let letter = |s: &str| s.chars().next().unwrap_or('B');
     let (bl, cl) = (letter(&k.b_axis), letter(&k.c_axis));
     let parsed = parse::parse(gcode, &['X', 'Y', 'Z', 'E', 'F', bl, cl])?;
-    let (ms, dwell) = motions(&parsed, bl, cl)?;
-    let kind = kinds(&ms);
     let pivot = DVec3::from(k.pivot_mm);
+    let (ms, dwell) = motions(&parsed, bl, cl, pivot)?;
+    let kind = kinds(&ms);
     let joint = |m: DVec3, (b, c): (f64, f64)| Joint { m, b: (b / k.b_sign).to_radians(), c: (c / k.c_sign).to_radians() };
 
     // The extrusions in the model frame, matched against the plan's steps.
