@@ -362,6 +362,14 @@ const LANES: usize = geom::WIDE_LANES;
 /// The lowest bit of each of a word's eight bytes: one bit per lane of a block's flags.
 const LANE_BITS: u64 = 0x0101_0101_0101_0101;
 
+/// The lane mask (bit l for lane l) of a word with bits only at [`LANE_BITS`] (lane l's
+/// at bit 8l): the multiplier moves bit 8l to bit 56 + l, and its other products land
+/// on distinct bits below 56 or above 63, so none carries into the top byte.
+#[inline(always)]
+fn lanes_of_bytes(x: u64) -> u32 {
+    (x.wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32
+}
+
 /// One node's out-arcs and sets, as a worker of [`collide`] builds them.
 struct NodeOut {
     /// Arc targets, ascending, and their R_c spans back to back (no allocation per
@@ -679,12 +687,10 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                         let len = lanes.classify(&run, &mut flags);
                         // A block's eight flags at a time: its probe hits set at once, the
                         // exact tests only for lanes with a part on and no probe hit (the
-                        // flags hold PROBE_HIT only with a part on).
+                        // flags hold PROBE_HIT only with a part on, and nothing for lanes
+                        // not in the cap).
                         for (j, block) in run.blocks[..len.div_ceil(LANES)].iter().enumerate() {
-                            let mut word = u64::from_le_bytes(flags[LANES * j..LANES * (j + 1)].try_into().expect("a block's flags"));
-                            if len - LANES * j < LANES {
-                                word &= (1u64 << (8 * (len - LANES * j))) - 1;
-                            }
+                            let word = u64::from_le_bytes(flags[LANES * j..LANES * (j + 1)].try_into().expect("a block's flags"));
                             let on = (word | word >> 1) & LANE_BITS;
                             if on == 0 {
                                 continue;
@@ -693,10 +699,7 @@ fn build(mesh: &WireMesh, printer: &Printer, dirs: &Orientations, method: Method
                             let probed = (word >> 2) & LANE_BITS;
                             if probed != 0 {
                                 any = true;
-                                for (l, &k) in block.ids.iter().enumerate() {
-                                    let k = k as usize;
-                                    bits[k / 64] |= (probed >> (8 * l) & 1) << (k % 64);
-                                }
+                                run.set_lanes(j, lanes_of_bytes(probed), &mut bits);
                             }
                             let mut open = on & !probed;
                             while open != 0 {
@@ -901,6 +904,15 @@ pub(crate) mod tests {
         let (m, _) = WireMesh::try_new(crate::generate::quad_sphere(n, 30.0)).unwrap();
         let opts = PlaceOptions { up: UpAxis::PosZ, extra_rotation: glam::DMat3::IDENTITY, unit_mm: 1.0, height_mm: Some(80.0) };
         place(&m, &opts).unwrap().0
+    }
+
+    /// Every lane mask comes back from its bytes (lane l's bit at bit 8l).
+    #[test]
+    fn lane_masks_come_back_from_their_bytes() {
+        for m in 0u32..256 {
+            let bytes = (0..LANES).fold(0u64, |w, l| w | u64::from(m >> l & 1) << (8 * l));
+            assert_eq!(lanes_of_bytes(bytes), m);
+        }
     }
 
     #[test]

@@ -180,7 +180,7 @@ pub struct DirIndex {
 struct CellLists {
     order: OnceLock<Box<[(f32, u16)]>>,
     narrow: OnceLock<Box<[DirBlock]>>,
-    wide: OnceLock<Box<[WideBlock]>>,
+    wide: OnceLock<(Box<[WideBlock]>, Box<[BlockWords]>)>,
 }
 
 /// Lanes per block.
@@ -207,7 +207,9 @@ pub struct DirBlock {
 pub const WIDE_LANES: usize = 8;
 
 /// Eight consecutive orientations of a cell's list, as [`DirBlock`] holds four, with the
-/// coordinates rounded to `f32` (the exact ones are the index's, by id).
+/// coordinates rounded to `f32` (the exact ones are the index's, by id). Within the block
+/// the lanes are by ascending id (padding last), so that the lanes falling in one word of
+/// an orientation set are consecutive ([`BlockWords`]).
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(16))]
 pub struct WideBlock {
@@ -223,16 +225,52 @@ pub struct WideBlock {
     pub ids: [u16; WIDE_LANES],
 }
 
+/// Where a [`WideBlock`]'s orientations lie in an orientation set: the words they fall in,
+/// ascending, and per word the bits of its lanes. The block's lanes being by ascending
+/// id, a word's lanes are the next ones after the word before's, so a mask of lanes sets
+/// a word's bits in one deposit (BMI2 `pdep`) instead of a shift and OR per lane.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(16))]
+pub struct BlockWords {
+    /// Per word, the bits of the block's orientations in it (the first `n`).
+    bits: [u64; WIDE_LANES],
+    /// The words, ascending (the first `n`).
+    word: [u16; WIDE_LANES],
+    /// Number of words.
+    n: u8,
+}
+
+impl BlockWords {
+    /// The words of the ids `ids`, ascending.
+    fn of(ids: &[u16]) -> BlockWords {
+        let mut w = BlockWords { bits: [0; WIDE_LANES], word: [0; WIDE_LANES], n: 0 };
+        for &k in ids {
+            let word = k / 64;
+            if w.n == 0 || w.word[w.n as usize - 1] != word {
+                w.word[w.n as usize] = word;
+                w.n += 1;
+            }
+            w.bits[w.n as usize - 1] |= 1 << (k % 64);
+        }
+        w
+    }
+}
+
 const EMPTY_WIDE: WideBlock = WideBlock { x: [0.0; WIDE_LANES], y: [0.0; WIDE_LANES], z: [0.0; WIDE_LANES], cos: [f32::NEG_INFINITY; WIDE_LANES], ids: [0; WIDE_LANES] };
 
 /// A cap as [`DirIndex::wide_run`] gives it: a cell's whole list in wide blocks, sorted by
-/// cosine from the cell centre down through each block, and the cosine `limit` the cap
+/// cosine from the cell centre down from block to block, and the cosine `limit` the cap
 /// ends at. The cap's orientations are the lanes with cosine at least `limit`, a prefix of
-/// the list: the orientations of [`DirIndex::cap`]. With the exact orientations beside it.
+/// the list: every lane of the blocks before the first block not wholly in the cap, and
+/// that block's lanes with cosine at least `limit` (any of its lanes, the lanes being by
+/// id); the orientations of [`DirIndex::cap`]. With the exact orientations beside it, and
+/// where each block's orientations lie in an orientation set.
 #[derive(Debug, Clone, Copy)]
 pub struct WideRun<'a> {
     /// The cell's wide blocks (none: the cap is empty).
     pub blocks: &'a [WideBlock],
+    /// Per block, the words its orientations fall in.
+    words: &'a [BlockWords],
     /// Lanes with `cos >= limit` are in the cap.
     pub limit: f32,
     /// Every orientation by id, exact.
@@ -240,7 +278,7 @@ pub struct WideRun<'a> {
 }
 
 impl WideRun<'_> {
-    /// The lanes of `block` in the cap, bit l for lane l: a prefix of the block's lanes.
+    /// The lanes of `block` in the cap, bit l for lane l.
     #[inline(always)]
     pub fn lanes(&self, block: &WideBlock) -> u32 {
         block.cos.iter().enumerate().fold(0, |m, (l, c)| m | u32::from(*c >= self.limit) << l)
@@ -264,10 +302,68 @@ impl WideRun<'_> {
         self.len() == 0
     }
 
-    /// Id of the cap's `i`-th orientation.
+    /// The cap's orientations as (lane index in the run, id): lane index 8j + l for lane l
+    /// of block j.
+    pub fn lanes_in(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let len = self.len();
+        let blocks = len.div_ceil(WIDE_LANES);
+        self.blocks[..blocks].iter().enumerate().flat_map(move |(j, b)| {
+            let lanes = self.lanes(b);
+            (0..WIDE_LANES).filter(move |l| lanes >> l & 1 == 1).map(move |l| (WIDE_LANES * j + l, b.ids[l] as usize))
+        })
+    }
+
+    /// Sets in `bits` the orientations of block `j`'s lanes in `lanes` (bit l for lane l):
+    /// a deposit per word with BMI2, a shift and OR per lane without.
     #[inline]
-    pub fn id(&self, i: usize) -> usize {
-        self.blocks[i / WIDE_LANES].ids[i % WIDE_LANES] as usize
+    pub fn set_lanes(&self, j: usize, lanes: u32, bits: &mut [u64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("bmi2") && std::arch::is_x86_feature_detected!("popcnt") {
+                // SAFETY: the CPU has BMI2 and POPCNT, checked just above.
+                return unsafe { self.set_lanes_with_bmi2(j, lanes, bits) };
+            }
+        }
+        self.set_lanes_plain(j, lanes, bits);
+    }
+
+    /// [`WideRun::set_lanes`] a lane at a time (any CPU).
+    #[inline]
+    pub fn set_lanes_plain(&self, j: usize, lanes: u32, bits: &mut [u64]) {
+        for (l, &k) in self.blocks[j].ids.iter().enumerate() {
+            let k = k as usize;
+            bits[k / 64] |= u64::from(lanes >> l & 1) << (k % 64);
+        }
+    }
+
+    /// [`WideRun::set_lanes`] a word at a time: the word's lanes are the next ones of
+    /// `lanes`, deposited into its bits. Always inlined, so that a caller compiled for
+    /// BMI2 (`target_feature`) inlines the deposit too, which a `target_feature` function
+    /// of its own could not promise.
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have BMI2 and POPCNT.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub unsafe fn set_lanes_bmi2(&self, j: usize, lanes: u32, bits: &mut [u64]) {
+        use std::arch::x86_64::_pdep_u64;
+        let w = &self.words[j];
+        let mut rest = u64::from(lanes);
+        for i in 0..w.n as usize {
+            let m = w.bits[i];
+            // SAFETY: the caller's CPU has BMI2.
+            bits[w.word[i] as usize] |= unsafe { _pdep_u64(rest, m) };
+            rest >>= m.count_ones();
+        }
+    }
+
+    /// [`WideRun::set_lanes_bmi2`] compiled for BMI2, for callers that are not.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "bmi2,popcnt")]
+    fn set_lanes_with_bmi2(&self, j: usize, lanes: u32, bits: &mut [u64]) {
+        // SAFETY: this function is compiled for BMI2 and POPCNT, so only runs with them.
+        unsafe { self.set_lanes_bmi2(j, lanes, bits) }
     }
 
     /// The exact unit vector of lane `l` of `block`, one of this run's blocks.
@@ -354,28 +450,38 @@ impl DirIndex {
         })
     }
 
-    /// `cell`'s list in blocks of `lanes` from `empty` (padding), each lane written by
-    /// `put(block, lane, cosine, id, orientation)`.
-    fn lay_out<B: Copy>(&self, cell: usize, empty: B, lanes: usize, put: impl Fn(&mut B, usize, f32, u16, DVec3)) -> Box<[B]> {
-        let mut blocks = vec![empty; self.dirs.len().div_ceil(lanes).max(1)];
-        for (slot, &(c, k)) in self.sorted(cell).iter().enumerate() {
-            put(&mut blocks[slot / lanes], slot % lanes, c, k, self.dirs[k as usize]);
-        }
-        blocks.into_boxed_slice()
-    }
-
-    /// `cell`'s list in blocks of [`INDEX_LANES`], made on first use.
+    /// `cell`'s list in blocks of [`INDEX_LANES`] (in the list's order), made on first use.
     fn narrow(&self, cell: usize) -> &[DirBlock] {
         self.lists[cell].narrow.get_or_init(|| {
-            self.lay_out(cell, EMPTY_BLOCK, INDEX_LANES, |b, l, c, k, d| (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x, d.y, d.z))
+            let mut blocks = vec![EMPTY_BLOCK; self.dirs.len().div_ceil(INDEX_LANES).max(1)];
+            for (slot, &(c, k)) in self.sorted(cell).iter().enumerate() {
+                let (b, l, d) = (&mut blocks[slot / INDEX_LANES], slot % INDEX_LANES, self.dirs[k as usize]);
+                (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x, d.y, d.z);
+            }
+            blocks.into_boxed_slice()
         })
     }
 
-    /// `cell`'s list in blocks of [`WIDE_LANES`], made on first use.
-    fn wide(&self, cell: usize) -> &[WideBlock] {
-        self.lists[cell].wide.get_or_init(|| {
-            self.lay_out(cell, EMPTY_WIDE, WIDE_LANES, |b, l, c, k, d| (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x as f32, d.y as f32, d.z as f32))
-        })
+    /// `cell`'s list in blocks of [`WIDE_LANES`], each block's lanes by ascending id, and
+    /// the words of each block; made on first use.
+    fn wide(&self, cell: usize) -> (&[WideBlock], &[BlockWords]) {
+        let (blocks, words) = self.lists[cell].wide.get_or_init(|| {
+            let sorted = self.sorted(cell);
+            let mut blocks = vec![EMPTY_WIDE; self.dirs.len().div_ceil(WIDE_LANES).max(1)];
+            let mut words = vec![BlockWords::of(&[]); blocks.len()];
+            for ((b, w), chunk) in blocks.iter_mut().zip(words.iter_mut()).zip(sorted.chunks(WIDE_LANES)) {
+                let mut chunk = chunk.to_vec();
+                chunk.sort_unstable_by_key(|&(_, k)| k);
+                for (l, &(c, k)) in chunk.iter().enumerate() {
+                    let d = self.dirs[k as usize];
+                    (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x as f32, d.y as f32, d.z as f32);
+                }
+                let ids: Vec<u16> = chunk.iter().map(|&(_, k)| k).collect();
+                *w = BlockWords::of(&ids);
+            }
+            (blocks.into_boxed_slice(), words.into_boxed_slice())
+        });
+        (blocks, words)
     }
 
     /// The orientations within the angle of cosine `cos`, sine `sin` (≥ 0) of `axis`
@@ -393,8 +499,11 @@ impl DirIndex {
     /// the lanes find the cap's end as they read its blocks ([`WideRun`]).
     pub fn wide_run(&self, axis: DVec3, cos: f64, sin: f64) -> WideRun<'_> {
         match self.cut(axis, cos, sin) {
-            None => WideRun { blocks: &[], limit: f32::INFINITY, dirs: &self.dirs },
-            Some((cell, limit)) => WideRun { blocks: self.wide(cell), limit: limit as f32, dirs: &self.dirs },
+            None => WideRun { blocks: &[], words: &[], limit: f32::INFINITY, dirs: &self.dirs },
+            Some((cell, limit)) => {
+                let (blocks, words) = self.wide(cell);
+                WideRun { blocks, words, limit: limit as f32, dirs: &self.dirs }
+            }
         }
     }
 
@@ -523,6 +632,44 @@ mod tests {
     use super::*;
     use crate::testutil::Lcg;
     use crate::printer::Printer;
+
+    /// A wide block's lanes are by ascending id (padding last), and a mask of its lanes
+    /// sets exactly those lanes' ids: word by word (BMI2) as lane by lane. Over the whole
+    /// list of cells all over the sphere, with every orientation in some block; two
+    /// orientation counts, one of them over a few hundred words.
+    #[test]
+    fn wide_blocks_set_their_lanes_word_by_word() {
+        let mut rng = Lcg::new(71);
+        for n in [305usize, 40_000] {
+            let dirs: Vec<DVec3> = if n == 305 { Printer::default().orientations().dirs().to_vec() } else { (0..n).map(|_| DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(0.0, 1.0)).normalize()).collect() };
+            let index = DirIndex::new(&dirs, 3);
+            let words = n.div_ceil(64);
+            for _ in 0..40 {
+                let axis = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize();
+                let run = index.wide_run(axis, -2.0, 0.0);
+                let mut seen = vec![false; n];
+                for (j, block) in run.blocks.iter().enumerate() {
+                    let real = block.cos.iter().take_while(|c| **c > f32::NEG_INFINITY).count();
+                    assert!(block.cos[real..].iter().all(|c| *c == f32::NEG_INFINITY), "padding last");
+                    assert!(block.ids[..real].windows(2).all(|w| w[0] < w[1]), "lanes by ascending id");
+                    block.ids[..real].iter().for_each(|&k| seen[k as usize] = true);
+                    for _ in 0..8 {
+                        let lanes = (rng.next_u64() as u32) & ((1 << real) - 1);
+                        let mut want = vec![0u64; words];
+                        for l in (0..real).filter(|l| lanes >> l & 1 == 1) {
+                            let k = block.ids[l] as usize;
+                            want[k / 64] |= 1 << (k % 64);
+                        }
+                        let (mut plain, mut any) = (vec![0u64; words], vec![0u64; words]);
+                        run.set_lanes_plain(j, lanes, &mut plain);
+                        run.set_lanes(j, lanes, &mut any);
+                        assert_eq!((&plain, &any), (&want, &want), "block {j} lanes {lanes:b}");
+                    }
+                }
+                assert!(seen.iter().all(|s| *s), "every orientation in a block");
+            }
+        }
+    }
 
     #[test]
     fn index_returns_every_direction_inside_a_cap() {

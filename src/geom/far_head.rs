@@ -305,15 +305,17 @@ impl FarHead {
     /// by [`SINGLE_LANE_MARGIN`], more than its rounding, and every other lane (the
     /// cap's rim, and the rare lanes where the side must be found) goes to the `f64`
     /// test. So the bits are those of the `f64` test whatever the `f32` arithmetic:
-    /// hand-written AVX2 where the CPU has it, the plain lanes elsewhere.
+    /// hand-written AVX2 (and BMI2 for the bits) where the CPU has it, the plain lanes
+    /// elsewhere.
     ///
     /// The cap's length is found on the way (a block's lanes below the cut are not in
     /// it, and the first block not wholly in it is the last): its blocks are read once.
     pub fn mark_hits(&self, cap: &WideRun<'_>, bits: &mut [u64]) -> (u64, u64) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("popcnt") {
-                // SAFETY: the CPU has AVX2 and POPCNT, checked just above.
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx2") && has!("bmi2") && has!("popcnt") {
+                // SAFETY: the CPU has AVX2, BMI2 and POPCNT, checked just above.
                 return unsafe { self.mark_hits_avx2(cap, bits) };
             }
         }
@@ -324,7 +326,7 @@ impl FarHead {
     fn mark_hits_lanes(&self, cap: &WideRun<'_>, bits: &mut [u64]) -> (u64, u64) {
         let s = self.single();
         let (mut tests, mut hits) = (0u64, 0u64);
-        for block in cap.blocks {
+        for (j, block) in cap.blocks.iter().enumerate() {
             let valid = cap.lanes(block);
             if valid == 0 {
                 break;
@@ -337,7 +339,11 @@ impl FarHead {
                 side |= u32::from(lane.cos_axis <= s.side_at) << l;
             }
             tests += valid.count_ones() as u64;
-            hits += u64::from(self.settle(block, cap, valid, hit, miss, side, bits).count_ones());
+            let found = self.settle(block, cap, valid, hit, miss, side);
+            if found != 0 {
+                cap.set_lanes_plain(j, found, bits);
+            }
+            hits += u64::from(found.count_ones());
             if valid != FULL {
                 break;
             }
@@ -350,9 +356,9 @@ impl FarHead {
     ///
     /// # Safety
     ///
-    /// The CPU must have AVX2 and POPCNT (every CPU with AVX2 has it).
+    /// The CPU must have AVX2, BMI2 and POPCNT (every CPU with AVX2 has POPCNT).
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,popcnt")]
+    #[target_feature(enable = "avx2,bmi2,popcnt")]
     unsafe fn mark_hits_avx2(&self, cap: &WideRun<'_>, bits: &mut [u64]) -> (u64, u64) {
         use std::arch::x86_64::*;
         let s = self.single();
@@ -367,7 +373,7 @@ impl FarHead {
         let (down, up) = (|x| mul(two, min(x, zero)), |x| mul(two, max(x, zero)));
         let mask = |x| _mm256_movemask_ps(x) as u32;
         let (mut tests, mut hits) = (0u64, 0u64);
-        for block in cap.blocks {
+        for (j, block) in cap.blocks.iter().enumerate() {
             // SAFETY: each array of the block holds LANES = 8 f32s.
             let (cos, wx, wy, wz) = unsafe {
                 (_mm256_loadu_ps(block.cos.as_ptr()), _mm256_loadu_ps(block.x.as_ptr()), _mm256_loadu_ps(block.y.as_ptr()), _mm256_loadu_ps(block.z.as_ptr()))
@@ -400,7 +406,15 @@ impl FarHead {
                 miss = mask(_mm256_cmp_ps::<_CMP_GT_OQ>(max(max(max(at00, at10), at01), at11), miss_above));
             }
             tests += valid.count_ones() as u64;
-            hits += u64::from(self.settle(block, cap, valid, hit, miss, side, bits).count_ones());
+            // Most lanes of a block that hits at all hit, in no pattern a loop over the
+            // hits could be predicted by: a deposit per word; a block with no hit (a third
+            // of them, at the cap's rim) sets none.
+            let found = self.settle(block, cap, valid, hit, miss, side);
+            if found != 0 {
+                // SAFETY: this function runs only where the CPU has BMI2 and POPCNT.
+                unsafe { cap.set_lanes_bmi2(j, found, bits) };
+            }
+            hits += u64::from(found.count_ones());
             if valid != FULL {
                 break;
             }
@@ -408,12 +422,11 @@ impl FarHead {
         (tests, hits)
     }
 
-    /// Decides the lanes of `block` the `f32` masks leave open with the `f64` test and
-    /// sets the bits of its hits; the hits, bit l for lane l. `hit` and `miss` decide a
-    /// lane only where `side` does not hold.
+    /// Decides the lanes of `block` the `f32` masks leave open with the `f64` test; the
+    /// hits, bit l for lane l. `hit` and `miss` decide a lane only where `side` does not
+    /// hold.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn settle(&self, block: &WideBlock, cap: &WideRun<'_>, valid: u32, hit: u32, miss: u32, side: u32, bits: &mut [u64]) -> u32 {
+    fn settle(&self, block: &WideBlock, cap: &WideRun<'_>, valid: u32, hit: u32, miss: u32, side: u32) -> u32 {
         let sure = (hit | miss) & !side & valid;
         let mut hit_mask = hit & sure;
         let mut open = valid & !sure;
@@ -421,15 +434,6 @@ impl FarHead {
             let l = open.trailing_zeros() as usize;
             hit_mask |= u32::from(self.exact_lane(cap.exact(block, l))) << l;
             open &= open - 1;
-        }
-        // Every lane's bit ORed in, a miss's as zero (most lanes of a block that hits at
-        // all hit, in no pattern a loop over the hits' mask could be predicted by); a
-        // block with no hit (a third of them, at the cap's rim) sets none.
-        if hit_mask != 0 {
-            for (l, &k) in block.ids.iter().enumerate() {
-                let k = k as usize;
-                bits[k / 64] |= u64::from(hit_mask >> l & 1) << (k % 64);
-            }
         }
         hit_mask
     }

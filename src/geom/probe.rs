@@ -139,8 +139,9 @@ impl ProbeLanes {
     }
 
     /// Flags ([`CONE_ON`], [`HEAD_ON`], [`PROBE_HIT`]) of every orientation of the cap
-    /// `run`, into `out` (whole lanes, the cell's list at most), and the cap's length,
-    /// counted on the way (its blocks are read once). AVX2 where the CPU has it.
+    /// `run`, into `out` (whole lanes, the cell's list at most; a lane not in the cap
+    /// flags nothing), and the cap's length, counted on the way (its blocks are read
+    /// once). AVX2 where the CPU has it.
     pub fn classify(&self, run: &WideRun<'_>, out: &mut Vec<u8>) -> usize {
         out.clear();
         out.resize(run.blocks.len() * LANES, 0);
@@ -214,7 +215,13 @@ impl ProbeLanes {
             len += valid.count_ones() as usize;
             for (l, flag) in flags.iter_mut().enumerate() {
                 let (fl, known) = self.lane([block.x[l], block.y[l], block.z[l]]);
-                *flag = if known { fl } else { self.flags(run.exact(block, l)) };
+                *flag = if valid >> l & 1 == 0 {
+                    0
+                } else if known {
+                    fl
+                } else {
+                    self.flags(run.exact(block, l))
+                };
             }
             // The first block not wholly in the cap is its last.
             if valid != (1 << LANES) - 1 {
@@ -300,7 +307,8 @@ impl ProbeLanes {
             let (cone, head, inside) = (mask(cone_yes), mask(head_yes), mask(in_yes));
             let unknown = (mask(cone_maybe) & !cone) | (mask(head_maybe) & !head) | (mask(in_maybe) & !inside);
             let hit = inside & (cone | head);
-            let bytes = (SPREAD[cone as usize] * u64::from(CONE_ON)) | (SPREAD[head as usize] * u64::from(HEAD_ON)) | (SPREAD[hit as usize] * u64::from(PROBE_HIT));
+            // Lanes not in the cap (of the last block) flag nothing.
+            let bytes = ((SPREAD[cone as usize] * u64::from(CONE_ON)) | (SPREAD[head as usize] * u64::from(HEAD_ON)) | (SPREAD[hit as usize] * u64::from(PROBE_HIT))) & (SPREAD[valid as usize] * 0xFF);
             let flags = &mut out[b * LANES..(b + 1) * LANES];
             flags.copy_from_slice(&bytes.to_le_bytes());
             let mut open = unknown & valid;
@@ -371,10 +379,17 @@ mod tests {
             }
             let mut plain = vec![0; flags.len()];
             assert_eq!(lanes.classify_lanes(&run, &mut plain), len);
-            assert_eq!(flags[..len], plain[..len], "with and without AVX2");
+            let whole = len.div_ceil(LANES) * LANES;
+            assert_eq!(flags[..whole], plain[..whole], "with and without AVX2");
+            // The lanes of the cap's blocks that are not in it (the last block's) flag
+            // nothing.
+            let in_cap: Vec<(usize, usize)> = run.lanes_in().collect();
+            assert_eq!(in_cap.len(), len);
+            let outside = (0..whole).filter(|i| !in_cap.iter().any(|(j, _)| j == i));
+            assert!(outside.into_iter().all(|i| flags[i] == 0), "a lane outside the cap flagged");
             let probes = [(corners[0] + corners[2]) * 0.5, corners[0], corners[1], corners[2], corners[3]];
-            for (i, &fl) in flags[..len].iter().enumerate() {
-                let w = dirs.dirs()[run.id(i)];
+            for &(i, id) in &in_cap {
+                let (fl, w) = (flags[i], dirs.dirs()[id]);
                 assert_eq!(fl, lanes.flags(w), "the f64 flags at w {w}");
                 unsure += usize::from(!lanes.lane([w.x as f32, w.y as f32, w.z as f32]).1);
                 let top = corners.iter().map(|c| c.dot(w)).fold(f64::NEG_INFINITY, f64::max);
