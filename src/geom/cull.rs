@@ -180,7 +180,14 @@ pub struct DirIndex {
 struct CellLists {
     order: OnceLock<Box<[(f32, u16)]>>,
     narrow: OnceLock<Box<[DirBlock]>>,
-    wide: OnceLock<(Box<[WideBlock]>, Box<[BlockWords]>)>,
+    wide: OnceLock<WideList>,
+}
+
+/// A cell's list in wide blocks, and the words of each block.
+#[derive(Debug, Clone)]
+struct WideList {
+    blocks: Box<[WideBlock]>,
+    words: Box<[BlockWords]>,
 }
 
 /// Lanes per block.
@@ -464,8 +471,8 @@ impl DirIndex {
 
     /// `cell`'s list in blocks of [`WIDE_LANES`], each block's lanes by ascending id, and
     /// the words of each block; made on first use.
-    fn wide(&self, cell: usize) -> (&[WideBlock], &[BlockWords]) {
-        let (blocks, words) = self.lists[cell].wide.get_or_init(|| {
+    fn wide(&self, cell: usize) -> &WideList {
+        self.lists[cell].wide.get_or_init(|| {
             let sorted = self.sorted(cell);
             let mut blocks = vec![EMPTY_WIDE; self.dirs.len().div_ceil(WIDE_LANES).max(1)];
             let mut words = vec![BlockWords::of(&[]); blocks.len()];
@@ -479,9 +486,8 @@ impl DirIndex {
                 let ids: Vec<u16> = chunk.iter().map(|&(_, k)| k).collect();
                 *w = BlockWords::of(&ids);
             }
-            (blocks.into_boxed_slice(), words.into_boxed_slice())
-        });
-        (blocks, words)
+            WideList { blocks: blocks.into_boxed_slice(), words: words.into_boxed_slice() }
+        })
     }
 
     /// The orientations within the angle of cosine `cos`, sine `sin` (≥ 0) of `axis`
@@ -501,8 +507,8 @@ impl DirIndex {
         match self.cut(axis, cos, sin) {
             None => WideRun { blocks: &[], words: &[], limit: f32::INFINITY, dirs: &self.dirs },
             Some((cell, limit)) => {
-                let (blocks, words) = self.wide(cell);
-                WideRun { blocks, words, limit: limit as f32, dirs: &self.dirs }
+                let list = self.wide(cell);
+                WideRun { blocks: &list.blocks, words: &list.words, limit: limit as f32, dirs: &self.dirs }
             }
         }
     }
