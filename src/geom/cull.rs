@@ -477,14 +477,15 @@ impl DirIndex {
             let mut blocks = vec![EMPTY_WIDE; self.dirs.len().div_ceil(WIDE_LANES).max(1)];
             let mut words = vec![BlockWords::of(&[]); blocks.len()];
             for ((b, w), chunk) in blocks.iter_mut().zip(words.iter_mut()).zip(sorted.chunks(WIDE_LANES)) {
-                let mut chunk = chunk.to_vec();
-                chunk.sort_unstable_by_key(|&(_, k)| k);
-                for (l, &(c, k)) in chunk.iter().enumerate() {
+                let mut lanes = [(0.0f32, 0u16); WIDE_LANES];
+                let lanes = &mut lanes[..chunk.len()];
+                lanes.copy_from_slice(chunk);
+                lanes.sort_unstable_by_key(|&(_, k)| k);
+                for (l, &(c, k)) in lanes.iter().enumerate() {
                     let d = self.dirs[k as usize];
                     (b.cos[l], b.ids[l], b.x[l], b.y[l], b.z[l]) = (c, k, d.x as f32, d.y as f32, d.z as f32);
                 }
-                let ids: Vec<u16> = chunk.iter().map(|&(_, k)| k).collect();
-                *w = BlockWords::of(&ids);
+                *w = BlockWords::of(&b.ids[..lanes.len()]);
             }
             WideList { blocks: blocks.into_boxed_slice(), words: words.into_boxed_slice() }
         })
