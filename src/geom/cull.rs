@@ -238,6 +238,7 @@ pub struct WideBlock {
 /// a word's bits in one deposit (BMI2 `pdep`) instead of a shift and OR per lane.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(16))]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub struct BlockWords {
     /// Per word, the bits of the block's orientations in it (the first `n`).
     bits: [u64; WIDE_LANES],
@@ -276,7 +277,8 @@ const EMPTY_WIDE: WideBlock = WideBlock { x: [0.0; WIDE_LANES], y: [0.0; WIDE_LA
 pub struct WideRun<'a> {
     /// The cell's wide blocks (none: the cap is empty).
     pub blocks: &'a [WideBlock],
-    /// Per block, the words its orientations fall in.
+    /// Per block, the words its orientations fall in (read by the BMI2 deposit).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     words: &'a [BlockWords],
     /// Lanes with `cos >= limit` are in the cap.
     pub limit: f32,
