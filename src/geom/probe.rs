@@ -214,13 +214,11 @@ impl ProbeLanes {
             }
             len += valid.count_ones() as usize;
             for (l, flag) in flags.iter_mut().enumerate() {
-                let (fl, known) = self.lane([block.x[l], block.y[l], block.z[l]]);
                 *flag = if valid >> l & 1 == 0 {
                     0
-                } else if known {
-                    fl
                 } else {
-                    self.flags(run.exact(block, l))
+                    let (fl, known) = self.lane([block.x[l], block.y[l], block.z[l]]);
+                    if known { fl } else { self.flags(run.exact(block, l)) }
                 };
             }
             // The first block not wholly in the cap is its last.
